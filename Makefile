@@ -1,0 +1,28 @@
+# Two entry points for a fresh Debian 12 machine with Rust:
+#   make demo   runs obsdet on the bundled real Kinect frame
+#   make test   runs the whole test suite
+# Both first install the Debian packages the build and the GPU tests need.
+
+DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
+                   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+CARGO ?= cargo
+
+.PHONY: deps demo test bench
+deps:
+	@missing=$$(for p in $(DEBIAN_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages: $$missing"; \
+	  $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+demo: deps
+	$(CARGO) run --release --quiet -- demo
+
+test: deps
+	$(CARGO) test --release
+	$(CARGO) build --release --benches --quiet
+
+bench: deps
+	$(CARGO) bench

@@ -1,0 +1,140 @@
+//! Flags shared by the subcommands, and how they become a camera and
+//! method parameters.
+use clap::Args;
+use obsdet::io::{CameraFile, ImageOptions};
+use obsdet::{Error, Params, Pinhole, Preset, Result};
+use std::path::PathBuf;
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct MethodArgs {
+    /// Table I preset: kinect (H_T 0.07 m, H_max 0.20 m, 45°, f 420 px) or
+    /// stereo (0.27 m, 0.40 m, 45°, 630 px). Default: kinect.
+    #[arg(long, value_parser = parse_preset)]
+    pub preset: Option<Preset>,
+    /// Minimum obstacle height H_T in metres (overrides the preset).
+    #[arg(long, value_name = "M")]
+    pub ht: Option<f64>,
+    /// Maximum height difference H_max in metres (overrides the preset).
+    #[arg(long, value_name = "M")]
+    pub hmax: Option<f64>,
+    /// Minimum slope θ_T in degrees (overrides the preset).
+    #[arg(long, value_name = "DEG")]
+    pub theta: Option<f64>,
+    /// Focal length f of the method in pixels. Default: the preset's when
+    /// --preset is given, else the camera's fy, else the kinect preset's.
+    #[arg(long, value_name = "PX")]
+    pub focal: Option<f64>,
+}
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct CameraArgs {
+    /// Camera file: TOML or JSON with fx, fy, cx, cy [, depth_scale,
+    /// baseline], or a PCL grabber intrinsics XML. Flags below override it.
+    #[arg(long, value_name = "FILE")]
+    pub camera: Option<PathBuf>,
+    #[arg(long, value_name = "PX")]
+    pub fx: Option<f64>,
+    #[arg(long, value_name = "PX")]
+    pub fy: Option<f64>,
+    #[arg(long, value_name = "PX")]
+    pub cx: Option<f64>,
+    #[arg(long, value_name = "PX")]
+    pub cy: Option<f64>,
+    /// Raw depth values per metre: 1000 for millimetres (default), 5000 for TUM.
+    #[arg(long, value_name = "N")]
+    pub depth_scale: Option<f64>,
+    /// Read the 16-bit image as disparity (value / 256 px, KITTI), depth = fx·B/d.
+    #[arg(long)]
+    pub disparity: bool,
+    /// Stereo baseline B in metres, for --disparity.
+    #[arg(long, value_name = "M")]
+    pub baseline: Option<f64>,
+}
+
+fn parse_preset(s: &str) -> std::result::Result<Preset, String> {
+    s.parse().map_err(|e: Error| e.to_string())
+}
+
+impl CameraArgs {
+    /// The camera from the file and flags; `None` when neither names one.
+    pub fn camera(&self) -> Result<Option<CameraFile>> {
+        let mut camera = match &self.camera {
+            Some(path) => Some(CameraFile::read(path)?),
+            None => None,
+        };
+        let flags = [
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+        ];
+        match (&mut camera, flags.iter().all(|(_, v)| v.is_some())) {
+            (Some(c), _) => {
+                for (slot, v) in [
+                    (&mut c.fx, self.fx),
+                    (&mut c.fy, self.fy),
+                    (&mut c.cx, self.cx),
+                    (&mut c.cy, self.cy),
+                ] {
+                    if let Some(v) = v {
+                        *slot = v;
+                    }
+                }
+            }
+            (None, true) => {
+                camera = Some(CameraFile {
+                    fx: self.fx.unwrap(),
+                    fy: self.fy.unwrap(),
+                    cx: self.cx.unwrap(),
+                    cy: self.cy.unwrap(),
+                    depth_scale: obsdet::io::camera::DEFAULT_DEPTH_SCALE,
+                    baseline: None,
+                })
+            }
+            (None, false) => {
+                if let Some((name, _)) = flags
+                    .iter()
+                    .find(|(_, v)| v.is_none())
+                    .filter(|_| flags.iter().any(|(_, v)| v.is_some()))
+                {
+                    return Err(Error::param("camera", format!("--{name} is missing: give all of --fx --fy --cx --cy, or --camera FILE")));
+                }
+            }
+        }
+        if let Some(c) = &mut camera {
+            if let Some(s) = self.depth_scale {
+                c.depth_scale = s;
+            }
+            if self.baseline.is_some() {
+                c.baseline = self.baseline;
+            }
+            c.pinhole()?;
+        }
+        Ok(camera)
+    }
+
+    pub fn image_options(&self) -> Result<ImageOptions> {
+        Ok(ImageOptions {
+            camera: self.camera()?,
+            disparity: self.disparity,
+        })
+    }
+}
+
+impl MethodArgs {
+    /// The method parameters for a frame whose camera is `camera`.
+    pub fn params(&self, camera: Option<&Pinhole>) -> Result<Params> {
+        let base = self.preset.unwrap_or(Preset::Kinect).params();
+        let focal = match (self.focal, self.preset, camera) {
+            (Some(f), _, _) => f,
+            (None, Some(_), _) | (None, None, None) => base.focal,
+            (None, None, Some(c)) => c.fy(),
+        };
+        Params::new(
+            self.ht.unwrap_or(base.ht),
+            self.hmax.unwrap_or(base.hmax),
+            self.theta.unwrap_or(base.theta_deg),
+            focal,
+        )
+    }
+}

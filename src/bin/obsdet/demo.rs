@@ -1,0 +1,89 @@
+use clap::Args;
+use obsdet::io::{self, camera::CameraFile, depth};
+use obsdet::render::Rgb;
+use obsdet::{Backend, Cloud, Detection, Detector, Params, Result};
+use std::path::PathBuf;
+
+/// The bundled real frame (PCL's milk_cartoon, Kinect v1; data/README.md).
+const FRAME: &[u8] = include_bytes!("../../../data/milk_cartoon_depth_mm.png");
+const CAMERA: &str = include_str!("../../../data/milk_cartoon.toml");
+
+/// Run every backend on a bundled Kinect frame, write its mask and overlay,
+/// and print a timing table.
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Folder for mask.png, overlay.png and compare.png.
+    #[arg(long, value_name = "DIR", default_value = "obsdet-demo")]
+    pub out: PathBuf,
+}
+
+pub fn run(a: DemoArgs) -> Result<()> {
+    let camera: CameraFile = toml::from_str(CAMERA).expect("the bundled camera file parses");
+    let image = io::png::decode_u16("bundled milk_cartoon_depth_mm.png", FRAME)?;
+    let cloud = Cloud::from_depth(
+        image.width,
+        image.height,
+        &depth::scale_depth(&image, camera.depth_scale)?,
+        &camera.pinhole()?,
+    )?;
+    let params = Params {
+        focal: camera.fy,
+        ..obsdet::Preset::Kinect.params()
+    };
+    println!(
+        "obsdet demo: milk_cartoon (Kinect v1, {}×{}, {} valid points), H_T {} m, H_max {} m, θ_T {}°, f {} px",
+        cloud.width(), cloud.height(), cloud.valid_count(), params.ht, params.hmax, params.theta_deg, params.focal
+    );
+    println!(
+        "\n| backend    | policy            |      ms | obstacles |  points/ms | vs cpu-single |"
+    );
+    println!(
+        "|------------|-------------------|--------:|----------:|-----------:|--------------:|"
+    );
+    let mut runs: Vec<Detection> = Vec::new();
+    // cpu-single first: the other rows compare with it.
+    for b in [
+        Backend::CpuSingle,
+        Backend::CpuMulti,
+        Backend::CpuK1,
+        Backend::CpuK2,
+        Backend::CpuFull,
+    ] {
+        let d = Detector::new(b, params)?.detect(&cloud)?;
+        let single_ms = runs.first().map_or(d.ms, |s: &Detection| s.ms);
+        println!(
+            "| {:<10} | {:<17} | {:>7.1} | {:>9} | {:>10.3e} | {:>12.2}× |",
+            d.backend.name(),
+            d.backend.policy().to_string(),
+            d.ms,
+            d.mask.count(),
+            d.points_per_ms(),
+            single_ms / d.ms
+        );
+        std::io::Write::flush(&mut std::io::stdout()).ok();
+        runs.push(d);
+    }
+    let best = runs
+        .iter()
+        .find(|d| d.backend == Backend::best_available())
+        .expect("best backend ran");
+    let full = runs
+        .iter()
+        .find(|d| d.backend == Backend::CpuFull)
+        .expect("cpu-full ran");
+    std::fs::create_dir_all(&a.out).map_err(|e| obsdet::Error::io(&a.out, e))?;
+    let base = Rgb::from_depth(&cloud);
+    io::png::write_mask(&a.out.join("mask.png"), &best.mask)?;
+    io::png::write_rgb(&a.out.join("overlay.png"), &base.overlay(&best.mask)?)?;
+    io::png::write_rgb(
+        &a.out.join("compare.png"),
+        &base.compare(&best.mask, &full.mask)?,
+    )?;
+    println!(
+        "\n{}: recall {:.1} % of cpu-full's obstacles. Wrote mask.png, overlay.png and compare.png (blue: both, red: cpu-full only) to {}/",
+        best.backend,
+        100.0 * best.mask.count_common(&full.mask) as f64 / full.mask.count().max(1) as f64,
+        a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,47 @@
+//! The obsdet command line: detect, compare, demo.
+mod args;
+mod compare;
+mod demo;
+mod detect;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "obsdet",
+    version,
+    about = "Obstacle detection on range images (Talukder 2002; Mendes, Osório & Wolf 2015)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Detect(detect::DetectArgs),
+    Compare(compare::CompareArgs),
+    Demo(demo::DemoArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Detect(a) => detect::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("obsdet: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The backend named on the command line, or the best one available.
+fn backend(name: Option<&str>) -> obsdet::Result<obsdet::Backend> {
+    name.map_or(Ok(obsdet::Backend::best_available()), str::parse)
+}

@@ -1,0 +1,174 @@
+//! The organized point cloud every backend takes: structure of arrays,
+//! row-major, camera frame (x right, y down, z forward), metres.
+use crate::error::{Error, Result};
+use nalgebra::{Matrix3, Vector3};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cloud {
+    width: u32,
+    height: u32,
+    /// False for PCD files with HEIGHT 1 (PCL's unorganized convention):
+    /// then neighbourhoods in the image mean nothing.
+    organized: bool,
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+}
+
+/// Valid iff x, y, z are finite and z > 0 (METHOD-SPEC.md, Input).
+#[inline(always)]
+pub fn is_valid_point(x: f32, y: f32, z: f32) -> bool {
+    x.is_finite() && y.is_finite() && z.is_finite() && z > 0.0
+}
+
+impl Cloud {
+    /// An organized `width × height` cloud from three arrays.
+    pub fn new(width: u32, height: u32, x: Vec<f32>, y: Vec<f32>, z: Vec<f32>) -> Result<Self> {
+        let n = pixel_count(width, height)?;
+        for (name, len) in [("x", x.len()), ("y", y.len()), ("z", z.len())] {
+            if len != n {
+                return Err(Error::format(
+                    "cloud",
+                    format!("{name} has {len} values, a {width}×{height} cloud needs {n}"),
+                ));
+            }
+        }
+        Ok(Cloud {
+            width,
+            height,
+            organized: true,
+            x,
+            y,
+            z,
+        })
+    }
+
+    /// The same points, marked as unorganized (no image neighbourhoods).
+    pub fn into_unorganized(mut self) -> Self {
+        self.organized = false;
+        self
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+    pub fn len(&self) -> usize {
+        self.z.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.z.is_empty()
+    }
+    pub fn is_organized(&self) -> bool {
+        self.organized
+    }
+
+    #[inline(always)]
+    pub fn point(&self, i: usize) -> [f32; 3] {
+        [self.x[i], self.y[i], self.z[i]]
+    }
+
+    #[inline(always)]
+    pub fn is_valid(&self, i: usize) -> bool {
+        is_valid_point(self.x[i], self.y[i], self.z[i])
+    }
+
+    pub fn valid_count(&self) -> usize {
+        (0..self.len()).filter(|&i| self.is_valid(i)).count()
+    }
+
+    /// Back-projects a depth image (metres; 0, negative or non-finite =
+    /// invalid) through a pinhole camera.
+    pub fn from_depth(width: u32, height: u32, depth_m: &[f32], camera: &Pinhole) -> Result<Self> {
+        let n = pixel_count(width, height)?;
+        if depth_m.len() != n {
+            return Err(Error::format(
+                "depth",
+                format!("{} values for a {width}×{height} image", depth_m.len()),
+            ));
+        }
+        let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
+        for (i, &d) in depth_m.iter().enumerate() {
+            if d.is_finite() && d > 0.0 {
+                let p = camera.unproject(
+                    (i % width as usize) as f64,
+                    (i / width as usize) as f64,
+                    d as f64,
+                );
+                (x[i], y[i], z[i]) = (p.x as f32, p.y as f32, d);
+            }
+        }
+        Cloud::new(width, height, x, y, z)
+    }
+}
+
+/// `width × height`, refusing empty and overflowing sizes.
+pub fn pixel_count(width: u32, height: u32) -> Result<usize> {
+    if width == 0 || height == 0 {
+        return Err(Error::format(
+            "image",
+            format!("size {width}×{height} is empty"),
+        ));
+    }
+    (width as usize)
+        .checked_mul(height as usize)
+        .ok_or_else(|| Error::format("image", format!("size {width}×{height} overflows")))
+}
+
+/// The pinhole camera: intrinsic matrix K = [fx 0 cx; 0 fy cy; 0 0 1].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pinhole {
+    k: Matrix3<f64>,
+}
+
+impl Pinhole {
+    pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Self> {
+        for (name, v) in [("fx", fx), ("fy", fy)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::param(
+                    name,
+                    format!("{v} px must be a finite number > 0"),
+                ));
+            }
+        }
+        for (name, v) in [("cx", cx), ("cy", cy)] {
+            if !v.is_finite() {
+                return Err(Error::param(name, format!("{v} px is not a finite number")));
+            }
+        }
+        Ok(Pinhole {
+            k: Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0),
+        })
+    }
+
+    pub fn fx(&self) -> f64 {
+        self.k[(0, 0)]
+    }
+    pub fn fy(&self) -> f64 {
+        self.k[(1, 1)]
+    }
+    pub fn cx(&self) -> f64 {
+        self.k[(0, 2)]
+    }
+    pub fn cy(&self) -> f64 {
+        self.k[(1, 2)]
+    }
+
+    /// The 3-D point at pixel (u, v) with depth z: `z · K⁻¹ (u, v, 1)`,
+    /// i.e. x = (u − cx) z / fx, y = (v − cy) z / fy.
+    pub fn unproject(&self, u: f64, v: f64, z: f64) -> Vector3<f64> {
+        Vector3::new(
+            (u - self.cx()) * z / self.fx(),
+            (v - self.cy()) * z / self.fy(),
+            z,
+        )
+    }
+
+    /// The pixel of a camera-frame point (z > 0).
+    pub fn project(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let h = self.k * p;
+        (h.x / h.z, h.y / h.z)
+    }
+}

@@ -1,0 +1,41 @@
+//! CPU backends. `single` and `multi` walk the windows of any policy (the
+//! paper's loops); `full` answers the `full` policy exactly with a spatial
+//! grid instead of N² comparisons.
+pub mod full;
+pub mod multi;
+pub mod single;
+
+use crate::cloud::Cloud;
+use crate::method::PairRule;
+use crate::window::{WindowConsts, WindowPolicy};
+
+/// The inner two loops of the paper: every valid candidate `q` in the
+/// window of the valid pivot `p`; `mark` gets both ends of each pair that
+/// the rule accepts.
+#[inline]
+pub(crate) fn walk_window(
+    cloud: &Cloud,
+    policy: WindowPolicy,
+    consts: &WindowConsts,
+    rule: &impl PairRule,
+    p: usize,
+    mut mark: impl FnMut(usize, usize),
+) {
+    let w = cloud.width() as usize;
+    let r = policy.window(
+        consts,
+        (p % w) as u32,
+        (p / w) as u32,
+        cloud.z[p],
+        w as u32,
+        cloud.height(),
+    );
+    for vq in r.v0..=r.v1 {
+        for uq in r.u0..=r.u1 {
+            let q = vq as usize * w + uq as usize;
+            if q != p && cloud.is_valid(q) && rule.holds(cloud, p, q) {
+                mark(p, q);
+            }
+        }
+    }
+}

@@ -1,0 +1,95 @@
+//! `Detector`: a backend and parameters chosen once, then `detect` per frame.
+use crate::backend::Backend;
+use crate::cloud::Cloud;
+use crate::cpu;
+use crate::error::{Error, Result};
+use crate::method::{Mask, Talukder};
+use crate::params::{Derived, Params};
+use std::time::Instant;
+
+/// A mask with what it cost.
+#[derive(Clone, Debug)]
+pub struct Detection {
+    pub backend: Backend,
+    pub mask: Mask,
+    /// Valid points of the input.
+    pub valid: usize,
+    /// Eq. (7): Σ over valid p of w(p)·h(p).
+    pub np: u64,
+    /// Wall time of the detection alone, milliseconds.
+    pub ms: f64,
+}
+
+impl Detection {
+    /// Eq. (7) throughput.
+    pub fn points_per_ms(&self) -> f64 {
+        if self.ms > 0.0 {
+            self.np as f64 / self.ms
+        } else {
+            0.0
+        }
+    }
+}
+
+pub struct Detector {
+    backend: Backend,
+    params: Params,
+    derived: Derived,
+}
+
+impl Detector {
+    pub fn new(backend: Backend, params: Params) -> Result<Self> {
+        params.validate()?;
+        backend.policy().check()?;
+        Ok(Detector {
+            backend,
+            params,
+            derived: params.derived(),
+        })
+    }
+
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn detect(&mut self, cloud: &Cloud) -> Result<Detection> {
+        let policy = self.backend.policy();
+        if policy.is_projected() && !cloud.is_organized() {
+            return Err(Error::Unsupported(format!(
+                "backend {} needs an organized cloud (image rows and columns) for its {policy} windows, \
+                 but this cloud is unorganized (HEIGHT 1); use cpu-full",
+                self.backend
+            )));
+        }
+        let rule = Talukder(self.derived.predicate);
+        let consts = &self.derived.window;
+        let start = Instant::now();
+        let mask = match self.backend {
+            Backend::CpuFull => cpu::full::detect(cloud, &self.derived.predicate),
+            Backend::CpuSingle => cpu::single::detect(cloud, policy, consts, &rule),
+            Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2 => {
+                cpu::multi::detect(cloud, policy, consts, &rule)
+            }
+        };
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(Detection {
+            backend: self.backend,
+            mask,
+            valid: cloud.valid_count(),
+            np: np(cloud, &self.derived),
+            ms,
+        })
+    }
+}
+
+/// Eq. (7) of the paper for a cloud.
+pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
+    let k = cloud.width().max(cloud.height());
+    (0..cloud.len())
+        .filter(|&i| cloud.is_valid(i))
+        .map(|i| derived.window.work(cloud.z[i], k))
+        .sum()
+}

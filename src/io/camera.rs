@@ -1,0 +1,110 @@
+//! Camera intrinsics from a small TOML or JSON file, or from the PCL
+//! OpenNI grabber XML (`<depth><focal_length_x>…`).
+use crate::cloud::Pinhole;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// The depth unit most sensors use: millimetres.
+pub const DEFAULT_DEPTH_SCALE: f64 = 1000.0;
+
+/// Intrinsics and how raw image values become metres.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// Raw depth value per metre (1000 for mm, 5000 for TUM).
+    #[serde(default = "default_scale")]
+    pub depth_scale: f64,
+    /// Stereo baseline in metres, for disparity images.
+    #[serde(default)]
+    pub baseline: Option<f64>,
+}
+
+fn default_scale() -> f64 {
+    DEFAULT_DEPTH_SCALE
+}
+
+impl CameraFile {
+    pub fn pinhole(&self) -> Result<Pinhole> {
+        Pinhole::new(self.fx, self.fy, self.cx, self.cy)
+    }
+
+    pub fn baseline_or_err(&self) -> Result<f64> {
+        self.baseline.ok_or_else(|| {
+            Error::param(
+                "baseline",
+                "a disparity image needs --baseline (metres) or baseline in the camera file",
+            )
+        })
+    }
+
+    /// Reads `.toml`, `.json` or `.xml` (PCL grabber) by extension.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes = super::read_file(path)?;
+        let text = String::from_utf8(bytes).map_err(|_| {
+            Error::format(path.display().to_string(), "camera file is not UTF-8 text")
+        })?;
+        let bad = |m: String| Error::format(path.display().to_string(), m);
+        let camera = match super::extension_of(path).as_str() {
+            "toml" => toml::from_str::<CameraFile>(&text)
+                .map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
+            "json" => serde_json::from_str::<CameraFile>(&text)
+                .map_err(|e| bad(format!("camera JSON: {e}")))?,
+            "xml" => parse_grabber_xml(&text).map_err(|m| bad(format!("grabber XML: {m}")))?,
+            other => {
+                return Err(bad(format!(
+                    "unknown camera file type {other:?}: expected .toml, .json or .xml"
+                )))
+            }
+        };
+        camera.pinhole()?;
+        if !(camera.depth_scale.is_finite() && camera.depth_scale > 0.0) {
+            return Err(Error::param(
+                "depth_scale",
+                format!("{} in {} must be > 0", camera.depth_scale, path.display()),
+            ));
+        }
+        Ok(camera)
+    }
+}
+
+/// The `<depth>` section of a PCL grabber intrinsics file (the first one
+/// holding focal lengths when there is no `<depth>`).
+pub fn parse_grabber_xml(text: &str) -> std::result::Result<CameraFile, String> {
+    let section = between(text, "depth").unwrap_or(text);
+    let value = |tag: &str| -> std::result::Result<f64, String> {
+        let raw = between(section, tag).ok_or_else(|| format!("no <{tag}> element"))?;
+        raw.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("<{tag}> {:?} is not a number", raw.trim()))
+    };
+    let depth_scale = match between(section, "z_multiplication_factor") {
+        Some(_) => {
+            let m = value("z_multiplication_factor")?;
+            if !(m.is_finite() && m > 0.0) {
+                return Err(format!("z_multiplication_factor {m} must be > 0"));
+            }
+            1.0 / m
+        }
+        None => DEFAULT_DEPTH_SCALE,
+    };
+    Ok(CameraFile {
+        fx: value("focal_length_x")?,
+        fy: value("focal_length_y")?,
+        cx: value("principal_point_x")?,
+        cy: value("principal_point_y")?,
+        depth_scale,
+        baseline: None,
+    })
+}
+
+/// The text inside the first `<tag>…</tag>`.
+fn between<'a>(text: &'a str, tag: &str) -> Option<&'a str> {
+    let open = format!("<{tag}>");
+    let start = text.find(&open)? + open.len();
+    let end = text[start..].find(&format!("</{tag}>"))? + start;
+    Some(&text[start..end])
+}

@@ -1,0 +1,48 @@
+//! The JSON summary of one detection (`--json`).
+use crate::detector::Detection;
+use crate::error::{Error, Result};
+use crate::params::Params;
+use std::path::Path;
+
+#[derive(Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Report {
+    pub input: String,
+    pub backend: String,
+    pub width: u32,
+    pub height: u32,
+    pub valid: usize,
+    pub obstacles: usize,
+    pub np: u64,
+    /// The detection alone, without file I/O.
+    pub ms: f64,
+    pub points_per_ms: f64,
+    pub ht: f64,
+    pub hmax: f64,
+    pub theta_deg: f64,
+    pub focal: f64,
+}
+
+impl Report {
+    pub fn new(input: &str, d: &Detection, params: &Params) -> Self {
+        Report {
+            input: input.to_string(),
+            backend: d.backend.name().to_string(),
+            width: d.mask.width,
+            height: d.mask.height,
+            valid: d.valid,
+            obstacles: d.mask.count(),
+            np: d.np,
+            ms: d.ms,
+            points_per_ms: d.points_per_ms(),
+            ht: params.ht,
+            hmax: params.hmax,
+            theta_deg: params.theta_deg,
+            focal: params.focal,
+        }
+    }
+
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("a report always serializes");
+        std::fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
+    }
+}

@@ -1,0 +1,91 @@
+//! TIFF: 16-bit grayscale depth in (OpenNI grabber frames), 8-bit RGB in.
+use super::depth::Image16;
+use crate::error::{Error, Result};
+use crate::render::Rgb;
+use std::io::Cursor;
+use std::path::Path;
+use tiff::decoder::{Decoder, DecodingResult};
+use tiff::ColorType;
+
+fn open(path: &Path) -> Result<(Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType)> {
+    let bad = |e: tiff::TiffError| {
+        Error::format(
+            path.display().to_string(),
+            format!("not a readable TIFF: {e}"),
+        )
+    };
+    let mut decoder = Decoder::new(Cursor::new(super::read_file(path)?)).map_err(bad)?;
+    let (width, height) = decoder.dimensions().map_err(bad)?;
+    let color = decoder.colortype().map_err(bad)?;
+    Ok((decoder, width, height, color))
+}
+
+fn pixels(path: &Path, decoder: &mut Decoder<Cursor<Vec<u8>>>) -> Result<DecodingResult> {
+    decoder.read_image().map_err(|e| {
+        Error::format(
+            path.display().to_string(),
+            format!("TIFF data is damaged: {e}"),
+        )
+    })
+}
+
+pub fn read_u16(path: &Path) -> Result<Image16> {
+    let (mut decoder, width, height, color) = open(path)?;
+    if color != ColorType::Gray(16) {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!("a depth image must be 16-bit grayscale, this TIFF is {color:?}"),
+        ));
+    }
+    match pixels(path, &mut decoder)? {
+        DecodingResult::U16(data) if data.len() == width as usize * height as usize => {
+            Ok(Image16 {
+                width,
+                height,
+                data,
+            })
+        }
+        _ => Err(Error::format(
+            path.display().to_string(),
+            "TIFF pixel data does not match its size",
+        )),
+    }
+}
+
+pub fn read_rgb(path: &Path) -> Result<Rgb> {
+    let (mut decoder, width, height, color) = open(path)?;
+    let channels = match color {
+        ColorType::RGB(8) => 3,
+        ColorType::RGBA(8) => 4,
+        ColorType::Gray(8) => 1,
+        other => {
+            return Err(Error::format(
+                path.display().to_string(),
+                format!("an RGB image must be 8-bit, this TIFF is {other:?}"),
+            ))
+        }
+    };
+    match pixels(path, &mut decoder)? {
+        DecodingResult::U8(bytes) if bytes.len() == width as usize * height as usize * channels => {
+            let data = bytes
+                .chunks_exact(channels)
+                .flat_map(|p| {
+                    if channels == 1 {
+                        [p[0]; 3]
+                    } else {
+                        [p[0], p[1], p[2]]
+                    }
+                })
+                .collect();
+            Ok(Rgb {
+                width,
+                height,
+                data,
+            })
+        }
+        _ => Err(Error::format(
+            path.display().to_string(),
+            "TIFF pixel data does not match its size",
+        )),
+    }
+}

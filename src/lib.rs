@@ -1,0 +1,28 @@
+//! obsdet: obstacle detection on range images after Talukder et al. (2002)
+//! and Mendes, Osório and Wolf (Robotica, 2015), exact on every backend.
+//!
+//! Data flows one way: a reader (`io`) gives a [`Cloud`], a [`Detector`]
+//! (backend chosen once) gives a [`Mask`] with timings, writers save it.
+pub mod backend;
+pub mod cloud;
+pub mod cpu;
+pub mod detector;
+pub mod error;
+pub mod io;
+pub mod method;
+pub mod params;
+pub mod render;
+pub mod window;
+
+pub mod shaders {
+    //! SPIR-V words of `glsl/*.comp`, compiled by build.rs.
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}
+
+pub use backend::Backend;
+pub use cloud::{Cloud, Pinhole};
+pub use detector::{Detection, Detector};
+pub use error::{Error, Result};
+pub use method::Mask;
+pub use params::{Params, Preset};
+pub use window::WindowPolicy;
