@@ -29,9 +29,9 @@ pub struct CompareArgs {
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {
+    let (backend, reference): (Backend, Backend) = (a.backend.parse()?, a.reference.parse()?);
     let frame = io::load(&a.input, &a.camera.image_options()?)?;
     let params = a.method.params(frame.camera.as_ref())?;
-    let (backend, reference): (Backend, Backend) = (a.backend.parse()?, a.reference.parse()?);
     let d = Detector::new(backend, params)?.detect(&frame.cloud)?;
     let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
     let base = match &a.rgb {

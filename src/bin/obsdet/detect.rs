@@ -36,9 +36,10 @@ pub struct DetectArgs {
 }
 
 pub fn run(a: DetectArgs) -> Result<()> {
+    let backend = crate::backend(a.backend.as_deref())?;
     let frame = io::load(&a.input, &a.camera.image_options()?)?;
     let params = a.method.params(frame.camera.as_ref())?;
-    let mut detector = Detector::new(crate::backend(a.backend.as_deref())?, params)?;
+    let mut detector = Detector::new(backend, params)?;
     let d = detector.detect(&frame.cloud)?;
     println!(
         "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",

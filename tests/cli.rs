@@ -1,0 +1,235 @@
+//! The obsdet binary as a user runs it.
+mod common;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn obsdet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_obsdet"))
+        .args(args)
+        .output()
+        .expect("obsdet runs")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("obsdet-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn detect_writes_every_output() {
+    let Some(input) = common::shared("kinect/grabber_depth_mm.tiff") else {
+        return;
+    };
+    let Some(xml) = common::shared("kinect/grabber_intrinsics.xml") else {
+        return;
+    };
+    let Some(rgb) = common::shared("kinect/grabber_rgb.tiff") else {
+        return;
+    };
+    let dir = out_dir("detect");
+    let [mask, overlay, points, json] =
+        ["mask.png", "overlay.png", "points.pcd", "report.json"].map(|f| dir.join(f));
+    let o = obsdet(&[
+        "detect",
+        input.to_str().unwrap(),
+        "--camera",
+        xml.to_str().unwrap(),
+        "--backend",
+        "cpu-k2",
+        "--rgb",
+        rgb.to_str().unwrap(),
+        "--mask",
+        mask.to_str().unwrap(),
+        "--overlay",
+        overlay.to_str().unwrap(),
+        "--points",
+        points.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for key in [
+        "backend",
+        "width",
+        "height",
+        "valid",
+        "obstacles",
+        "np",
+        "ms",
+        "points_per_ms",
+    ] {
+        assert!(report.get(key).is_some(), "json lacks {key}");
+    }
+    assert_eq!(report["backend"], "cpu-k2");
+    assert_eq!(
+        (report["width"].as_u64(), report["height"].as_u64()),
+        (Some(640), Some(480))
+    );
+    // The mask PNG is exactly the mask: as many 255 pixels as obstacles.
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&mask).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    let obstacles = report["obstacles"].as_u64().unwrap() as usize;
+    assert!(obstacles > 0);
+    assert_eq!(buf.iter().filter(|&&v| v == 255).count(), obstacles);
+    assert_eq!(
+        buf.iter().filter(|&&v| v == 0).count(),
+        640 * 480 - obstacles
+    );
+    // The points file holds exactly the obstacle points.
+    assert_eq!(obsdet::io::pcd::read(&points).unwrap().len(), obstacles);
+    assert_eq!(obsdet::io::png::read_rgb(&overlay).unwrap().width, 640);
+}
+
+#[test]
+fn compare_prints_counts_and_recall() {
+    let Some(input) = common::shared("stereo/kitti2015_000005_10_disparity.png") else {
+        return;
+    };
+    let image = out_dir("compare").join("cmp.png");
+    let o = obsdet(&[
+        "compare",
+        input.to_str().unwrap(),
+        "--backend",
+        "cpu-k1",
+        "--reference",
+        "cpu-full",
+        "--image",
+        image.to_str().unwrap(),
+        "--preset",
+        "stereo",
+        "--disparity",
+        "--baseline",
+        "0.5327",
+        "--fx",
+        "721.5377",
+        "--fy",
+        "721.5377",
+        "--cx",
+        "609.5593",
+        "--cy",
+        "172.854",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("recall:") && t.contains("only cpu-k1: 0"), "{t}");
+    assert!(obsdet::io::png::read_rgb(&image).unwrap().width == 1242);
+}
+
+#[test]
+fn demo_runs_on_the_bundled_frame() {
+    let dir = out_dir("demo");
+    let o = obsdet(&["demo", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for b in ["cpu-full", "cpu-single", "cpu-multi", "cpu-k1", "cpu-k2"] {
+        assert!(t.contains(&format!("| {b}")), "table lacks {b}: {t}");
+    }
+    for f in ["mask.png", "overlay.png", "compare.png"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+}
+
+#[test]
+fn errors_are_one_line_and_exit_non_zero() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["detect", "/nonexistent/frame.pcd"],
+            "/nonexistent/frame.pcd",
+        ),
+        (&["detect", "x.png", "--fx", "500"], "--fy is missing"),
+        (
+            &["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"],
+            "unknown backend",
+        ),
+        (
+            &[
+                "detect",
+                "data/milk_cartoon_depth_mm.png",
+                "--camera",
+                "data/milk_cartoon.toml",
+                "--ht",
+                "0.3",
+            ],
+            "H_max",
+        ),
+        (
+            &[
+                "detect",
+                "data/milk_cartoon_depth_mm.png",
+                "--camera",
+                "data/milk_cartoon.toml",
+                "--theta",
+                "95",
+            ],
+            "theta_T",
+        ),
+        (&["detect", "data/milk_cartoon_depth_mm.png"], "intrinsics"),
+        (
+            &[
+                "detect",
+                "data/milk_cartoon.toml",
+                "--camera",
+                "data/milk_cartoon.toml",
+            ],
+            "unknown input type",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = Command::new(env!("CARGO_BIN_EXE_obsdet"))
+            .args(*args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err:?}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn help_is_complete_for_every_subcommand() {
+    for (sub, flags) in [
+        (
+            "detect",
+            &[
+                "--backend",
+                "--preset",
+                "--ht",
+                "--hmax",
+                "--theta",
+                "--focal",
+                "--fx",
+                "--camera",
+                "--depth-scale",
+                "--disparity",
+                "--rgb",
+                "--mask",
+                "--overlay",
+                "--points",
+                "--json",
+            ][..],
+        ),
+        ("compare", &["--backend", "--reference", "--image"][..]),
+        ("demo", &["--out"][..]),
+    ] {
+        let o = obsdet(&[sub, "--help"]);
+        let t = text(&o);
+        for f in flags {
+            assert!(t.contains(f), "{sub} --help lacks {f}");
+        }
+    }
+}
