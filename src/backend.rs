@@ -1,5 +1,6 @@
 //! The named backends: each is a window policy plus an engine that walks it.
 use crate::error::{Error, Result};
+use crate::vk::kernels::Kernel;
 use crate::window::{WindowPolicy, FIXED_SIZE};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -14,16 +15,28 @@ pub enum Backend {
     CpuK1,
     /// `classes(16,32,64)` on all cores: the CPU twin of K2.
     CpuK2,
+    /// The paper's K1 on Vulkan (`fixed(64)`).
+    VkK1,
+    /// The paper's K2 on Vulkan (`classes(16,32,64)`).
+    VkK2,
+    /// The paper's K3 on Vulkan (`proper`).
+    VkK3,
 }
 
 impl Backend {
-    pub const ALL: [Backend; 5] = [
+    pub const ALL: [Backend; 8] = [
         Backend::CpuFull,
         Backend::CpuSingle,
         Backend::CpuMulti,
         Backend::CpuK1,
         Backend::CpuK2,
+        Backend::VkK1,
+        Backend::VkK2,
+        Backend::VkK3,
     ];
+    pub const CPU: [Backend; 5] =
+        [Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
+    pub const VULKAN: [Backend; 3] = [Backend::VkK1, Backend::VkK2, Backend::VkK3];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -32,15 +45,38 @@ impl Backend {
             Backend::CpuMulti => "cpu-multi",
             Backend::CpuK1 => "cpu-k1",
             Backend::CpuK2 => "cpu-k2",
+            Backend::VkK1 => "vk-k1",
+            Backend::VkK2 => "vk-k2",
+            Backend::VkK3 => "vk-k3",
         }
     }
 
     pub fn policy(self) -> WindowPolicy {
         match self {
             Backend::CpuFull => WindowPolicy::Full,
-            Backend::CpuSingle | Backend::CpuMulti => WindowPolicy::Proper,
-            Backend::CpuK1 => WindowPolicy::Fixed(FIXED_SIZE),
-            Backend::CpuK2 => WindowPolicy::Classes,
+            Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 => WindowPolicy::Proper,
+            Backend::CpuK1 | Backend::VkK1 => WindowPolicy::Fixed(FIXED_SIZE),
+            Backend::CpuK2 | Backend::VkK2 => WindowPolicy::Classes,
+        }
+    }
+
+    /// The Vulkan kernel of a vk backend.
+    pub fn kernel(self) -> Option<Kernel> {
+        match self {
+            Backend::VkK1 => Some(Kernel::K1),
+            Backend::VkK2 => Some(Kernel::K2),
+            Backend::VkK3 => Some(Kernel::K3),
+            _ => None,
+        }
+    }
+
+    /// The CPU backend that computes the same mask bit for bit.
+    pub fn cpu_twin(self) -> Backend {
+        match self {
+            Backend::VkK1 => Backend::CpuK1,
+            Backend::VkK2 => Backend::CpuK2,
+            Backend::VkK3 => Backend::CpuMulti,
+            b => b,
         }
     }
 
@@ -66,11 +102,6 @@ impl std::str::FromStr for Backend {
         Backend::ALL
             .into_iter()
             .find(|b| b.name() == s)
-            .ok_or_else(|| {
-                Error::Backend(format!(
-                    "unknown backend {s:?}; known: {}",
-                    Backend::names()
-                ))
-            })
+            .ok_or_else(|| Error::Backend(format!("unknown backend {s:?}; known: {}", Backend::names())))
     }
 }

@@ -33,14 +33,7 @@ impl Cloud {
                 ));
             }
         }
-        Ok(Cloud {
-            width,
-            height,
-            organized: true,
-            x,
-            y,
-            z,
-        })
+        Ok(Cloud { width, height, organized: true, x, y, z })
     }
 
     /// The same points, marked as unorganized (no image neighbourhoods).
@@ -84,19 +77,12 @@ impl Cloud {
     pub fn from_depth(width: u32, height: u32, depth_m: &[f32], camera: &Pinhole) -> Result<Self> {
         let n = pixel_count(width, height)?;
         if depth_m.len() != n {
-            return Err(Error::format(
-                "depth",
-                format!("{} values for a {width}×{height} image", depth_m.len()),
-            ));
+            return Err(Error::format("depth", format!("{} values for a {width}×{height} image", depth_m.len())));
         }
         let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
         for (i, &d) in depth_m.iter().enumerate() {
             if d.is_finite() && d > 0.0 {
-                let p = camera.unproject(
-                    (i % width as usize) as f64,
-                    (i / width as usize) as f64,
-                    d as f64,
-                );
+                let p = camera.unproject((i % width as usize) as f64, (i / width as usize) as f64, d as f64);
                 (x[i], y[i], z[i]) = (p.x as f32, p.y as f32, d);
             }
         }
@@ -107,10 +93,7 @@ impl Cloud {
 /// `width × height`, refusing empty and overflowing sizes.
 pub fn pixel_count(width: u32, height: u32) -> Result<usize> {
     if width == 0 || height == 0 {
-        return Err(Error::format(
-            "image",
-            format!("size {width}×{height} is empty"),
-        ));
+        return Err(Error::format("image", format!("size {width}×{height} is empty")));
     }
     (width as usize)
         .checked_mul(height as usize)
@@ -127,10 +110,7 @@ impl Pinhole {
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Self> {
         for (name, v) in [("fx", fx), ("fy", fy)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::param(
-                    name,
-                    format!("{v} px must be a finite number > 0"),
-                ));
+                return Err(Error::param(name, format!("{v} px must be a finite number > 0")));
             }
         }
         for (name, v) in [("cx", cx), ("cy", cy)] {
@@ -138,9 +118,7 @@ impl Pinhole {
                 return Err(Error::param(name, format!("{v} px is not a finite number")));
             }
         }
-        Ok(Pinhole {
-            k: Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0),
-        })
+        Ok(Pinhole { k: Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0) })
     }
 
     pub fn fx(&self) -> f64 {
@@ -159,11 +137,7 @@ impl Pinhole {
     /// The 3-D point at pixel (u, v) with depth z: `z · K⁻¹ (u, v, 1)`,
     /// i.e. x = (u − cx) z / fx, y = (v − cy) z / fy.
     pub fn unproject(&self, u: f64, v: f64, z: f64) -> Vector3<f64> {
-        Vector3::new(
-            (u - self.cx()) * z / self.fx(),
-            (v - self.cy()) * z / self.fy(),
-            z,
-        )
+        Vector3::new((u - self.cx()) * z / self.fx(), (v - self.cy()) * z / self.fy(), z)
     }
 
     /// The pixel of a camera-frame point (z > 0).

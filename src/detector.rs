@@ -5,6 +5,7 @@ use crate::cpu;
 use crate::error::{Error, Result};
 use crate::method::{Mask, Talukder};
 use crate::params::{Derived, Params};
+use crate::vk::{self, StageTimes};
 use std::time::Instant;
 
 /// A mask with what it cost.
@@ -18,6 +19,8 @@ pub struct Detection {
     pub np: u64,
     /// Wall time of the detection alone, milliseconds.
     pub ms: f64,
+    /// GPU time of each stage (Vulkan backends with timestamps).
+    pub stages: Option<StageTimes>,
 }
 
 impl Detection {
@@ -35,17 +38,25 @@ pub struct Detector {
     backend: Backend,
     params: Params,
     derived: Derived,
+    /// The device of a vk backend, opened once.
+    engine: Option<vk::Engine>,
 }
 
 impl Detector {
+    /// A detector; a vk backend opens its device here (device and
+    /// validation from `OBSDET_VK_DEVICE` / `OBSDET_VK_VALIDATION`).
     pub fn new(backend: Backend, params: Params) -> Result<Self> {
+        Self::with_vulkan(backend, params, &vk::Options::from_env())
+    }
+
+    pub fn with_vulkan(backend: Backend, params: Params, options: &vk::Options) -> Result<Self> {
         params.validate()?;
         backend.policy().check()?;
-        Ok(Detector {
-            backend,
-            params,
-            derived: params.derived(),
-        })
+        let engine = match backend.kernel() {
+            Some(_) => Some(vk::Engine::new(options)?),
+            None => None,
+        };
+        Ok(Detector { backend, params, derived: params.derived(), engine })
     }
 
     pub fn backend(&self) -> Backend {
@@ -53,6 +64,11 @@ impl Detector {
     }
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// The Vulkan engine of a vk backend.
+    pub fn engine(&mut self) -> Option<&mut vk::Engine> {
+        self.engine.as_mut()
     }
 
     pub fn detect(&mut self, cloud: &Cloud) -> Result<Detection> {
@@ -67,12 +83,14 @@ impl Detector {
         let rule = Talukder(self.derived.predicate);
         let consts = &self.derived.window;
         let start = Instant::now();
-        let mask = match self.backend {
-            Backend::CpuFull => cpu::full::detect(cloud, &self.derived.predicate),
-            Backend::CpuSingle => cpu::single::detect(cloud, policy, consts, &rule),
-            Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2 => {
-                cpu::multi::detect(cloud, policy, consts, &rule)
+        let (mask, stages) = match (self.backend, &mut self.engine) {
+            (Backend::CpuFull, _) => (cpu::full::detect(cloud, &self.derived.predicate), None),
+            (Backend::CpuSingle, _) => (cpu::single::detect(cloud, policy, consts, &rule), None),
+            (Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2, _) => {
+                (cpu::multi::detect(cloud, policy, consts, &rule), None)
             }
+            (b, Some(engine)) => engine.run(b.kernel().expect("a vk backend"), cloud, &self.derived)?,
+            (b, None) => unreachable!("{b} opens its engine in Detector::new"),
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection {
@@ -81,6 +99,7 @@ impl Detector {
             valid: cloud.valid_count(),
             np: np(cloud, &self.derived),
             ms,
+            stages,
         })
     }
 }
@@ -88,8 +107,5 @@ impl Detector {
 /// Eq. (7) of the paper for a cloud.
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
     let k = cloud.width().max(cloud.height());
-    (0..cloud.len())
-        .filter(|&i| cloud.is_valid(i))
-        .map(|i| derived.window.work(cloud.z[i], k))
-        .sum()
+    (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| derived.window.work(cloud.z[i], k)).sum()
 }

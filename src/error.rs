@@ -10,10 +10,7 @@ pub enum Error {
     Param { name: &'static str, reason: String },
     /// A file that could not be opened, read or written.
     #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     /// An input whose content is malformed or of a kind obsdet does not read.
     #[error("{what}: {message}")]
     Format { what: String, message: String },
@@ -30,21 +27,12 @@ pub enum Error {
 
 impl Error {
     pub fn param(name: &'static str, reason: impl Into<String>) -> Self {
-        Error::Param {
-            name,
-            reason: reason.into(),
-        }
+        Error::Param { name, reason: reason.into() }
     }
     pub fn format(what: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::Format {
-            what: what.into(),
-            message: message.into(),
-        }
+        Error::Format { what: what.into(), message: message.into() }
     }
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.into(),
-            source,
-        }
+        Error::Io { path: path.into(), source }
     }
 }

@@ -12,6 +12,7 @@ pub mod io;
 pub mod method;
 pub mod params;
 pub mod render;
+pub mod vk;
 pub mod window;
 
 pub mod shaders {

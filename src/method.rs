@@ -45,11 +45,7 @@ pub struct Mask {
 impl Mask {
     pub fn new(width: u32, height: u32, data: Vec<u8>) -> Self {
         debug_assert_eq!(data.len(), width as usize * height as usize);
-        Mask {
-            width,
-            height,
-            data,
-        }
+        Mask { width, height, data }
     }
 
     pub fn count(&self) -> usize {
@@ -62,20 +58,12 @@ impl Mask {
 
     /// Pixels set here but not in `other` (0 when self ⊆ other).
     pub fn count_not_in(&self, other: &Mask) -> usize {
-        self.data
-            .iter()
-            .zip(&other.data)
-            .filter(|(a, b)| **a != 0 && **b == 0)
-            .count()
+        self.data.iter().zip(&other.data).filter(|(a, b)| **a != 0 && **b == 0).count()
     }
 
     /// Pixels set in both.
     pub fn count_common(&self, other: &Mask) -> usize {
-        self.data
-            .iter()
-            .zip(&other.data)
-            .filter(|(a, b)| **a != 0 && **b != 0)
-            .count()
+        self.data.iter().zip(&other.data).filter(|(a, b)| **a != 0 && **b != 0).count()
     }
 
     /// Indices of the first few pixels where the two masks differ, for

@@ -29,10 +29,7 @@ impl std::str::FromStr for Preset {
         match s {
             "kinect" => Ok(Preset::Kinect),
             "stereo" => Ok(Preset::Stereo),
-            other => Err(Error::param(
-                "preset",
-                format!("unknown preset {other:?} (kinect, stereo)"),
-            )),
+            other => Err(Error::param("preset", format!("unknown preset {other:?} (kinect, stereo)"))),
         }
     }
 }
@@ -40,18 +37,8 @@ impl std::str::FromStr for Preset {
 impl Preset {
     pub fn params(self) -> Params {
         match self {
-            Preset::Stereo => Params {
-                ht: 0.27,
-                hmax: 0.40,
-                theta_deg: 45.0,
-                focal: 630.0,
-            },
-            Preset::Kinect => Params {
-                ht: 0.07,
-                hmax: 0.20,
-                theta_deg: 45.0,
-                focal: 420.0,
-            },
+            Preset::Stereo => Params { ht: 0.27, hmax: 0.40, theta_deg: 45.0, focal: 630.0 },
+            Preset::Kinect => Params { ht: 0.07, hmax: 0.20, theta_deg: 45.0, focal: 420.0 },
         }
     }
 }
@@ -75,12 +62,7 @@ pub struct Derived {
 impl Params {
     /// Parameters checked against the domain of METHOD-SPEC.md.
     pub fn new(ht: f64, hmax: f64, theta_deg: f64, focal: f64) -> Result<Self> {
-        let p = Params {
-            ht,
-            hmax,
-            theta_deg,
-            focal,
-        };
+        let p = Params { ht, hmax, theta_deg, focal };
         p.validate()?;
         Ok(p)
     }
@@ -101,43 +83,24 @@ impl Params {
             return Err(Error::param("H_T", format!("{} m must be > 0", self.ht)));
         }
         if self.hmax <= self.ht {
-            return Err(Error::param(
-                "H_max",
-                format!("{} m must exceed H_T = {} m", self.hmax, self.ht),
-            ));
+            return Err(Error::param("H_max", format!("{} m must exceed H_T = {} m", self.hmax, self.ht)));
         }
         if !(self.theta_deg > 0.0 && self.theta_deg < 90.0) {
-            return Err(Error::param(
-                "theta_T",
-                format!("{}° must lie strictly between 0 and 90", self.theta_deg),
-            ));
+            return Err(Error::param("theta_T", format!("{}° must lie strictly between 0 and 90", self.theta_deg)));
         }
         if self.focal <= 0.0 {
-            return Err(Error::param(
-                "focal",
-                format!("{} px must be > 0", self.focal),
-            ));
+            return Err(Error::param("focal", format!("{} px must be > 0", self.focal)));
         }
         let d = self.derived();
         let w = d.window;
-        for (name, c) in [
-            ("f·H_T", w.c_lo),
-            ("f·H_max", w.c_hi),
-            ("f·(H_max−H_T)", w.c_h),
-            ("window width", w.c_w),
-        ] {
+        for (name, c) in [("f·H_T", w.c_lo), ("f·H_max", w.c_hi), ("f·(H_max−H_T)", w.c_h), ("window width", w.c_w)]
+        {
             if !(c.is_finite() && c > 0.0) {
-                return Err(Error::param(
-                    "focal",
-                    format!("{name} = {c} is not a positive f32"),
-                ));
+                return Err(Error::param("focal", format!("{name} = {c} is not a positive f32")));
             }
         }
         if !(d.predicate.s2 > 0.0 && d.predicate.s2 < 1.0) {
-            return Err(Error::param(
-                "theta_T",
-                "sin²θ_T rounds outside (0, 1) in f32",
-            ));
+            return Err(Error::param("theta_T", "sin²θ_T rounds outside (0, 1) in f32"));
         }
         Ok(())
     }

@@ -24,35 +24,22 @@ impl Rgb {
         let valid = |i: &usize| cloud.is_valid(*i);
         let (lo, hi) = (0..cloud.len())
             .filter(valid)
-            .fold((f32::MAX, f32::MIN), |(lo, hi), i| {
-                (lo.min(cloud.z[i]), hi.max(cloud.z[i]))
-            });
+            .fold((f32::MAX, f32::MIN), |(lo, hi), i| (lo.min(cloud.z[i]), hi.max(cloud.z[i])));
         let span = if hi > lo { hi - lo } else { 1.0 };
         let data = (0..cloud.len())
             .flat_map(|i| {
-                let g = if cloud.is_valid(i) {
-                    (235.0 - 200.0 * ((cloud.z[i] - lo) / span)) as u8
-                } else {
-                    0
-                };
+                let g = if cloud.is_valid(i) { (235.0 - 200.0 * ((cloud.z[i] - lo) / span)) as u8 } else { 0 };
                 [g; 3]
             })
             .collect();
-        Rgb {
-            width: cloud.width(),
-            height: cloud.height(),
-            data,
-        }
+        Rgb { width: cloud.width(), height: cloud.height(), data }
     }
 
     fn check_size(&self, mask: &Mask) -> Result<()> {
         if (self.width, self.height) != (mask.width, mask.height) {
             return Err(Error::format(
                 "overlay",
-                format!(
-                    "the image is {}×{}, the mask {}×{}",
-                    self.width, self.height, mask.width, mask.height
-                ),
+                format!("the image is {}×{}, the mask {}×{}", self.width, self.height, mask.width, mask.height),
             ));
         }
         Ok(())
@@ -80,13 +67,11 @@ impl Rgb {
     pub fn compare(&self, candidate: &Mask, reference: &Mask) -> Result<Rgb> {
         self.check_size(candidate)?;
         self.check_size(reference)?;
-        Ok(
-            self.paint(|i| match (candidate.data[i] != 0, reference.data[i] != 0) {
-                (true, true) => Some(BOTH),
-                (false, true) => Some(ONLY_REFERENCE),
-                (true, false) => Some(ONLY_CANDIDATE),
-                (false, false) => None,
-            }),
-        )
+        Ok(self.paint(|i| match (candidate.data[i] != 0, reference.data[i] != 0) {
+            (true, true) => Some(BOTH),
+            (false, true) => Some(ONLY_REFERENCE),
+            (true, false) => Some(ONLY_CANDIDATE),
+            (false, false) => None,
+        }))
     }
 }

@@ -5,43 +5,24 @@ use obsdet::cpu::full;
 use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
 
 fn detect(cloud: &Cloud, params: Params, b: Backend) -> Mask {
-    Detector::new(b, params)
-        .unwrap()
-        .detect(cloud)
-        .unwrap()
-        .mask
+    Detector::new(b, params).unwrap().detect(cloud).unwrap().mask
 }
 
 fn assert_same(a: &Mask, b: &Mask, what: &str) {
-    assert!(
-        a == b,
-        "{what}: masks differ at {:?} ({} vs {} marked)",
-        a.first_differences(b, 5),
-        a.count(),
-        b.count()
-    );
+    assert!(a == b, "{what}: masks differ at {:?} ({} vs {} marked)", a.first_differences(b, 5), a.count(), b.count());
 }
 
 /// single == multi, k1/k2/multi ⊆ full, on one cloud.
 fn check_invariants(name: &str, cloud: &Cloud, params: Params) {
     let full = detect(cloud, params, Backend::CpuFull);
     let multi = detect(cloud, params, Backend::CpuMulti);
-    assert_same(
-        &detect(cloud, params, Backend::CpuSingle),
-        &multi,
-        &format!("{name}: cpu-single vs cpu-multi"),
-    );
+    assert_same(&detect(cloud, params, Backend::CpuSingle), &multi, &format!("{name}: cpu-single vs cpu-multi"));
     for (b, m) in [
         (Backend::CpuMulti, multi),
         (Backend::CpuK1, detect(cloud, params, Backend::CpuK1)),
         (Backend::CpuK2, detect(cloud, params, Backend::CpuK2)),
     ] {
-        assert_eq!(
-            m.count_not_in(&full),
-            0,
-            "{name}: {b} marks {} pixels cpu-full does not",
-            m.count_not_in(&full)
-        );
+        assert_eq!(m.count_not_in(&full), 0, "{name}: {b} marks {} pixels cpu-full does not", m.count_not_in(&full));
     }
     eprintln!(
         "{name}: full {} / proper {} obstacles of {} valid",
@@ -71,17 +52,10 @@ real_frame_test!(kitti_disparity, "kitti2015_000005_10_disparity.png");
 
 #[test]
 fn generated_scenes() {
-    for (i, (w, h)) in [(97u32, 61u32), (64, 64), (1, 50), (50, 1), (1, 1), (131, 7)]
-        .into_iter()
-        .enumerate()
-    {
+    for (i, (w, h)) in [(97u32, 61u32), (64, 64), (1, 50), (50, 1), (1, 1), (131, 7)].into_iter().enumerate() {
         let cloud = common::scene(w, h, 7 + i as u64);
         check_invariants(&format!("scene {w}×{h}"), &cloud, Preset::Kinect.params());
-        check_invariants(
-            &format!("scene {w}×{h} stereo"),
-            &cloud,
-            Preset::Stereo.params(),
-        );
+        check_invariants(&format!("scene {w}×{h} stereo"), &cloud, Preset::Stereo.params());
     }
 }
 
@@ -102,14 +76,8 @@ fn full_grid_equals_all_pairs() {
         for params in [
             kinect,
             Preset::Stereo.params(),
-            Params {
-                theta_deg: 10.0,
-                ..kinect
-            },
-            Params {
-                theta_deg: 89.5,
-                ..kinect
-            },
+            Params { theta_deg: 10.0, ..kinect },
+            Params { theta_deg: 89.5, ..kinect },
         ] {
             let d = params.derived().predicate;
             assert_same(
@@ -124,9 +92,7 @@ fn full_grid_equals_all_pairs() {
     let n = 3000;
     let mut pick = || (0..n).map(|_| rng.next_f32() * 0.6).collect::<Vec<_>>();
     let (x, y, z) = (pick(), pick(), pick());
-    let cloud = Cloud::new(n as u32, 1, x, y, z.iter().map(|v| v + 0.5).collect())
-        .unwrap()
-        .into_unorganized();
+    let cloud = Cloud::new(n as u32, 1, x, y, z.iter().map(|v| v + 0.5).collect()).unwrap().into_unorganized();
     let d = kinect.derived().predicate;
     let m = full::detect(&cloud, &d);
     assert!(m.count() > 100);
@@ -136,32 +102,18 @@ fn full_grid_equals_all_pairs() {
 #[test]
 fn projected_backends_refuse_unorganized_clouds() {
     let cloud = common::scene(30, 1, 3).into_unorganized();
-    for b in [
-        Backend::CpuSingle,
-        Backend::CpuMulti,
-        Backend::CpuK1,
-        Backend::CpuK2,
-    ] {
-        let e = Detector::new(b, Preset::Kinect.params())
-            .unwrap()
-            .detect(&cloud)
-            .unwrap_err();
+    for b in [Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2] {
+        let e = Detector::new(b, Preset::Kinect.params()).unwrap().detect(&cloud).unwrap_err();
         assert!(e.to_string().contains("unorganized"), "{b}: {e}");
     }
-    assert!(Detector::new(Backend::CpuFull, Preset::Kinect.params())
-        .unwrap()
-        .detect(&cloud)
-        .is_ok());
+    assert!(Detector::new(Backend::CpuFull, Preset::Kinect.params()).unwrap().detect(&cloud).is_ok());
 }
 
 #[test]
 fn np_is_the_sum_of_paper_window_areas() {
     let cloud = common::scene(20, 10, 5);
     let params = Preset::Kinect.params();
-    let d = Detector::new(Backend::CpuMulti, params)
-        .unwrap()
-        .detect(&cloud)
-        .unwrap();
+    let d = Detector::new(Backend::CpuMulti, params).unwrap().detect(&cloud).unwrap();
     let c = params.derived().window;
     let expected: u64 = (0..cloud.len())
         .filter(|&i| cloud.is_valid(i))

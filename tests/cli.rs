@@ -4,10 +4,7 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn obsdet(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_obsdet"))
-        .args(args)
-        .output()
-        .expect("obsdet runs")
+    Command::new(env!("CARGO_BIN_EXE_obsdet")).args(args).output().expect("obsdet runs")
 }
 
 fn out_dir(name: &str) -> PathBuf {
@@ -17,11 +14,7 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 #[test]
@@ -36,8 +29,7 @@ fn detect_writes_every_output() {
         return;
     };
     let dir = out_dir("detect");
-    let [mask, overlay, points, json] =
-        ["mask.png", "overlay.png", "points.pcd", "report.json"].map(|f| dir.join(f));
+    let [mask, overlay, points, json] = ["mask.png", "overlay.png", "points.pcd", "report.json"].map(|f| dir.join(f));
     let o = obsdet(&[
         "detect",
         input.to_str().unwrap(),
@@ -58,23 +50,11 @@ fn detect_writes_every_output() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    for key in [
-        "backend",
-        "width",
-        "height",
-        "valid",
-        "obstacles",
-        "np",
-        "ms",
-        "points_per_ms",
-    ] {
+    for key in ["backend", "width", "height", "valid", "obstacles", "np", "ms", "points_per_ms"] {
         assert!(report.get(key).is_some(), "json lacks {key}");
     }
     assert_eq!(report["backend"], "cpu-k2");
-    assert_eq!(
-        (report["width"].as_u64(), report["height"].as_u64()),
-        (Some(640), Some(480))
-    );
+    assert_eq!((report["width"].as_u64(), report["height"].as_u64()), (Some(640), Some(480)));
     // The mask PNG is exactly the mask: as many 255 pixels as obstacles.
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&mask).unwrap()));
     let mut reader = decoder.read_info().unwrap();
@@ -83,10 +63,7 @@ fn detect_writes_every_output() {
     let obstacles = report["obstacles"].as_u64().unwrap() as usize;
     assert!(obstacles > 0);
     assert_eq!(buf.iter().filter(|&&v| v == 255).count(), obstacles);
-    assert_eq!(
-        buf.iter().filter(|&&v| v == 0).count(),
-        640 * 480 - obstacles
-    );
+    assert_eq!(buf.iter().filter(|&&v| v == 0).count(), 640 * 480 - obstacles);
     // The points file holds exactly the obstacle points.
     assert_eq!(obsdet::io::pcd::read(&points).unwrap().len(), obstacles);
     assert_eq!(obsdet::io::png::read_rgb(&overlay).unwrap().width, 640);
@@ -144,47 +121,16 @@ fn demo_runs_on_the_bundled_frame() {
 #[test]
 fn errors_are_one_line_and_exit_non_zero() {
     let cases: &[(&[&str], &str)] = &[
-        (
-            &["detect", "/nonexistent/frame.pcd"],
-            "/nonexistent/frame.pcd",
-        ),
+        (&["detect", "/nonexistent/frame.pcd"], "/nonexistent/frame.pcd"),
         (&["detect", "x.png", "--fx", "500"], "--fy is missing"),
+        (&["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"], "unknown backend"),
+        (&["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--ht", "0.3"], "H_max"),
         (
-            &["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"],
-            "unknown backend",
-        ),
-        (
-            &[
-                "detect",
-                "data/milk_cartoon_depth_mm.png",
-                "--camera",
-                "data/milk_cartoon.toml",
-                "--ht",
-                "0.3",
-            ],
-            "H_max",
-        ),
-        (
-            &[
-                "detect",
-                "data/milk_cartoon_depth_mm.png",
-                "--camera",
-                "data/milk_cartoon.toml",
-                "--theta",
-                "95",
-            ],
+            &["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--theta", "95"],
             "theta_T",
         ),
         (&["detect", "data/milk_cartoon_depth_mm.png"], "intrinsics"),
-        (
-            &[
-                "detect",
-                "data/milk_cartoon.toml",
-                "--camera",
-                "data/milk_cartoon.toml",
-            ],
-            "unknown input type",
-        ),
+        (&["detect", "data/milk_cartoon.toml", "--camera", "data/milk_cartoon.toml"], "unknown input type"),
     ];
     for (args, needle) in cases {
         let o = Command::new(env!("CARGO_BIN_EXE_obsdet"))

@@ -34,16 +34,8 @@ fn products_that_round_onto_c() {
         for step in -3i32..=3 {
             let z = f32::from_bits((0.37f32).to_bits().wrapping_add_signed(step));
             let c = k as f32 * z; // rounded product: a boundary for k
-            assert_eq!(
-                ceil_div(c, z, 1000),
-                ceil_ref(c, z, 1000),
-                "ceil c={c} z={z}"
-            );
-            assert_eq!(
-                floor_div(c, z, 1000),
-                floor_ref(c, z, 1000),
-                "floor c={c} z={z}"
-            );
+            assert_eq!(ceil_div(c, z, 1000), ceil_ref(c, z, 1000), "ceil c={c} z={z}");
+            assert_eq!(floor_div(c, z, 1000), floor_ref(c, z, 1000), "floor c={c} z={z}");
             checked += 1;
         }
     }
@@ -54,12 +46,7 @@ fn products_that_round_onto_c() {
 fn tiny_and_huge_depths_and_the_cap() {
     let c = 84.0f32;
     // z → 0: the window is larger than the image: capped at K.
-    for z in [
-        1e-30f32,
-        f32::MIN_POSITIVE,
-        1e-45, /* subnormal */
-        1e-3,
-    ] {
+    for z in [1e-30f32, f32::MIN_POSITIVE, 1e-45 /* subnormal */, 1e-3] {
         assert_eq!(ceil_div(c, z, 640), 640, "z={z}");
         assert_eq!(floor_div(c, z, 640), 640, "z={z}");
     }
@@ -81,11 +68,7 @@ fn matches_the_definition_on_a_sweep() {
     while z < 12.0 {
         for c in [29.4f32, 84.0, 105.0, 176.4, 252.0] {
             assert_eq!(ceil_div(c, z, 480), ceil_ref(c, z, 480), "ceil c={c} z={z}");
-            assert_eq!(
-                floor_div(c, z, 480),
-                floor_ref(c, z, 480),
-                "floor c={c} z={z}"
-            );
+            assert_eq!(floor_div(c, z, 480), floor_ref(c, z, 480), "floor c={c} z={z}");
         }
         z = f32::from_bits(z.to_bits() + 9973);
     }

@@ -8,11 +8,7 @@ use obsdet::{Backend, Cloud, Detector, Mask, Preset};
 const FLOOR: f32 = 0.5;
 
 fn detect(cloud: &Cloud, backend: Backend) -> Mask {
-    Detector::new(backend, Preset::Kinect.params())
-        .unwrap()
-        .detect(cloud)
-        .unwrap()
-        .mask
+    Detector::new(backend, Preset::Kinect.params()).unwrap().detect(cloud).unwrap().mask
 }
 
 fn scene(surfaces: &[Surface]) -> Cloud {
@@ -22,21 +18,9 @@ fn scene(surfaces: &[Surface]) -> Cloud {
 /// The floor up to 1.5 m, then a step of `h` metres with its face.
 fn step(h: f32) -> Cloud {
     scene(&[
-        Surface::Horizontal {
-            y: FLOOR,
-            z0: 0.0,
-            z1: 1.5,
-        },
-        Surface::Vertical {
-            z: 1.5,
-            y0: FLOOR - h,
-            y1: FLOOR,
-        },
-        Surface::Horizontal {
-            y: FLOOR - h,
-            z0: 1.5,
-            z1: 100.0,
-        },
+        Surface::Horizontal { y: FLOOR, z0: 0.0, z1: 1.5 },
+        Surface::Vertical { z: 1.5, y0: FLOOR - h, y1: FLOOR },
+        Surface::Horizontal { y: FLOOR - h, z0: 1.5, z1: 100.0 },
     ])
 }
 
@@ -44,38 +28,17 @@ fn step(h: f32) -> Cloud {
 fn ramp(deg: f32) -> Cloud {
     let run = 0.15 / deg.to_radians().tan();
     scene(&[
-        Surface::Horizontal {
-            y: FLOOR,
-            z0: 0.0,
-            z1: 1.5,
-        },
-        Surface::Ramp {
-            z0: 1.5,
-            y0: FLOOR,
-            deg,
-            rise: 0.15,
-        },
-        Surface::Horizontal {
-            y: FLOOR - 0.15,
-            z0: 1.5 + run,
-            z1: 100.0,
-        },
+        Surface::Horizontal { y: FLOOR, z0: 0.0, z1: 1.5 },
+        Surface::Ramp { z0: 1.5, y0: FLOOR, deg, rise: 0.15 },
+        Surface::Horizontal { y: FLOOR - 0.15, z0: 1.5 + run, z1: 100.0 },
     ])
 }
 
 /// The floor, and a shelf `h` above it from 1.5 m on (no face below it).
 fn shelf(h: f32) -> Cloud {
     scene(&[
-        Surface::Horizontal {
-            y: FLOOR,
-            z0: 0.0,
-            z1: 100.0,
-        },
-        Surface::Horizontal {
-            y: FLOOR - h,
-            z0: 1.5,
-            z1: 100.0,
-        },
+        Surface::Horizontal { y: FLOOR, z0: 0.0, z1: 100.0 },
+        Surface::Horizontal { y: FLOOR - h, z0: 1.5, z1: 100.0 },
     ])
 }
 
@@ -84,17 +47,9 @@ fn a_ten_centimetre_step_is_an_obstacle_for_every_backend() {
     let cloud = step(0.10);
     for b in Backend::ALL {
         let m = detect(&cloud, b);
-        assert!(
-            m.count() > 48,
-            "{b}: the step face is an obstacle ({} marked)",
-            m.count()
-        );
+        assert!(m.count() > 48, "{b}: the step face is an obstacle ({} marked)", m.count());
         // Far floor (rows near the bottom, z < 1.3 m) is not.
-        assert_eq!(
-            m.data[190 * 48..].iter().filter(|&&v| v != 0).count(),
-            0,
-            "{b}: near floor"
-        );
+        assert_eq!(m.data[190 * 48..].iter().filter(|&&v| v != 0).count(), 0, "{b}: near floor");
     }
 }
 
@@ -127,13 +82,7 @@ fn steps_just_inside_and_outside_h_t() {
 fn shelves_just_inside_and_outside_h_max() {
     // Floor seen under a shelf edge: height differences are the shelf
     // height alone (the floor is flat, the shelf too).
-    for b in [
-        Backend::CpuFull,
-        Backend::CpuSingle,
-        Backend::CpuMulti,
-        Backend::CpuK1,
-        Backend::CpuK2,
-    ] {
+    for b in [Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2] {
         assert!(detect(&shelf(0.19), b).count() > 0, "{b}: 19 cm < H_max");
         assert_eq!(detect(&shelf(0.21), b).count(), 0, "{b}: 21 cm > H_max");
     }
@@ -159,10 +108,7 @@ fn the_predicate_at_its_thresholds() {
 fn invalid_points_are_never_marked() {
     let mut cloud = step(0.10);
     let marked = detect(&cloud, Backend::CpuMulti);
-    let hits: Vec<usize> = (0..cloud.len())
-        .filter(|&i| marked.data[i] != 0)
-        .take(3)
-        .collect();
+    let hits: Vec<usize> = (0..cloud.len()).filter(|&i| marked.data[i] != 0).take(3).collect();
     cloud.z[hits[0]] = f32::NAN;
     cloud.z[hits[1]] = 0.0;
     cloud.x[hits[2]] = f32::INFINITY;

@@ -28,15 +28,9 @@ fn every_bad_parameter_is_named() {
 #[test]
 fn table_one_presets() {
     let k = Preset::Kinect.params();
-    assert_eq!(
-        (k.ht, k.hmax, k.theta_deg, k.focal),
-        (0.07, 0.20, 45.0, 420.0)
-    );
+    assert_eq!((k.ht, k.hmax, k.theta_deg, k.focal), (0.07, 0.20, 45.0, 420.0));
     let s = Preset::Stereo.params();
-    assert_eq!(
-        (s.ht, s.hmax, s.theta_deg, s.focal),
-        (0.27, 0.40, 45.0, 630.0)
-    );
+    assert_eq!((s.ht, s.hmax, s.theta_deg, s.focal), (0.27, 0.40, 45.0, 630.0));
     assert!("lidar".parse::<Preset>().is_err());
 }
 

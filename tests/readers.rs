@@ -13,10 +13,7 @@ fn tmp(name: &str) -> PathBuf {
 fn format_error(result: obsdet::Result<impl std::fmt::Debug>, needle: &str) {
     match result {
         Err(e @ (Error::Format { .. } | Error::Param { .. } | Error::Unsupported(_))) => {
-            assert!(
-                e.to_string().contains(needle),
-                "error {e:?} does not mention {needle:?}"
-            )
+            assert!(e.to_string().contains(needle), "error {e:?} does not mention {needle:?}")
         }
         other => panic!("expected an error mentioning {needle:?}, got {other:?}"),
     }
@@ -34,22 +31,9 @@ fn pcd_binary_compressed_shared_frames() {
     let Some(png) = common::shared("kinect/milk_cartoon_depth_mm.png") else {
         return;
     };
-    let d = io::load(
-        &png,
-        &ImageOptions {
-            camera: Some(common::kinect_camera()),
-            disparity: false,
-        },
-    )
-    .unwrap()
-    .cloud;
+    let d = io::load(&png, &ImageOptions { camera: Some(common::kinect_camera()), disparity: false }).unwrap().cloud;
     let i = 240 * 640 + 320;
-    assert!(
-        c.is_valid(i) && (c.z[i] - d.z[i]).abs() < 0.0011,
-        "{} vs {}",
-        c.z[i],
-        d.z[i]
-    );
+    assert!(c.is_valid(i) && (c.z[i] - d.z[i]).abs() < 0.0011, "{} vs {}", c.z[i], d.z[i]);
     assert!((c.x[i] - d.x[i]).abs() < 0.002 && (c.y[i] - d.y[i]).abs() < 0.002);
     let Some(mug) = common::shared("stereo/mug_table_stereo.pcd") else {
         return;
@@ -63,25 +47,16 @@ fn pcd_binary_compressed_shared_frames() {
 #[test]
 fn pcd_round_trips_in_all_three_encodings() {
     let cloud = common::scene(23, 17, 11);
-    for (encoding, name) in [
-        (pcd::Encoding::Ascii, "a.pcd"),
-        (pcd::Encoding::Binary, "b.pcd"),
-        (pcd::Encoding::BinaryCompressed, "c.pcd"),
-    ] {
+    for (encoding, name) in
+        [(pcd::Encoding::Ascii, "a.pcd"), (pcd::Encoding::Binary, "b.pcd"), (pcd::Encoding::BinaryCompressed, "c.pcd")]
+    {
         let path = tmp(name);
         pcd::write(&path, 23, 17, [&cloud.x, &cloud.y, &cloud.z], encoding).unwrap();
         let back = pcd::read(&path).unwrap();
         assert_eq!((back.width(), back.height()), (23, 17));
         for i in 0..cloud.len() {
-            for (a, b) in [
-                (cloud.x[i], back.x[i]),
-                (cloud.y[i], back.y[i]),
-                (cloud.z[i], back.z[i]),
-            ] {
-                assert!(
-                    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
-                    "{encoding:?} point {i}: {a} vs {b}"
-                );
+            for (a, b) in [(cloud.x[i], back.x[i]), (cloud.y[i], back.y[i]), (cloud.z[i], back.z[i])] {
+                assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{encoding:?} point {i}: {a} vs {b}");
             }
         }
     }
@@ -89,8 +64,7 @@ fn pcd_round_trips_in_all_three_encodings() {
 
 #[test]
 fn pcd_fields_in_any_order_with_others_and_doubles() {
-    let text =
-        "VERSION 0.7\nFIELDS rgb z normal_x x y\nSIZE 4 8 4 4 4\nTYPE U F F F F\nCOUNT 1 1 3 1 1\n\
+    let text = "VERSION 0.7\nFIELDS rgb z normal_x x y\nSIZE 4 8 4 4 4\nTYPE U F F F F\nCOUNT 1 1 3 1 1\n\
                 WIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n\
                 7 1.5 0 0 0 0.1 0.2\n7 nan 0 0 0 1 2\n7 2.5 0 0 0 0.3 0.4\n7 3 0 0 0 -1 -2\n";
     let c = pcd::parse(text.as_bytes()).unwrap();
@@ -98,15 +72,11 @@ fn pcd_fields_in_any_order_with_others_and_doubles() {
     assert!(c.z[1].is_nan() && !c.is_valid(1));
     assert_eq!((c.x[3], c.y[3], c.z[3]), (-1.0, -2.0, 3.0));
     // Binary with a leading padding field and x y z out of order.
-    let mut bin = b"FIELDS pad y z x\nSIZE 2 4 4 4\nTYPE U F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 2\nDATA binary\n".to_vec();
+    let mut bin =
+        b"FIELDS pad y z x\nSIZE 2 4 4 4\nTYPE U F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 2\nDATA binary\n".to_vec();
     for (y, z, x) in [(1.0f32, 2.0f32, 3.0f32), (4.0, 5.0, 6.0)] {
         bin.extend([9u8, 9]);
-        bin.extend(
-            y.to_le_bytes()
-                .iter()
-                .chain(&z.to_le_bytes())
-                .chain(&x.to_le_bytes()),
-        );
+        bin.extend(y.to_le_bytes().iter().chain(&z.to_le_bytes()).chain(&x.to_le_bytes()));
     }
     let c = pcd::parse(&bin).unwrap();
     assert_eq!((c.x[1], c.y[1], c.z[1]), (6.0, 4.0, 5.0));
@@ -116,14 +86,7 @@ fn pcd_fields_in_any_order_with_others_and_doubles() {
 fn unorganized_pcd_is_marked_and_refused_by_projected_policies() {
     let path = tmp("flat.pcd");
     let cloud = common::scene(40, 1, 2);
-    pcd::write(
-        &path,
-        40,
-        1,
-        [&cloud.x, &cloud.y, &cloud.z],
-        pcd::Encoding::Binary,
-    )
-    .unwrap();
+    pcd::write(&path, 40, 1, [&cloud.x, &cloud.y, &cloud.z], pcd::Encoding::Binary).unwrap();
     let c = pcd::read(&path).unwrap();
     assert!(!c.is_organized());
     let e = obsdet::Detector::new(obsdet::Backend::CpuMulti, obsdet::Preset::Kinect.params())
@@ -135,12 +98,7 @@ fn unorganized_pcd_is_marked_and_refused_by_projected_policies() {
 
 #[test]
 fn malformed_pcd_files() {
-    let good = pcd::to_bytes(
-        4,
-        3,
-        [&[1.0; 12], &[1.0; 12], &[1.0; 12]],
-        pcd::Encoding::BinaryCompressed,
-    );
+    let good = pcd::to_bytes(4, 3, [&[1.0; 12], &[1.0; 12], &[1.0; 12]], pcd::Encoding::BinaryCompressed);
     let header_end = good.windows(5).position(|w| w == b"DATA ").unwrap();
     let cases: Vec<(Vec<u8>, &str)> = vec![
         (vec![], "header ends"),
@@ -165,14 +123,8 @@ fn malformed_pcd_files() {
         format_error(pcd::parse(&bytes), needle);
     }
     // A back-reference before the start of the output.
-    format_error(
-        io::lzf::decompress(&[0xe0, 0x00, 0x05], 9),
-        "back-reference",
-    );
-    assert!(matches!(
-        pcd::read(Path::new("/nonexistent/x.pcd")),
-        Err(Error::Io { .. })
-    ));
+    format_error(io::lzf::decompress(&[0xe0, 0x00, 0x05], 9), "back-reference");
+    assert!(matches!(pcd::read(Path::new("/nonexistent/x.pcd")), Err(Error::Io { .. })));
 }
 
 #[test]
@@ -182,28 +134,14 @@ fn depth_png_tum_and_tiff_grabber() {
     };
     let img = io::png::read_u16(&tum).unwrap();
     assert_eq!((img.width, img.height), (640, 480));
-    let camera = CameraFile {
-        depth_scale: 5000.0,
-        ..common::kinect_camera()
-    };
-    let c = io::load(
-        &tum,
-        &ImageOptions {
-            camera: Some(camera.clone()),
-            disparity: false,
-        },
-    )
-    .unwrap()
-    .cloud;
+    let camera = CameraFile { depth_scale: 5000.0, ..common::kinect_camera() };
+    let c = io::load(&tum, &ImageOptions { camera: Some(camera.clone()), disparity: false }).unwrap().cloud;
     let i = img.data.iter().position(|&d| d != 0).unwrap();
     assert_eq!(c.z[i], (img.data[i] as f64 / 5000.0) as f32);
     let (u, v) = ((i % 640) as f64, (i / 640) as f64);
     assert!((c.x[i] as f64 - (u - 319.5) * c.z[i] as f64 / 525.0).abs() < 1e-6);
     assert!((c.y[i] as f64 - (v - 239.5) * c.z[i] as f64 / 525.0).abs() < 1e-6);
-    assert_eq!(
-        c.valid_count(),
-        img.data.iter().filter(|&&d| d != 0).count()
-    );
+    assert_eq!(c.valid_count(), img.data.iter().filter(|&&d| d != 0).count());
 
     let Some(tiff) = common::shared("kinect/grabber_depth_mm.tiff") else {
         return;
@@ -216,19 +154,8 @@ fn depth_png_tum_and_tiff_grabber() {
         return;
     };
     let cam = CameraFile::read(&xml).unwrap();
-    assert_eq!(
-        (cam.fx, cam.fy, cam.cx, cam.cy, cam.depth_scale),
-        (525.0, 525.0, 320.0, 240.0, 1000.0)
-    );
-    let c = io::load(
-        &tiff,
-        &ImageOptions {
-            camera: Some(cam),
-            disparity: false,
-        },
-    )
-    .unwrap()
-    .cloud;
+    assert_eq!((cam.fx, cam.fy, cam.cx, cam.cy, cam.depth_scale), (525.0, 525.0, 320.0, 240.0, 1000.0));
+    let c = io::load(&tiff, &ImageOptions { camera: Some(cam), disparity: false }).unwrap().cloud;
     assert_eq!(c.valid_count(), valid);
     // RGB companions read as 8-bit RGB.
     let Some(rgb) = common::shared("kinect/grabber_rgb.tiff") else {
@@ -256,37 +183,14 @@ fn kitti_disparity_to_depth() {
         depth_scale: 1000.0,
         baseline: Some(0.5327),
     };
-    let c = io::load(
-        &path,
-        &ImageOptions {
-            camera: Some(camera.clone()),
-            disparity: true,
-        },
-    )
-    .unwrap()
-    .cloud;
+    let c = io::load(&path, &ImageOptions { camera: Some(camera.clone()), disparity: true }).unwrap().cloud;
     let i = img.data.iter().position(|&d| d != 0).unwrap();
     let expected = 721.5377 * 0.5327 / (img.data[i] as f64 / 256.0);
     assert!((c.z[i] as f64 - expected).abs() < 1e-4);
-    assert_eq!(
-        c.valid_count(),
-        img.data.iter().filter(|&&d| d != 0).count()
-    );
+    assert_eq!(c.valid_count(), img.data.iter().filter(|&&d| d != 0).count());
     // Without a baseline: a named error.
-    let no_b = CameraFile {
-        baseline: None,
-        ..camera
-    };
-    format_error(
-        io::load(
-            &path,
-            &ImageOptions {
-                camera: Some(no_b),
-                disparity: true,
-            },
-        ),
-        "baseline",
-    );
+    let no_b = CameraFile { baseline: None, ..camera };
+    format_error(io::load(&path, &ImageOptions { camera: Some(no_b), disparity: true }), "baseline");
 }
 
 #[test]
@@ -303,80 +207,35 @@ fn malformed_images_and_camera_files() {
     format_error(io::png::read_u16(&rgb), "16-bit grayscale");
     // Truncated PNG.
     let depth = tmp("depth.png");
-    io::png::write_u16(
-        &depth,
-        &Image16 {
-            width: 64,
-            height: 64,
-            data: (0..4096).map(|i| i as u16).collect(),
-        },
-    )
-    .unwrap();
+    io::png::write_u16(&depth, &Image16 { width: 64, height: 64, data: (0..4096).map(|i| i as u16).collect() })
+        .unwrap();
     let bytes = std::fs::read(&depth).unwrap();
     std::fs::write(&depth, &bytes[..bytes.len() / 2]).unwrap();
     format_error(io::png::read_u16(&depth), "PNG");
     // A depth image without intrinsics, and with bad ones.
     std::fs::write(&depth, &bytes).unwrap();
     format_error(io::load(&depth, &ImageOptions::default()), "intrinsics");
-    let bad = CameraFile {
-        fx: -1.0,
-        ..common::kinect_camera()
-    };
-    format_error(
-        io::load(
-            &depth,
-            &ImageOptions {
-                camera: Some(bad),
-                disparity: false,
-            },
-        ),
-        "fx",
-    );
-    let bad = CameraFile {
-        depth_scale: 0.0,
-        ..common::kinect_camera()
-    };
-    format_error(
-        io::load(
-            &depth,
-            &ImageOptions {
-                camera: Some(bad),
-                disparity: false,
-            },
-        ),
-        "depth-scale",
-    );
+    let bad = CameraFile { fx: -1.0, ..common::kinect_camera() };
+    format_error(io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false }), "fx");
+    let bad = CameraFile { depth_scale: 0.0, ..common::kinect_camera() };
+    format_error(io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false }), "depth-scale");
     // Camera files.
     let toml = tmp("cam.toml");
-    std::fs::write(
-        &toml,
-        "fx = 500\nfy = 501\ncx = 320\ncy = 240\ndepth_scale = 5000\n",
-    )
-    .unwrap();
+    std::fs::write(&toml, "fx = 500\nfy = 501\ncx = 320\ncy = 240\ndepth_scale = 5000\n").unwrap();
     assert_eq!(CameraFile::read(&toml).unwrap().depth_scale, 5000.0);
     std::fs::write(&toml, "fx = 500\nfy = 501\ncx = 320\n").unwrap();
     format_error(CameraFile::read(&toml), "cy");
     std::fs::write(&toml, "fx = 500\nfy = 0\ncx = 320\ncy = 1\n").unwrap();
     format_error(CameraFile::read(&toml), "fy");
     let json = tmp("cam.json");
-    std::fs::write(
-        &json,
-        r#"{"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5, "baseline": 0.1}"#,
-    )
-    .unwrap();
+    std::fs::write(&json, r#"{"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5, "baseline": 0.1}"#).unwrap();
     assert_eq!(CameraFile::read(&json).unwrap().baseline, Some(0.1));
     std::fs::write(&json, r#"{"fx": "wide"}"#).unwrap();
     format_error(CameraFile::read(&json), "camera JSON");
     let xml = tmp("cam.xml");
     std::fs::write(&xml, "<depth><focal_length_x>abc</focal_length_x></depth>").unwrap();
     format_error(CameraFile::read(&xml), "not a number");
-    format_error(
-        io::load(Path::new("frame.bmp"), &ImageOptions::default()),
-        "unknown input type",
-    );
+    format_error(io::load(Path::new("frame.bmp"), &ImageOptions::default()), "unknown input type");
     format_error(Cloud::new(0, 5, vec![], vec![], vec![]), "empty");
-    format_error(
-        Cloud::new(2, 2, vec![0.0; 4], vec![0.0; 3], vec![0.0; 4]),
-        "y has 3 values",
-    );
+    format_error(Cloud::new(2, 2, vec![0.0; 4], vec![0.0; 3], vec![0.0; 4]), "y has 3 values");
 }

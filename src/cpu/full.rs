@@ -22,11 +22,7 @@ const MAX_CELLS: f64 = (1u64 << 22) as f64;
 
 pub fn detect(cloud: &Cloud, c: &PredicateConsts) -> Mask {
     let grid = Grid::new(cloud, c.hmax as f64 / 3.0);
-    let found: Vec<bool> = grid
-        .order
-        .par_iter()
-        .map(|&p| grid.has_partner(cloud, c, p as usize))
-        .collect();
+    let found: Vec<bool> = grid.order.par_iter().map(|&p| grid.has_partner(cloud, c, p as usize)).collect();
     let mut data = vec![0u8; cloud.len()];
     for (&p, f) in grid.order.iter().zip(found) {
         data[p as usize] = f as u8;
@@ -40,9 +36,7 @@ pub fn brute_force(cloud: &Cloud, c: &PredicateConsts) -> Mask {
     let data = (0..n)
         .map(|p| {
             let hit = cloud.is_valid(p)
-                && (0..n).any(|q| {
-                    q != p && cloud.is_valid(q) && compatible(c, cloud.point(p), cloud.point(q))
-                });
+                && (0..n).any(|q| q != p && cloud.is_valid(q) && compatible(c, cloud.point(p), cloud.point(q)));
             hit as u8
         })
         .collect();
@@ -61,10 +55,7 @@ struct Grid {
 
 impl Grid {
     fn new(cloud: &Cloud, wanted_cell: f64) -> Grid {
-        let valid: Vec<u32> = (0..cloud.len())
-            .filter(|&i| cloud.is_valid(i))
-            .map(|i| i as u32)
-            .collect();
+        let valid: Vec<u32> = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| i as u32).collect();
         let (mut min, mut max) = ([f64::MAX; 3], [f64::MIN; 3]);
         for &i in &valid {
             let p = cloud.point(i as usize);
@@ -82,18 +73,9 @@ impl Grid {
             cell *= 2.0;
         }
         let dims = extent(cell).map(|n| n as usize);
-        let mut grid = Grid {
-            min,
-            cell,
-            dims,
-            start: vec![0; dims.iter().product::<usize>() + 1],
-            order: vec![],
-        };
+        let mut grid = Grid { min, cell, dims, start: vec![0; dims.iter().product::<usize>() + 1], order: vec![] };
         // Counting sort of the valid points by cell.
-        let keys: Vec<usize> = valid
-            .iter()
-            .map(|&i| grid.key_of(cloud.point(i as usize)))
-            .collect();
+        let keys: Vec<usize> = valid.iter().map(|&i| grid.key_of(cloud.point(i as usize))).collect();
         for &k in &keys {
             grid.start[k + 1] += 1;
         }
@@ -157,10 +139,7 @@ impl Grid {
                     }
                     let k = (cz * self.dims[1] + cy) * self.dims[0] + cx;
                     let cell = &self.order[self.start[k] as usize..self.start[k + 1] as usize];
-                    if cell
-                        .iter()
-                        .any(|&q| q as usize != p && compatible(c, pp, cloud.point(q as usize)))
-                    {
+                    if cell.iter().any(|&q| q as usize != p && compatible(c, pp, cloud.point(q as usize))) {
                         return true;
                     }
                 }

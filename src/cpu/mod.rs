@@ -22,14 +22,7 @@ pub(crate) fn walk_window(
     mut mark: impl FnMut(usize, usize),
 ) {
     let w = cloud.width() as usize;
-    let r = policy.window(
-        consts,
-        (p % w) as u32,
-        (p / w) as u32,
-        cloud.z[p],
-        w as u32,
-        cloud.height(),
-    );
+    let r = policy.window(consts, (p % w) as u32, (p / w) as u32, cloud.z[p], w as u32, cloud.height());
     for vq in r.v0..=r.v1 {
         for uq in r.u0..=r.u1 {
             let q = vq as usize * w + uq as usize;

@@ -9,12 +9,7 @@ use crate::window::{WindowConsts, WindowPolicy};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 
-pub fn detect(
-    cloud: &Cloud,
-    policy: WindowPolicy,
-    consts: &WindowConsts,
-    rule: &impl PairRule,
-) -> Mask {
+pub fn detect(cloud: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
     let (w, h) = (cloud.width() as usize, cloud.height() as usize);
     let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
     (0..h).into_par_iter().with_max_len(1).for_each(|v| {
@@ -27,9 +22,5 @@ pub fn detect(
             }
         }
     });
-    Mask::new(
-        w as u32,
-        h as u32,
-        marks.into_iter().map(AtomicU8::into_inner).collect(),
-    )
+    Mask::new(w as u32, h as u32, marks.into_iter().map(AtomicU8::into_inner).collect())
 }

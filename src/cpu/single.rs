@@ -5,12 +5,7 @@ use crate::cloud::Cloud;
 use crate::method::{Mask, PairRule};
 use crate::window::{WindowConsts, WindowPolicy};
 
-pub fn detect(
-    cloud: &Cloud,
-    policy: WindowPolicy,
-    consts: &WindowConsts,
-    rule: &impl PairRule,
-) -> Mask {
+pub fn detect(cloud: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
     let (w, h) = (cloud.width() as usize, cloud.height() as usize);
     let mut marks = vec![0u8; w * h];
     for v in 0..h {

@@ -34,31 +34,21 @@ impl CameraFile {
 
     pub fn baseline_or_err(&self) -> Result<f64> {
         self.baseline.ok_or_else(|| {
-            Error::param(
-                "baseline",
-                "a disparity image needs --baseline (metres) or baseline in the camera file",
-            )
+            Error::param("baseline", "a disparity image needs --baseline (metres) or baseline in the camera file")
         })
     }
 
     /// Reads `.toml`, `.json` or `.xml` (PCL grabber) by extension.
     pub fn read(path: &Path) -> Result<Self> {
         let bytes = super::read_file(path)?;
-        let text = String::from_utf8(bytes).map_err(|_| {
-            Error::format(path.display().to_string(), "camera file is not UTF-8 text")
-        })?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| Error::format(path.display().to_string(), "camera file is not UTF-8 text"))?;
         let bad = |m: String| Error::format(path.display().to_string(), m);
         let camera = match super::extension_of(path).as_str() {
-            "toml" => toml::from_str::<CameraFile>(&text)
-                .map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
-            "json" => serde_json::from_str::<CameraFile>(&text)
-                .map_err(|e| bad(format!("camera JSON: {e}")))?,
+            "toml" => toml::from_str::<CameraFile>(&text).map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
+            "json" => serde_json::from_str::<CameraFile>(&text).map_err(|e| bad(format!("camera JSON: {e}")))?,
             "xml" => parse_grabber_xml(&text).map_err(|m| bad(format!("grabber XML: {m}")))?,
-            other => {
-                return Err(bad(format!(
-                    "unknown camera file type {other:?}: expected .toml, .json or .xml"
-                )))
-            }
+            other => return Err(bad(format!("unknown camera file type {other:?}: expected .toml, .json or .xml"))),
         };
         camera.pinhole()?;
         if !(camera.depth_scale.is_finite() && camera.depth_scale > 0.0) {
@@ -77,9 +67,7 @@ pub fn parse_grabber_xml(text: &str) -> std::result::Result<CameraFile, String> 
     let section = between(text, "depth").unwrap_or(text);
     let value = |tag: &str| -> std::result::Result<f64, String> {
         let raw = between(section, tag).ok_or_else(|| format!("no <{tag}> element"))?;
-        raw.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("<{tag}> {:?} is not a number", raw.trim()))
+        raw.trim().parse::<f64>().map_err(|_| format!("<{tag}> {:?} is not a number", raw.trim()))
     };
     let depth_scale = match between(section, "z_multiplication_factor") {
         Some(_) => {

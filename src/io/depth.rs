@@ -13,41 +13,19 @@ pub struct Image16 {
 /// 0 stays invalid (NaN).
 pub fn scale_depth(image: &Image16, scale: f64) -> Result<Vec<f32>> {
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(Error::param(
-            "depth-scale",
-            format!("{scale} must be a finite number > 0"),
-        ));
+        return Err(Error::param("depth-scale", format!("{scale} must be a finite number > 0")));
     }
-    Ok(image
-        .data
-        .iter()
-        .map(|&d| {
-            if d == 0 {
-                f32::NAN
-            } else {
-                (d as f64 / scale) as f32
-            }
-        })
-        .collect())
+    Ok(image.data.iter().map(|&d| if d == 0 { f32::NAN } else { (d as f64 / scale) as f32 }).collect())
 }
 
 /// KITTI disparity (value / 256 px, 0 = none) to depth z = fx · B / d.
 pub fn disparity_to_depth(image: &Image16, fx: f64, baseline: f64) -> Result<Vec<f32>> {
     if !(baseline.is_finite() && baseline > 0.0) {
-        return Err(Error::param(
-            "baseline",
-            format!("{baseline} m must be a finite number > 0"),
-        ));
+        return Err(Error::param("baseline", format!("{baseline} m must be a finite number > 0")));
     }
     Ok(image
         .data
         .iter()
-        .map(|&d| {
-            if d == 0 {
-                f32::NAN
-            } else {
-                (fx * baseline / (d as f64 / 256.0)) as f32
-            }
-        })
+        .map(|&d| if d == 0 { f32::NAN } else { (fx * baseline / (d as f64 / 256.0)) as f32 })
         .collect())
 }

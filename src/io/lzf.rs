@@ -13,44 +13,29 @@ pub fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>> {
         i += 1;
         if ctrl < 32 {
             let run = ctrl + 1;
-            let lit = input.get(i..i + run).ok_or_else(|| {
-                bad(format!(
-                    "literal run of {run} bytes past the end of the input"
-                ))
-            })?;
+            let lit = input
+                .get(i..i + run)
+                .ok_or_else(|| bad(format!("literal run of {run} bytes past the end of the input")))?;
             if out.len() + run > expected {
-                return Err(bad(format!(
-                    "output exceeds the {expected} bytes the header announces"
-                )));
+                return Err(bad(format!("output exceeds the {expected} bytes the header announces")));
             }
             out.extend_from_slice(lit);
             i += run;
         } else {
             let mut len = ctrl >> 5;
             if len == 7 {
-                len += *input
-                    .get(i)
-                    .ok_or_else(|| bad("truncated back-reference".into()))?
-                    as usize;
+                len += *input.get(i).ok_or_else(|| bad("truncated back-reference".into()))? as usize;
                 i += 1;
             }
-            let low = *input
-                .get(i)
-                .ok_or_else(|| bad("truncated back-reference".into()))?
-                as usize;
+            let low = *input.get(i).ok_or_else(|| bad("truncated back-reference".into()))? as usize;
             i += 1;
             let offset = ((ctrl & 0x1f) << 8) + low + 1;
             let len = len + 2;
             if offset > out.len() {
-                return Err(bad(format!(
-                    "back-reference {offset} bytes behind position {}",
-                    out.len()
-                )));
+                return Err(bad(format!("back-reference {offset} bytes behind position {}", out.len())));
             }
             if out.len() + len > expected {
-                return Err(bad(format!(
-                    "output exceeds the {expected} bytes the header announces"
-                )));
+                return Err(bad(format!("output exceeds the {expected} bytes the header announces")));
             }
             let from = out.len() - offset;
             for k in 0..len {
@@ -59,10 +44,7 @@ pub fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>> {
         }
     }
     if out.len() != expected {
-        return Err(bad(format!(
-            "decompressed to {} bytes, the header announces {expected}",
-            out.len()
-        )));
+        return Err(bad(format!("decompressed to {} bytes, the header announces {expected}", out.len())));
     }
     Ok(out)
 }

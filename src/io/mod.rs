@@ -33,16 +33,9 @@ pub struct ImageOptions {
 /// Reads a PCD file, a 16-bit depth or disparity PNG, or a 16-bit TIFF.
 pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
     match extension_of(path).as_str() {
-        "pcd" => Ok(Frame {
-            cloud: pcd::read(path)?,
-            camera: None,
-        }),
+        "pcd" => Ok(Frame { cloud: pcd::read(path)?, camera: None }),
         "png" | "tif" | "tiff" => {
-            let image = if extension_of(path) == "png" {
-                png::read_u16(path)?
-            } else {
-                tiff::read_u16(path)?
-            };
+            let image = if extension_of(path) == "png" { png::read_u16(path)? } else { tiff::read_u16(path)? };
             let camera = options.camera.as_ref().ok_or_else(|| {
                 Error::Unsupported(format!(
                     "{}: a depth image needs intrinsics: give --fx --fy --cx --cy or --camera FILE",
@@ -56,10 +49,7 @@ pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
                 depth::scale_depth(&image, camera.depth_scale)?
             };
             let cloud = Cloud::from_depth(image.width, image.height, &metres, &pinhole)?;
-            Ok(Frame {
-                cloud,
-                camera: Some(pinhole),
-            })
+            Ok(Frame { cloud, camera: Some(pinhole) })
         }
         other => Err(Error::format(
             path.display().to_string(),
@@ -69,9 +59,7 @@ pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
 }
 
 pub fn extension_of(path: &Path) -> String {
-    path.extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default()
+    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
 }
 
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {

@@ -37,9 +37,7 @@ struct Header {
 
 pub fn read(path: &Path) -> Result<Cloud> {
     parse(&read_file(path)?).map_err(|e| match e {
-        Error::Format { what, message } => {
-            Error::format(format!("{}: {what}", path.display()), message)
-        }
+        Error::Format { what, message } => Error::format(format!("{}: {what}", path.display()), message),
         e => e,
     })
 }
@@ -51,10 +49,7 @@ pub fn parse(bytes: &[u8]) -> Result<Cloud> {
     let body = &bytes[header.len..];
     let xyz = ["x", "y", "z"].map(|name| header.fields.iter().position(|f| f.name == name));
     let [Some(ix), Some(iy), Some(iz)] = xyz else {
-        return Err(bad(format!(
-            "FIELDS must include x, y and z (found: {})",
-            names(&header.fields)
-        )));
+        return Err(bad(format!("FIELDS must include x, y and z (found: {})", names(&header.fields))));
     };
     for &i in &[ix, iy, iz] {
         let f = &header.fields[i];
@@ -71,11 +66,7 @@ pub fn parse(bytes: &[u8]) -> Result<Cloud> {
         Encoding::BinaryCompressed => read_compressed(&header, body, n, [ix, iy, iz])?,
     };
     let cloud = Cloud::new(header.width as u32, header.height as u32, x, y, z)?;
-    Ok(if header.height == 1 {
-        cloud.into_unorganized()
-    } else {
-        cloud
-    })
+    Ok(if header.height == 1 { cloud.into_unorganized() } else { cloud })
 }
 
 fn bad(message: impl Into<String>) -> Error {
@@ -83,11 +74,7 @@ fn bad(message: impl Into<String>) -> Error {
 }
 
 fn names(fields: &[Field]) -> String {
-    fields
-        .iter()
-        .map(|f| f.name.as_str())
-        .collect::<Vec<_>>()
-        .join(" ")
+    fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(" ")
 }
 
 fn parse_header(bytes: &[u8]) -> Result<Header> {
@@ -95,10 +82,7 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
     let (mut width, mut height, mut points) = (None, None, None);
     let mut pos = 0;
     loop {
-        let end = bytes[pos..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map(|e| pos + e + 1);
+        let end = bytes[pos..].iter().position(|&b| b == b'\n').map(|e| pos + e + 1);
         let Some(end) = end else {
             return Err(bad("header ends before its DATA line"));
         };
@@ -113,13 +97,8 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
         let rest: Vec<&str> = words.collect();
         let number = |what: &str| -> Result<usize> {
             match rest.as_slice() {
-                [v] => v
-                    .parse()
-                    .map_err(|_| bad(format!("{what} {v:?} is not a count"))),
-                _ => Err(bad(format!(
-                    "{what} needs one value, found {:?}",
-                    rest.join(" ")
-                ))),
+                [v] => v.parse().map_err(|_| bad(format!("{what} {v:?} is not a count"))),
+                _ => Err(bad(format!("{what} needs one value, found {:?}", rest.join(" ")))),
             }
         };
         match key.as_str() {
@@ -146,20 +125,14 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
                     ["binary"] => Encoding::Binary,
                     ["binary_compressed"] => Encoding::BinaryCompressed,
                     _ => {
-                        return Err(bad(format!(
-                            "DATA {:?} is not ascii, binary or binary_compressed",
-                            rest.join(" ")
-                        )))
+                        return Err(bad(format!("DATA {:?} is not ascii, binary or binary_compressed", rest.join(" "))))
                     }
                 };
                 let names = names.ok_or_else(|| bad("no FIELDS line"))?;
                 let sizes = sizes.ok_or_else(|| bad("no SIZE line"))?;
                 let kinds = kinds.ok_or_else(|| bad("no TYPE line"))?;
                 let counts = counts.unwrap_or_else(|| vec![1; names.len()]);
-                if sizes.len() != names.len()
-                    || kinds.len() != names.len()
-                    || counts.len() != names.len()
-                {
+                if sizes.len() != names.len() || kinds.len() != names.len() || counts.len() != names.len() {
                     return Err(bad(format!(
                         "{} FIELDS but {} SIZE, {} TYPE and {} COUNT values",
                         names.len(),
@@ -169,39 +142,24 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
                     )));
                 }
                 let mut fields = Vec::new();
-                for (((name, size), kind), count) in
-                    names.into_iter().zip(sizes).zip(kinds).zip(counts)
-                {
+                for (((name, size), kind), count) in names.into_iter().zip(sizes).zip(kinds).zip(counts) {
                     if ![1, 2, 4, 8].contains(&size) || count == 0 || count > 1 << 16 {
-                        return Err(bad(format!(
-                            "field {name}: SIZE {size} COUNT {count} is not supported"
-                        )));
+                        return Err(bad(format!("field {name}: SIZE {size} COUNT {count} is not supported")));
                     }
-                    fields.push(Field {
-                        name,
-                        size,
-                        kind,
-                        count,
-                    });
+                    fields.push(Field { name, size, kind, count });
                 }
                 let width = width.ok_or_else(|| bad("no WIDTH line"))?;
                 let height = height.ok_or_else(|| bad("no HEIGHT line"))?;
-                let n = width
-                    .checked_mul(height)
-                    .filter(|&n| n > 0 && n <= MAX_POINTS);
+                let n = width.checked_mul(height).filter(|&n| n > 0 && n <= MAX_POINTS);
                 let Some(n) = n else {
-                    return Err(bad(format!("WIDTH {width} × HEIGHT {height} is empty or larger than {MAX_POINTS} points")));
+                    return Err(bad(format!(
+                        "WIDTH {width} × HEIGHT {height} is empty or larger than {MAX_POINTS} points"
+                    )));
                 };
                 if let Some(p) = points.filter(|&p| p != n) {
                     return Err(bad(format!("POINTS {p} differs from WIDTH × HEIGHT = {n}")));
                 }
-                return Ok(Header {
-                    fields,
-                    width,
-                    height,
-                    encoding,
-                    len: pos,
-                });
+                return Ok(Header { fields, width, height, encoding, len: pos });
             }
             other => return Err(bad(format!("unknown header line {other:?}"))),
         }
@@ -209,13 +167,7 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
 }
 
 fn list(values: &[&str], what: &str) -> Result<Vec<usize>> {
-    values
-        .iter()
-        .map(|v| {
-            v.parse()
-                .map_err(|_| bad(format!("{what} value {v:?} is not a count")))
-        })
-        .collect()
+    values.iter().map(|v| v.parse().map_err(|_| bad(format!("{what} value {v:?} is not a count")))).collect()
 }
 
 fn point_step(fields: &[Field]) -> usize {
@@ -250,23 +202,14 @@ fn read_ascii(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz>
     }
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     for i in 0..n {
-        let line = lines.next().ok_or_else(|| {
-            bad(format!(
-                "ascii data has {i} points, the header announces {n}"
-            ))
-        })?;
+        let line = lines.next().ok_or_else(|| bad(format!("ascii data has {i} points, the header announces {n}")))?;
         let values: Vec<&str> = line.split_whitespace().collect();
         if values.len() != columns {
-            return Err(bad(format!(
-                "ascii point {i} has {} values, expected {columns}",
-                values.len()
-            )));
+            return Err(bad(format!("ascii point {i} has {} values, expected {columns}", values.len())));
         }
         for (axis, &f) in idx.iter().enumerate() {
             let s = values[starts[f]];
-            let v: f32 = s
-                .parse()
-                .map_err(|_| bad(format!("ascii point {i}: {s:?} is not a number")))?;
+            let v: f32 = s.parse().map_err(|_| bad(format!("ascii point {i}: {s:?} is not a number")))?;
             xyz[axis].push(v);
         }
     }
@@ -286,39 +229,26 @@ fn offsets(h: &Header) -> Vec<usize> {
 
 fn read_binary(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz> {
     let step = point_step(&h.fields);
-    let need = n
-        .checked_mul(step)
-        .ok_or_else(|| bad("data size overflows"))?;
+    let need = n.checked_mul(step).ok_or_else(|| bad("data size overflows"))?;
     if body.len() < need {
-        return Err(bad(format!(
-            "binary data has {} bytes, {n} points of {step} bytes need {need}",
-            body.len()
-        )));
+        return Err(bad(format!("binary data has {} bytes, {n} points of {step} bytes need {need}", body.len())));
     }
     let off = offsets(h);
     Ok(idx.map(|f| {
         let size = h.fields[f].size;
-        (0..n)
-            .map(|i| float_at(&body[i * step + off[f]..], size))
-            .collect()
+        (0..n).map(|i| float_at(&body[i * step + off[f]..], size)).collect()
     }))
 }
 
 fn read_compressed(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz> {
     let word = |at: usize| -> Result<usize> {
-        let b = body
-            .get(at..at + 4)
-            .ok_or_else(|| bad("binary_compressed data ends inside its size words"))?;
+        let b = body.get(at..at + 4).ok_or_else(|| bad("binary_compressed data ends inside its size words"))?;
         Ok(u32::from_le_bytes(b.try_into().unwrap()) as usize)
     };
     let (packed, unpacked) = (word(0)?, word(4)?);
-    let need = n
-        .checked_mul(point_step(&h.fields))
-        .ok_or_else(|| bad("data size overflows"))?;
+    let need = n.checked_mul(point_step(&h.fields)).ok_or_else(|| bad("data size overflows"))?;
     if unpacked != need {
-        return Err(bad(format!(
-            "binary_compressed announces {unpacked} bytes, {n} points need {need}"
-        )));
+        return Err(bad(format!("binary_compressed announces {unpacked} bytes, {n} points need {need}")));
     }
     let data = body.get(8..8 + packed).ok_or_else(|| {
         bad(format!(
@@ -331,20 +261,12 @@ fn read_compressed(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result
     let starts: Vec<usize> = offsets(h).into_iter().map(|o| o * n).collect();
     Ok(idx.map(|f| {
         let stride = h.fields[f].size * h.fields[f].count;
-        (0..n)
-            .map(|i| float_at(&raw[starts[f] + i * stride..], h.fields[f].size))
-            .collect()
+        (0..n).map(|i| float_at(&raw[starts[f] + i * stride..], h.fields[f].size)).collect()
     }))
 }
 
 /// Writes x, y, z as a PCD 0.7 file (`HEIGHT 1` when `height` is 1).
-pub fn write(
-    path: &Path,
-    width: u32,
-    height: u32,
-    xyz: [&[f32]; 3],
-    encoding: Encoding,
-) -> Result<()> {
+pub fn write(path: &Path, width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -> Result<()> {
     std::fs::write(path, to_bytes(width, height, xyz, encoding)).map_err(|e| Error::io(path, e))
 }
 
@@ -374,10 +296,7 @@ pub fn to_bytes(width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -
             }
         }
         Encoding::BinaryCompressed => {
-            let raw: Vec<u8> = xyz
-                .iter()
-                .flat_map(|a| a.iter().flat_map(|v| v.to_le_bytes()))
-                .collect();
+            let raw: Vec<u8> = xyz.iter().flat_map(|a| a.iter().flat_map(|v| v.to_le_bytes())).collect();
             let packed = lzf::store(&raw);
             out.extend((packed.len() as u32).to_le_bytes());
             out.extend((raw.len() as u32).to_le_bytes());

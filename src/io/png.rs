@@ -11,19 +11,13 @@ type Reader<'a> = png::Reader<BufReader<Cursor<&'a [u8]>>>;
 fn decoder<'a>(name: &str, bytes: &'a [u8]) -> Result<Reader<'a>> {
     let mut decoder = png::Decoder::new(BufReader::new(Cursor::new(bytes)));
     decoder.set_transformations(png::Transformations::IDENTITY);
-    decoder
-        .read_info()
-        .map_err(|e| Error::format(name, format!("not a readable PNG: {e}")))
+    decoder.read_info().map_err(|e| Error::format(name, format!("not a readable PNG: {e}")))
 }
 
 fn frame(name: &str, reader: &mut Reader) -> Result<Vec<u8>> {
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| Error::format(name, "PNG image too large"))?;
+    let size = reader.output_buffer_size().ok_or_else(|| Error::format(name, "PNG image too large"))?;
     let mut buf = vec![0; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .map_err(|e| Error::format(name, format!("PNG data is damaged: {e}")))?;
+    let info = reader.next_frame(&mut buf).map_err(|e| Error::format(name, format!("PNG data is damaged: {e}")))?;
     buf.truncate(info.buffer_size());
     Ok(buf)
 }
@@ -41,22 +35,12 @@ pub fn decode_u16(name: &str, bytes: &[u8]) -> Result<Image16> {
     if depth != png::BitDepth::Sixteen || color != png::ColorType::Grayscale {
         return Err(Error::format(
             name,
-            format!(
-                "a depth image must be 16-bit grayscale, this PNG is {}-bit {color:?}",
-                depth as u8
-            ),
+            format!("a depth image must be 16-bit grayscale, this PNG is {}-bit {color:?}", depth as u8),
         ));
     }
     let buf = frame(name, &mut reader)?;
-    let data = buf
-        .chunks_exact(2)
-        .map(|b| u16::from_be_bytes([b[0], b[1]]))
-        .collect();
-    Ok(Image16 {
-        width,
-        height,
-        data,
-    })
+    let data = buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
+    Ok(Image16 { width, height, data })
 }
 
 /// Any PNG as 8-bit RGB (16-bit samples keep their high byte).
@@ -68,17 +52,10 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
     let (width, height, color) = (info.width, info.height, info.color_type);
     let wide = info.bit_depth == png::BitDepth::Sixteen;
     if (info.bit_depth as u8) < 8 || color == png::ColorType::Indexed {
-        return Err(Error::format(
-            name,
-            "an RGB image must be 8- or 16-bit gray or RGB(A)",
-        ));
+        return Err(Error::format(name, "an RGB image must be 8- or 16-bit gray or RGB(A)"));
     }
     let buf = frame(&name, &mut reader)?;
-    let bytes: Vec<u8> = if wide {
-        buf.chunks_exact(2).map(|b| b[0]).collect()
-    } else {
-        buf
-    };
+    let bytes: Vec<u8> = if wide { buf.chunks_exact(2).map(|b| b[0]).collect() } else { buf };
     let channels = color.samples();
     let data = bytes
         .chunks_exact(channels)
@@ -87,11 +64,7 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
             _ => [px[0], px[1], px[2]],
         })
         .collect();
-    Ok(Rgb {
-        width,
-        height,
-        data,
-    })
+    Ok(Rgb { width, height, data })
 }
 
 fn write(path: &Path, width: u32, height: u32, color: png::ColorType, data: &[u8]) -> Result<()> {
@@ -107,28 +80,12 @@ fn write(path: &Path, width: u32, height: u32, color: png::ColorType, data: &[u8
 
 /// 8-bit grayscale: 255 = obstacle, 0 = anything else.
 pub fn write_mask(path: &Path, mask: &crate::Mask) -> Result<()> {
-    let data: Vec<u8> = mask
-        .data
-        .iter()
-        .map(|&m| if m != 0 { 255 } else { 0 })
-        .collect();
-    write(
-        path,
-        mask.width,
-        mask.height,
-        png::ColorType::Grayscale,
-        &data,
-    )
+    let data: Vec<u8> = mask.data.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect();
+    write(path, mask.width, mask.height, png::ColorType::Grayscale, &data)
 }
 
 pub fn write_rgb(path: &Path, image: &Rgb) -> Result<()> {
-    write(
-        path,
-        image.width,
-        image.height,
-        png::ColorType::Rgb,
-        &image.data,
-    )
+    write(path, image.width, image.height, png::ColorType::Rgb, &image.data)
 }
 
 /// A 16-bit grayscale PNG (tests and tools that make depth images).

@@ -8,12 +8,7 @@ use tiff::decoder::{Decoder, DecodingResult};
 use tiff::ColorType;
 
 fn open(path: &Path) -> Result<(Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType)> {
-    let bad = |e: tiff::TiffError| {
-        Error::format(
-            path.display().to_string(),
-            format!("not a readable TIFF: {e}"),
-        )
-    };
+    let bad = |e: tiff::TiffError| Error::format(path.display().to_string(), format!("not a readable TIFF: {e}"));
     let mut decoder = Decoder::new(Cursor::new(super::read_file(path)?)).map_err(bad)?;
     let (width, height) = decoder.dimensions().map_err(bad)?;
     let color = decoder.colortype().map_err(bad)?;
@@ -21,12 +16,7 @@ fn open(path: &Path) -> Result<(Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType)> 
 }
 
 fn pixels(path: &Path, decoder: &mut Decoder<Cursor<Vec<u8>>>) -> Result<DecodingResult> {
-    decoder.read_image().map_err(|e| {
-        Error::format(
-            path.display().to_string(),
-            format!("TIFF data is damaged: {e}"),
-        )
-    })
+    decoder.read_image().map_err(|e| Error::format(path.display().to_string(), format!("TIFF data is damaged: {e}")))
 }
 
 pub fn read_u16(path: &Path) -> Result<Image16> {
@@ -39,16 +29,9 @@ pub fn read_u16(path: &Path) -> Result<Image16> {
     }
     match pixels(path, &mut decoder)? {
         DecodingResult::U16(data) if data.len() == width as usize * height as usize => {
-            Ok(Image16 {
-                width,
-                height,
-                data,
-            })
+            Ok(Image16 { width, height, data })
         }
-        _ => Err(Error::format(
-            path.display().to_string(),
-            "TIFF pixel data does not match its size",
-        )),
+        _ => Err(Error::format(path.display().to_string(), "TIFF pixel data does not match its size")),
     }
 }
 
@@ -69,23 +52,10 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
         DecodingResult::U8(bytes) if bytes.len() == width as usize * height as usize * channels => {
             let data = bytes
                 .chunks_exact(channels)
-                .flat_map(|p| {
-                    if channels == 1 {
-                        [p[0]; 3]
-                    } else {
-                        [p[0], p[1], p[2]]
-                    }
-                })
+                .flat_map(|p| if channels == 1 { [p[0]; 3] } else { [p[0], p[1], p[2]] })
                 .collect();
-            Ok(Rgb {
-                width,
-                height,
-                data,
-            })
+            Ok(Rgb { width, height, data })
         }
-        _ => Err(Error::format(
-            path.display().to_string(),
-            "TIFF pixel data does not match its size",
-        )),
+        _ => Err(Error::format(path.display().to_string(), "TIFF pixel data does not match its size")),
     }
 }

@@ -62,10 +62,7 @@ impl Rect {
 
 /// Eq. (3): the class of a window whose larger paper size is `m`.
 pub fn class_size(m: u32) -> u32 {
-    CLASS_SIZES
-        .into_iter()
-        .find(|&s| m <= s)
-        .unwrap_or(CLASS_SIZES[2])
+    CLASS_SIZES.into_iter().find(|&s| m <= s).unwrap_or(CLASS_SIZES[2])
 }
 
 impl WindowPolicy {
@@ -81,21 +78,11 @@ impl WindowPolicy {
         let k = width.max(height);
         let (u, v) = (u as i64, v as i64);
         let rect = match self {
-            WindowPolicy::Full => Rect {
-                u0: 0,
-                u1: width as i64 - 1,
-                v0: 0,
-                v1: height as i64 - 1,
-            },
+            WindowPolicy::Full => Rect { u0: 0, u1: width as i64 - 1, v0: 0, v1: height as i64 - 1 },
             WindowPolicy::Proper => {
                 let PivotSizes { o_lo, o_hi, a, .. } = c.sizes(z, k);
                 let (o_lo, o_hi, a) = (o_lo as i64, o_hi as i64, a as i64);
-                Rect {
-                    u0: u - a,
-                    u1: u + a,
-                    v0: v - o_hi,
-                    v1: v - o_lo,
-                }
+                Rect { u0: u - a, u1: u + a, v0: v - o_hi, v1: v - o_lo }
             }
             WindowPolicy::Fixed(s) => square(u, v, super::floor_div(c.c_lo, z, k), s),
             WindowPolicy::Classes => {
@@ -109,10 +96,9 @@ impl WindowPolicy {
     /// Rejects policies other than the four of METHOD-SPEC.md.
     pub fn check(self) -> Result<Self> {
         match self {
-            WindowPolicy::Fixed(s) if s == 0 || s % 2 != 0 => Err(Error::param(
-                "window",
-                format!("fixed window side {s} must be even and > 0"),
-            )),
+            WindowPolicy::Fixed(s) if s == 0 || s % 2 != 0 => {
+                Err(Error::param("window", format!("fixed window side {s} must be even and > 0")))
+            }
             p => Ok(p),
         }
     }
@@ -121,10 +107,5 @@ impl WindowPolicy {
 /// Columns `u − s/2 … u + s/2 − 1`, rows `v − o_lo − s + 1 … v − o_lo`.
 fn square(u: i64, v: i64, o_lo: u32, s: u32) -> Rect {
     let (o_lo, s) = (o_lo as i64, s as i64);
-    Rect {
-        u0: u - s / 2,
-        u1: u + s / 2 - 1,
-        v0: v - o_lo - s + 1,
-        v1: v - o_lo,
-    }
+    Rect { u0: u - s / 2, u1: u + s / 2 - 1, v0: v - o_lo - s + 1, v1: v - o_lo }
 }

@@ -7,9 +7,7 @@ use std::path::PathBuf;
 /// `../shared/data/<rel>`, or `None` (test skipped) when it is missing
 /// outside CI. In CI a missing file fails the test with its name.
 pub fn shared(rel: &str) -> Option<PathBuf> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
     if path.exists() {
         return Some(path);
     }
@@ -21,14 +19,7 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
 }
 
 pub fn kinect_camera() -> CameraFile {
-    CameraFile {
-        fx: 525.0,
-        fy: 525.0,
-        cx: 319.5,
-        cy: 239.5,
-        depth_scale: 1000.0,
-        baseline: None,
-    }
+    CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None }
 }
 
 /// A real frame with the preset and focal the README uses for it.
@@ -40,17 +31,7 @@ pub struct RealFrame {
 
 fn image(rel: &str, camera: CameraFile, disparity: bool) -> Option<Cloud> {
     let path = shared(rel)?;
-    Some(
-        io::load(
-            &path,
-            &ImageOptions {
-                camera: Some(camera),
-                disparity,
-            },
-        )
-        .unwrap()
-        .cloud,
-    )
+    Some(io::load(&path, &ImageOptions { camera: Some(camera), disparity }).unwrap().cloud)
 }
 
 /// Every frame of ../shared/data that is present, as a cloud.
@@ -60,50 +41,19 @@ pub fn real_frames() -> Vec<RealFrame> {
     let mut frames = vec![];
     let mut add = |name, cloud: Option<Cloud>, params| {
         if let Some(cloud) = cloud {
-            frames.push(RealFrame {
-                name,
-                cloud,
-                params,
-            })
+            frames.push(RealFrame { name, cloud, params })
         }
     };
-    add(
-        "milk_cartoon.pcd",
-        shared("kinect/milk_cartoon.pcd").map(|p| io::pcd::read(&p).unwrap()),
-        kinect,
-    );
-    add(
-        "milk_cartoon_depth_mm.png",
-        image("kinect/milk_cartoon_depth_mm.png", kinect_camera(), false),
-        kinect,
-    );
+    add("milk_cartoon.pcd", shared("kinect/milk_cartoon.pcd").map(|p| io::pcd::read(&p).unwrap()), kinect);
+    add("milk_cartoon_depth_mm.png", image("kinect/milk_cartoon_depth_mm.png", kinect_camera(), false), kinect);
     add(
         "tum_depth.png",
-        image(
-            "kinect/tum_depth.png",
-            CameraFile {
-                depth_scale: 5000.0,
-                ..kinect_camera()
-            },
-            false,
-        ),
+        image("kinect/tum_depth.png", CameraFile { depth_scale: 5000.0, ..kinect_camera() }, false),
         kinect,
     );
-    let grabber = CameraFile {
-        cx: 320.0,
-        cy: 240.0,
-        ..kinect_camera()
-    };
-    add(
-        "grabber_depth_mm.tiff",
-        image("kinect/grabber_depth_mm.tiff", grabber, false),
-        kinect,
-    );
-    add(
-        "mug_table_stereo.pcd",
-        shared("stereo/mug_table_stereo.pcd").map(|p| io::pcd::read(&p).unwrap()),
-        stereo,
-    );
+    let grabber = CameraFile { cx: 320.0, cy: 240.0, ..kinect_camera() };
+    add("grabber_depth_mm.tiff", image("kinect/grabber_depth_mm.tiff", grabber, false), kinect);
+    add("mug_table_stereo.pcd", shared("stereo/mug_table_stereo.pcd").map(|p| io::pcd::read(&p).unwrap()), stereo);
     let kitti = CameraFile {
         fx: 721.5377,
         fy: 721.5377,
@@ -112,11 +62,7 @@ pub fn real_frames() -> Vec<RealFrame> {
         depth_scale: 1000.0,
         baseline: Some(0.5327),
     };
-    add(
-        "kitti2015_000005_10_disparity.png",
-        image("stereo/kitti2015_000005_10_disparity.png", kitti, true),
-        stereo,
-    );
+    add("kitti2015_000005_10_disparity.png", image("stereo/kitti2015_000005_10_disparity.png", kitti, true), stereo);
     frames
 }
 
@@ -145,11 +91,7 @@ pub fn scene(width: u32, height: u32, seed: u64) -> Cloud {
             // Floor 0.5 m below the camera axis, seen from above; boxes in
             // vertical bands, closer to the camera.
             let band = (u * 7 / width) as f32;
-            let mut depth = if fv > 0.05 {
-                0.5 / fv.max(0.08)
-            } else {
-                4.0 + fu
-            };
+            let mut depth = if fv > 0.05 { 0.5 / fv.max(0.08) } else { 4.0 + fu };
             if (u * 7 / width) % 2 == 1 && fv > -0.2 {
                 depth = depth.min(0.8 + 0.4 * band);
             }
@@ -176,12 +118,7 @@ pub enum Surface {
     /// The plane z = `z` for y in [y0, y1] (a wall facing the camera).
     Vertical { z: f32, y0: f32, y1: f32 },
     /// Rising from (z0, y0) at `deg` degrees until `rise` metres higher.
-    Ramp {
-        z0: f32,
-        y0: f32,
-        deg: f32,
-        rise: f32,
-    },
+    Ramp { z0: f32, y0: f32, deg: f32, rise: f32 },
 }
 
 /// Ray-casts `surfaces` through a pinhole camera at the origin with focal
@@ -196,12 +133,8 @@ pub fn raycast(width: u32, height: u32, f: f32, surfaces: &[Surface]) -> Cloud {
             let hit = surfaces
                 .iter()
                 .filter_map(|s| match *s {
-                    Surface::Horizontal { y, z0, z1 } => {
-                        (dy > 0.0).then(|| y / dy).filter(|&t| t >= z0 && t < z1)
-                    }
-                    Surface::Vertical { z, y0, y1 } => {
-                        Some(z).filter(|&t| (y0..=y1).contains(&(t * dy)))
-                    }
+                    Surface::Horizontal { y, z0, z1 } => (dy > 0.0).then(|| y / dy).filter(|&t| t >= z0 && t < z1),
+                    Surface::Vertical { z, y0, y1 } => Some(z).filter(|&t| (y0..=y1).contains(&(t * dy))),
                     Surface::Ramp { z0, y0, deg, rise } => {
                         let k = deg.to_radians().tan();
                         let t = (y0 + z0 * k) / (dy + k);
@@ -216,4 +149,33 @@ pub fn raycast(width: u32, height: u32, f: f32, surfaces: &[Surface]) -> Cloud {
         }
     }
     Cloud::new(width, height, x, y, z).unwrap()
+}
+
+/// A Vulkan detector with validation (synchronization included) on, or
+/// `None` (skipped) when there is no device. With `CI` set, no device fails.
+pub fn vk_detector(backend: obsdet::Backend, params: Params) -> Option<obsdet::Detector> {
+    let options = obsdet::vk::Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate: true };
+    match obsdet::Detector::with_vulkan(backend, params, &options) {
+        Ok(d) => Some(d),
+        Err(e) if std::env::var_os("CI").is_some() => panic!("CI needs a Vulkan device (lavapipe): {e}"),
+        Err(e) => {
+            eprintln!("skipped: no Vulkan device: {e}");
+            None
+        }
+    }
+}
+
+/// Fails on any validation message the engine collected.
+pub fn assert_no_validation_messages(d: &mut obsdet::Detector) {
+    let messages = d.engine().expect("a vk detector").messages().take();
+    assert!(messages.is_empty(), "validation messages:\n{}", messages.join("\n"));
+}
+
+/// Every second pixel of every second row, with the focal halved: the same
+/// scene at half resolution (windows shrink with the image).
+pub fn half(cloud: &Cloud) -> Cloud {
+    let (w, h) = (cloud.width() / 2, cloud.height() / 2);
+    let pick =
+        |v: &[f32]| (0..h).flat_map(|r| (0..w).map(move |c| v[(2 * r * cloud.width() + 2 * c) as usize])).collect();
+    Cloud::new(w, h, pick(&cloud.x), pick(&cloud.y), pick(&cloud.z)).unwrap()
 }

@@ -62,20 +62,12 @@ impl CameraArgs {
             Some(path) => Some(CameraFile::read(path)?),
             None => None,
         };
-        let flags = [
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-        ];
+        let flags = [("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)];
         match (&mut camera, flags.iter().all(|(_, v)| v.is_some())) {
             (Some(c), _) => {
-                for (slot, v) in [
-                    (&mut c.fx, self.fx),
-                    (&mut c.fy, self.fy),
-                    (&mut c.cx, self.cx),
-                    (&mut c.cy, self.cy),
-                ] {
+                for (slot, v) in
+                    [(&mut c.fx, self.fx), (&mut c.fy, self.fy), (&mut c.cx, self.cx), (&mut c.cy, self.cy)]
+                {
                     if let Some(v) = v {
                         *slot = v;
                     }
@@ -92,12 +84,13 @@ impl CameraArgs {
                 })
             }
             (None, false) => {
-                if let Some((name, _)) = flags
-                    .iter()
-                    .find(|(_, v)| v.is_none())
-                    .filter(|_| flags.iter().any(|(_, v)| v.is_some()))
+                if let Some((name, _)) =
+                    flags.iter().find(|(_, v)| v.is_none()).filter(|_| flags.iter().any(|(_, v)| v.is_some()))
                 {
-                    return Err(Error::param("camera", format!("--{name} is missing: give all of --fx --fy --cx --cy, or --camera FILE")));
+                    return Err(Error::param(
+                        "camera",
+                        format!("--{name} is missing: give all of --fx --fy --cx --cy, or --camera FILE"),
+                    ));
                 }
             }
         }
@@ -114,10 +107,7 @@ impl CameraArgs {
     }
 
     pub fn image_options(&self) -> Result<ImageOptions> {
-        Ok(ImageOptions {
-            camera: self.camera()?,
-            disparity: self.disparity,
-        })
+        Ok(ImageOptions { camera: self.camera()?, disparity: self.disparity })
     }
 }
 

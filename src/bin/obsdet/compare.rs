@@ -42,11 +42,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let both = d.mask.count_common(&r.mask);
     let only_ref = r.mask.count_not_in(&d.mask);
     let only_backend = d.mask.count_not_in(&r.mask);
-    let recall = if r.mask.count() > 0 {
-        both as f64 / r.mask.count() as f64
-    } else {
-        1.0
-    };
+    let recall = if r.mask.count() > 0 { both as f64 / r.mask.count() as f64 } else { 1.0 };
     println!(
         "{backend}: {} obstacles in {:.2} ms; {reference}: {} obstacles in {:.2} ms",
         d.mask.count(),
@@ -54,7 +50,10 @@ pub fn run(a: CompareArgs) -> Result<()> {
         r.mask.count(),
         r.ms
     );
-    println!("both: {both}  only {reference}: {only_ref}  only {backend}: {only_backend}  recall: {:.2} %", recall * 100.0);
+    println!(
+        "both: {both}  only {reference}: {only_ref}  only {backend}: {only_backend}  recall: {:.2} %",
+        recall * 100.0
+    );
     println!("wrote {}", a.image.display());
     Ok(())
 }

@@ -26,29 +26,24 @@ pub fn run(a: DemoArgs) -> Result<()> {
         &depth::scale_depth(&image, camera.depth_scale)?,
         &camera.pinhole()?,
     )?;
-    let params = Params {
-        focal: camera.fy,
-        ..obsdet::Preset::Kinect.params()
-    };
+    let params = Params { focal: camera.fy, ..obsdet::Preset::Kinect.params() };
     println!(
         "obsdet demo: milk_cartoon (Kinect v1, {}×{}, {} valid points), H_T {} m, H_max {} m, θ_T {}°, f {} px",
-        cloud.width(), cloud.height(), cloud.valid_count(), params.ht, params.hmax, params.theta_deg, params.focal
+        cloud.width(),
+        cloud.height(),
+        cloud.valid_count(),
+        params.ht,
+        params.hmax,
+        params.theta_deg,
+        params.focal
     );
-    println!(
-        "\n| backend    | policy            |      ms | obstacles |  points/ms | vs cpu-single |"
-    );
-    println!(
-        "|------------|-------------------|--------:|----------:|-----------:|--------------:|"
-    );
+    println!("\n| backend    | policy            |      ms | obstacles |  points/ms | vs cpu-single |");
+    println!("|------------|-------------------|--------:|----------:|-----------:|--------------:|");
     let mut runs: Vec<Detection> = Vec::new();
     // cpu-single first: the other rows compare with it.
-    for b in [
-        Backend::CpuSingle,
-        Backend::CpuMulti,
-        Backend::CpuK1,
-        Backend::CpuK2,
-        Backend::CpuFull,
-    ] {
+    let mut backends = vec![Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2, Backend::CpuFull];
+    backends.extend(vulkan_backends());
+    for b in backends {
         let d = Detector::new(b, params)?.detect(&cloud)?;
         let single_ms = runs.first().map_or(d.ms, |s: &Detection| s.ms);
         println!(
@@ -63,22 +58,16 @@ pub fn run(a: DemoArgs) -> Result<()> {
         std::io::Write::flush(&mut std::io::stdout()).ok();
         runs.push(d);
     }
-    let best = runs
-        .iter()
-        .find(|d| d.backend == Backend::best_available())
-        .expect("best backend ran");
-    let full = runs
-        .iter()
-        .find(|d| d.backend == Backend::CpuFull)
-        .expect("cpu-full ran");
+    for d in runs.iter().filter(|d| d.stages.is_some()) {
+        println!("{}: {}", d.backend, d.stages.unwrap());
+    }
+    let best = runs.iter().find(|d| d.backend == Backend::best_available()).expect("best backend ran");
+    let full = runs.iter().find(|d| d.backend == Backend::CpuFull).expect("cpu-full ran");
     std::fs::create_dir_all(&a.out).map_err(|e| obsdet::Error::io(&a.out, e))?;
     let base = Rgb::from_depth(&cloud);
     io::png::write_mask(&a.out.join("mask.png"), &best.mask)?;
     io::png::write_rgb(&a.out.join("overlay.png"), &base.overlay(&best.mask)?)?;
-    io::png::write_rgb(
-        &a.out.join("compare.png"),
-        &base.compare(&best.mask, &full.mask)?,
-    )?;
+    io::png::write_rgb(&a.out.join("compare.png"), &base.compare(&best.mask, &full.mask)?)?;
     println!(
         "\n{}: recall {:.1} % of cpu-full's obstacles. Wrote mask.png, overlay.png and compare.png (blue: both, red: cpu-full only) to {}/",
         best.backend,
@@ -86,4 +75,23 @@ pub fn run(a: DemoArgs) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// The vk backends when a GPU is there. Without one, or on a CPU device
+/// (lavapipe), one line says why and the demo goes on with the CPU.
+fn vulkan_backends() -> Vec<Backend> {
+    match obsdet::vk::Engine::new(&obsdet::vk::Options::from_env()) {
+        Ok(e) if e.info().kind.contains("cpu") => {
+            println!(
+                "vulkan: {} is a CPU device; the demo skips vk-k1/k2/k3 there (`obsdet detect --backend vk-k3` runs them)",
+                e.info().name
+            );
+            vec![]
+        }
+        Ok(_) => Backend::VULKAN.to_vec(),
+        Err(e) => {
+            println!("{e}; running the CPU backends only");
+            vec![]
+        }
+    }
 }

@@ -11,7 +11,8 @@ pub struct DetectArgs {
     /// Input: .pcd (organized, x y z fields), or a 16-bit .png/.tif/.tiff
     /// depth image (needs intrinsics).
     pub input: PathBuf,
-    /// Backend: cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2. Default: the best available.
+    /// Backend: cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2, vk-k3.
+    /// Default: the best available (cpu-multi).
     #[arg(long, value_name = "NAME")]
     pub backend: Option<String>,
     #[command(flatten)]
@@ -33,6 +34,9 @@ pub struct DetectArgs {
     /// Write a JSON summary (backend, size, counts, np, ms, points_per_ms).
     #[arg(long, value_name = "FILE.json")]
     pub json: Option<PathBuf>,
+    /// Print the per-stage GPU times (upload, compute, readback) of vk backends.
+    #[arg(long)]
+    pub profile: bool,
 }
 
 pub fn run(a: DetectArgs) -> Result<()> {
@@ -52,6 +56,9 @@ pub fn run(a: DetectArgs) -> Result<()> {
         d.ms,
         d.points_per_ms()
     );
+    if let Some(stages) = d.stages.filter(|_| a.profile) {
+        println!("{} GPU stages: {stages}", d.backend);
+    }
     if let Some(path) = &a.mask {
         io::png::write_mask(path, &d.mask)?;
     }
@@ -67,13 +74,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         let keep: Vec<usize> = (0..c.len()).filter(|&i| d.mask.data[i] != 0).collect();
         let pick = |v: &[f32]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
         let (x, y, z) = (pick(&c.x), pick(&c.y), pick(&c.z));
-        io::pcd::write(
-            path,
-            keep.len() as u32,
-            1,
-            [&x, &y, &z],
-            io::pcd::Encoding::Binary,
-        )?;
+        io::pcd::write(path, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary)?;
     }
     if let Some(path) = &a.json {
         Report::new(&a.input.display().to_string(), &d, &params).write(path)?;

@@ -1,8 +1,9 @@
-//! The obsdet command line: detect, compare, demo.
+//! The obsdet command line: detect, compare, demo, info.
 mod args;
 mod compare;
 mod demo;
 mod detect;
+mod info;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,7 @@ enum Command {
     Detect(detect::DetectArgs),
     Compare(compare::CompareArgs),
     Demo(demo::DemoArgs),
+    Info(info::InfoArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
         Command::Detect(a) => detect::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Info(a) => info::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,135 @@
+// Shared by every kernel: the push-constant block, the exact division by
+// depth, validity, the compatibility predicate (the GLSL twin of
+// src/method.rs), the mask marks and the window scan. METHOD-SPEC.md is
+// normative; every float operation that decides a result is `precise`
+// (no contraction into fused multiply-adds).
+#extension GL_EXT_control_flow_attributes : enable
+
+// One work-group per pivot: x = column, y = row of the dispatch.
+layout(local_size_x_id = 0) in;
+// L, the subgroup size the work distribution is rounded for (K3).
+layout(constant_id = 1) const uint LANES = 8;
+
+// Keep in step with `vk::pipeline::Push` (a test compares the two).
+layout(push_constant) uniform Push {
+    uint width;      // image size
+    uint height;
+    uint pitch;      // padded row length, in floats
+    uint pad_x;      // padding left and right of every row, in floats
+    uint plane;      // floats per coordinate plane (x, then y, then z)
+    uint cap;        // K = max(width, height)
+    uint fixed_size; // K1's window side
+    uint pad_top;    // padding rows above row 0 (windows never reach below)
+    float c_lo;
+    float c_hi;
+    float c_h;
+    float c_w;
+    float c_a;
+    float ht;
+    float hmax;
+    float s2;
+} pc;
+
+// The cloud: three padded planes; the padding holds a NaN sentinel.
+layout(std430, set = 0, binding = 0) readonly buffer Cloud { float cloud[]; };
+// One byte a pixel, packed four to a word, set with atomics.
+layout(std430, set = 0, binding = 1) buffer Marks { uint marks[]; };
+// K3's row granularity for each window width class (see k3_proper.comp).
+layout(std140, set = 0, binding = 2) uniform Rounding { uvec4 row_step[8]; };
+
+bool finite(float v) {
+    return (floatBitsToUint(v) & 0x7f800000u) != 0x7f800000u;
+}
+
+bool valid(vec3 p) {
+    return finite(p.x) && finite(p.y) && finite(p.z) && p.z > 0.0;
+}
+
+vec3 load(uint i) {
+    return vec3(cloud[i], cloud[i + pc.plane], cloud[i + 2u * pc.plane]);
+}
+
+// The least k >= 0 with float(k) * z >= c, capped at pc.cap.
+uint ceil_div(float c, float z) {
+    precise float q = c * (1.0 / z);
+    uint k = q >= float(pc.cap) ? pc.cap : (q > 0.0 ? uint(ceil(q)) : 0u);
+    for (;;) { precise float t = float(k - 1u) * z; if (k == 0u || !(t >= c)) break; k--; }
+    for (;;) { precise float t = float(k) * z; if (k >= pc.cap || t >= c) break; k++; }
+    return k;
+}
+
+// The greatest k >= 0 with float(k) * z <= c, capped at pc.cap.
+uint floor_div(float c, float z) {
+    precise float q = c * (1.0 / z);
+    uint k = q >= float(pc.cap) ? pc.cap : (q > 0.0 ? uint(floor(q)) : 0u);
+    for (;;) { precise float t = float(k) * z; if (k == 0u || t <= c) break; k--; }
+    for (;;) { precise float t = float(k + 1u) * z; if (k >= pc.cap || !(t <= c)) break; k++; }
+    return k;
+}
+
+// METHOD-SPEC.md, Compatibility: one rounding per operation, this order.
+bool compatible(vec3 p, vec3 q) {
+    precise float dx = q.x - p.x;
+    precise float dy = q.y - p.y;
+    precise float dz = q.z - p.z;
+    precise float ady = abs(dy);
+    precise float lhs = ady * ady;
+    precise float rhs = pc.s2 * ((dx * dx + dy * dy) + dz * dz);
+    return pc.ht < ady && ady < pc.hmax && lhs > rhs;
+}
+
+void mark(uint pixel) {
+    atomicOr(marks[pixel >> 2], 1u << ((pixel & 3u) * 8u));
+}
+
+// The pivot, loaded once by invocation 0 (the paper's optimization).
+shared vec3 s_pivot;
+shared bool s_valid;
+
+// Loads the pivot of this work-group into shared memory. Call from every
+// invocation, in uniform control flow.
+void load_pivot() {
+    if (gl_LocalInvocationIndex == 0u) {
+        uvec2 uv = gl_WorkGroupID.xy;
+        vec3 p = load((uv.y + pc.pad_top) * pc.pitch + uv.x + pc.pad_x);
+        s_pivot = p;
+        s_valid = valid(p);
+    }
+    barrier();
+}
+
+// Compares the pivot with the `ww × wh` cells from image (u0, v0), the
+// cells distributed over the work-group as an `rw × rh` block (rw ≥ ww,
+// rh ≥ wh); cells beyond ww × wh are masked out and never read. Cells
+// outside the image land in the padding, whose sentinel is never valid.
+void scan(int u0, int v0, uint ww, uint wh, uint rw, uint rh) {
+    uvec2 uv = gl_WorkGroupID.xy;
+    uint p_index = (uv.y + pc.pad_top) * pc.pitch + uv.x + pc.pad_x;
+    vec3 p = s_pivot;
+    // Invocation i takes cells i, i + G, i + 2G, … of the rw-wide block;
+    // (du, dv) advance by (G mod rw, G / rw) with one carry, so the loop
+    // has no integer division (slow on CPU devices such as lavapipe).
+    uint group = gl_WorkGroupSize.x;
+    uint step_u = group % rw;
+    uint step_v = group / rw;
+    uint du = gl_LocalInvocationIndex % rw;
+    uint dv = gl_LocalInvocationIndex / rw;
+    for (; dv < rh; ) {
+        if (du < ww && dv < wh) {
+            int uq = u0 + int(du);
+            int vq = v0 + int(dv);
+            uint q_index = uint(vq + int(pc.pad_top)) * pc.pitch + uint(uq + int(pc.pad_x));
+            vec3 q = load(q_index);
+            if (q_index != p_index && valid(q) && compatible(p, q)) {
+                mark(uv.y * pc.width + uv.x);
+                mark(uint(vq) * pc.width + uint(uq));
+            }
+        }
+        du += step_u;
+        dv += step_v;
+        if (du >= rw) {
+            du -= rw;
+            dv += 1u;
+        }
+    }
+}

@@ -1,0 +1,40 @@
+use clap::Args;
+use obsdet::Result;
+
+/// List every Vulkan device: type, driver, Vulkan version, subgroup size
+/// and range, work-group and push-constant limits, timestamps.
+#[derive(Args, Debug)]
+pub struct InfoArgs {}
+
+pub fn run(_: InfoArgs) -> Result<()> {
+    let devices = match obsdet::vk::devices() {
+        Ok(d) => d,
+        Err(e) => {
+            println!("no Vulkan device: {e}; CPU backends only");
+            return Ok(());
+        }
+    };
+    if devices.is_empty() {
+        println!("no Vulkan device: the loader found none; CPU backends only");
+    }
+    for d in devices {
+        println!("[{}] {} ({})", d.index, d.name, d.kind);
+        println!("    driver: {}, Vulkan {}", d.driver, d.api_version);
+        println!(
+            "    subgroup size {} (range {}..={}, {}), max work-group {} invocations ({} in x)",
+            d.subgroup_size,
+            d.subgroup_min,
+            d.subgroup_max,
+            if d.subgroup_control { "can be required" } else { "fixed" },
+            d.max_workgroup_invocations,
+            d.max_workgroup_size_x
+        );
+        let ts = if d.timestamp_bits > 0 {
+            format!("{} valid bits, {} ns per tick", d.timestamp_bits, d.timestamp_period)
+        } else {
+            "none".into()
+        };
+        println!("    push constants {} bytes, timestamps: {ts}", d.max_push_constants);
+    }
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! The paper's three kernels and the command buffer of one frame:
+//! upload (region copies) → dispatch (one work-group per pivot) → readback.
+use super::memory::Buffer;
+use super::pipeline::Push;
+use super::profile::Profiler;
+use super::upload::{PaddedLayout, SENTINEL};
+use crate::window::{WindowPolicy, FIXED_SIZE};
+use ash::vk;
+
+/// K1, K2, K3 of the paper, each the twin of a CPU window policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    K1,
+    K2,
+    K3,
+}
+
+impl Kernel {
+    pub const ALL: [Kernel; 3] = [Kernel::K1, Kernel::K2, Kernel::K3];
+
+    pub fn spirv(self) -> &'static [u32] {
+        match self {
+            Kernel::K1 => crate::shaders::K1_FIXED,
+            Kernel::K2 => crate::shaders::K2_CLASSES,
+            Kernel::K3 => crate::shaders::K3_PROPER,
+        }
+    }
+
+    pub fn policy(self) -> WindowPolicy {
+        match self {
+            Kernel::K1 => WindowPolicy::Fixed(FIXED_SIZE),
+            Kernel::K2 => WindowPolicy::Classes,
+            Kernel::K3 => WindowPolicy::Proper,
+        }
+    }
+}
+
+/// The buffers one frame size needs.
+pub struct FrameBuffers {
+    pub layout: PaddedLayout,
+    pub cloud: Buffer,
+    pub staging: Buffer,
+    pub marks: Buffer,
+    pub readback: Buffer,
+    /// The padding still has to be filled (first frame of this size).
+    pub needs_sentinel: bool,
+}
+
+/// Bytes of the mark buffer: one per pixel, in whole words.
+pub fn mark_bytes(width: u32, height: u32) -> u64 {
+    (width as u64 * height as u64).div_ceil(4) * 4
+}
+
+fn barrier(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let b = [vk::MemoryBarrier::default().src_access_mask(src.1).dst_access_mask(dst.1)];
+    // SAFETY: recording into a command buffer in the recording state.
+    unsafe { device.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &b, &[], &[]) };
+}
+
+/// Records one frame: sentinel fill (once), row copies, mark clearing,
+/// the dispatch and the mark readback, with timestamps between stages.
+#[allow(clippy::too_many_arguments)]
+pub fn record(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    frame: &mut FrameBuffers,
+    pipeline: vk::Pipeline,
+    pipeline_layout: vk::PipelineLayout,
+    set: vk::DescriptorSet,
+    push: &Push,
+    profiler: Option<&Profiler>,
+) {
+    let transfer = (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE);
+    let l = frame.layout;
+    // SAFETY: `cmd` is in the recording state; every handle is alive until
+    // the frame's fence signals (the engine waits before reuse or drop).
+    unsafe {
+        if let Some(p) = profiler {
+            device.cmd_reset_query_pool(cmd, p.pool, 0, super::profile::STAMPS);
+            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, p.pool, 0);
+        }
+        if frame.needs_sentinel {
+            device.cmd_fill_buffer(cmd, frame.cloud.raw, 0, vk::WHOLE_SIZE, SENTINEL);
+            barrier(device, cmd, transfer, transfer);
+            frame.needs_sentinel = false;
+        }
+        device.cmd_copy_buffer(cmd, frame.staging.raw, frame.cloud.raw, &l.regions());
+        device.cmd_fill_buffer(cmd, frame.marks.raw, 0, vk::WHOLE_SIZE, 0);
+        barrier(
+            device,
+            cmd,
+            transfer,
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
+        );
+        if let Some(p) = profiler {
+            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TRANSFER, p.pool, 1);
+        }
+        device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+        device.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, pipeline_layout, 0, &[set], &[]);
+        device.cmd_push_constants(cmd, pipeline_layout, vk::ShaderStageFlags::COMPUTE, 0, bytemuck::bytes_of(push));
+        device.cmd_dispatch(cmd, l.width, l.height, 1);
+        if let Some(p) = profiler {
+            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::COMPUTE_SHADER, p.pool, 2);
+        }
+        barrier(
+            device,
+            cmd,
+            (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
+        );
+        let size = frame.marks.size;
+        device.cmd_copy_buffer(
+            cmd,
+            frame.marks.raw,
+            frame.readback.raw,
+            &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size }],
+        );
+        barrier(device, cmd, transfer, (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
+        if let Some(p) = profiler {
+            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TRANSFER, p.pool, 3);
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! Compute pipelines from the embedded SPIR-V: one descriptor layout for
+//! every kernel (cloud, marks, rounding table), the [`Push`] constants, and
+//! the work-group size and lane count as specialization constants.
+use super::context::DeviceInfo;
+use super::vk_err;
+use crate::error::{Error, Result};
+use ash::vk;
+
+/// The push-constant block of `glsl/common.glsl`, field for field.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Push {
+    pub width: u32,
+    pub height: u32,
+    pub pitch: u32,
+    pub pad_x: u32,
+    pub plane: u32,
+    pub cap: u32,
+    pub fixed_size: u32,
+    pub pad_top: u32,
+    pub c_lo: f32,
+    pub c_hi: f32,
+    pub c_h: f32,
+    pub c_w: f32,
+    pub c_a: f32,
+    pub ht: f32,
+    pub hmax: f32,
+    pub s2: f32,
+}
+
+/// Bindings of set 0, as in `glsl/common.glsl`.
+pub const BINDINGS: [(u32, vk::DescriptorType); 3] = [
+    (0, vk::DescriptorType::STORAGE_BUFFER), // cloud
+    (1, vk::DescriptorType::STORAGE_BUFFER), // marks
+    (2, vk::DescriptorType::UNIFORM_BUFFER), // K3 rounding table
+];
+
+/// Entries of the rounding table (uvec4 row_step[8]).
+pub const ROUNDING_ENTRIES: usize = 32;
+
+/// K3's look-up table for L lanes: the row step that makes an `rw × rh`
+/// block (rw = 4j) a multiple of L cells, indexed by j mod (L/4):
+/// `L / gcd(4j, L)`.
+pub fn rounding_table(lanes: u32) -> [u32; ROUNDING_ENTRIES] {
+    let lanes = lanes.max(4);
+    let gcd = |mut a: u32, mut b: u32| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    std::array::from_fn(|j| {
+        let rw = 4 * j as u32;
+        if rw == 0 {
+            1
+        } else {
+            lanes / gcd(rw, lanes)
+        }
+    })
+}
+
+/// How a kernel is laid out on a device: work-group size and lanes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shape {
+    pub workgroup: u32,
+    pub lanes: u32,
+    /// Whether the pipeline requires `lanes` as its subgroup size.
+    pub required: bool,
+}
+
+impl Shape {
+    /// Four subgroups a work-group, within the device's limits; the lane
+    /// count is the device's default subgroup size (never one it does not
+    /// list).
+    pub fn for_device(info: &DeviceInfo) -> Shape {
+        let lanes = info.subgroup_size.clamp(1, 128);
+        let cap = info.max_workgroup_invocations.min(info.max_workgroup_size_x).max(1);
+        let workgroup = (4 * lanes).min(cap);
+        let required = info.subgroup_control && (info.subgroup_min..=info.subgroup_max).contains(&lanes);
+        Shape { workgroup, lanes, required }
+    }
+}
+
+pub struct Layout {
+    pub set_layout: vk::DescriptorSetLayout,
+    pub pipeline_layout: vk::PipelineLayout,
+}
+
+impl Layout {
+    pub fn new(device: &ash::Device, info: &DeviceInfo) -> Result<Self> {
+        let size = std::mem::size_of::<Push>() as u32;
+        if size > info.max_push_constants {
+            return Err(Error::Vulkan(format!(
+                "{size} bytes of push constants exceed the device's {}",
+                info.max_push_constants
+            )));
+        }
+        let bindings: Vec<_> = BINDINGS
+            .iter()
+            .map(|&(b, ty)| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(ty)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        // SAFETY: create calls on a live device with local arrays.
+        unsafe {
+            let set_layout = device
+                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
+                .map_err(vk_err("vkCreateDescriptorSetLayout"))?;
+            let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(size)];
+            let layouts = [set_layout];
+            let info = vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts).push_constant_ranges(&ranges);
+            match device.create_pipeline_layout(&info, None) {
+                Ok(pipeline_layout) => Ok(Layout { set_layout, pipeline_layout }),
+                Err(e) => {
+                    device.destroy_descriptor_set_layout(set_layout, None);
+                    Err(vk_err("vkCreatePipelineLayout")(e))
+                }
+            }
+        }
+    }
+
+    pub fn destroy(&self, device: &ash::Device) {
+        // SAFETY: no pipeline using them is alive (destroyed first).
+        unsafe {
+            device.destroy_pipeline_layout(self.pipeline_layout, None);
+            device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+/// A compute pipeline for one kernel's SPIR-V.
+pub fn compute(device: &ash::Device, layout: &Layout, spirv: &[u32], shape: Shape) -> Result<vk::Pipeline> {
+    // SAFETY: the SPIR-V was produced by shaderc at build time; create
+    // calls with local data; the module is destroyed once the pipeline is.
+    unsafe {
+        let module = device
+            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spirv), None)
+            .map_err(vk_err("vkCreateShaderModule"))?;
+        let entries = [
+            vk::SpecializationMapEntry { constant_id: 0, offset: 0, size: 4 },
+            vk::SpecializationMapEntry { constant_id: 1, offset: 4, size: 4 },
+        ];
+        let data: [u32; 2] = [shape.workgroup, shape.lanes];
+        let spec = vk::SpecializationInfo::default().map_entries(&entries).data(bytemuck::cast_slice(&data));
+        let mut subgroup =
+            vk::PipelineShaderStageRequiredSubgroupSizeCreateInfo::default().required_subgroup_size(shape.lanes);
+        let mut stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main")
+            .specialization_info(&spec);
+        if shape.required {
+            stage = stage.push_next(&mut subgroup);
+        }
+        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.pipeline_layout)];
+        let result = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+        device.destroy_shader_module(module, None);
+        result.map(|p| p[0]).map_err(|(_, e)| vk_err("vkCreateComputePipelines")(e))
+    }
+}

@@ -1,0 +1,167 @@
+//! Vulkan kernels on lavapipe (or whatever device there is), validation on:
+//! vk-k1 == cpu-k1, vk-k2 == cpu-k2, vk-k3 == cpu-multi, bit for bit.
+mod common;
+use obsdet::vk::upload::{PaddedLayout, SENTINEL};
+use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
+
+fn cpu(cloud: &Cloud, params: Params, b: Backend) -> Mask {
+    Detector::new(b, params).unwrap().detect(cloud).unwrap().mask
+}
+
+/// Each vk backend against its CPU twin on `clouds`, one engine each.
+fn check(backends: &[Backend], clouds: &[(String, Cloud, Params)]) {
+    for &b in backends {
+        let Some(mut d) = common::vk_detector(b, clouds[0].2) else { return };
+        for (name, cloud, params) in clouds {
+            let mut d2;
+            let det = if *params == clouds[0].2 {
+                &mut d
+            } else {
+                d2 = common::vk_detector(b, *params).unwrap();
+                &mut d2
+            };
+            let got = det.detect(cloud).unwrap();
+            let want = cpu(cloud, *params, b.cpu_twin());
+            assert!(
+                got.mask == want,
+                "{name}: {b} vs {}: differ at {:?} ({} vs {})",
+                b.cpu_twin(),
+                got.mask.first_differences(&want, 5),
+                got.mask.count(),
+                want.count()
+            );
+            let stages = got.stages.expect("lavapipe has timestamps");
+            assert!(stages.compute_ns > 0.0, "{name}: {stages:?}");
+            common::assert_no_validation_messages(det);
+        }
+    }
+}
+
+fn scenes() -> Vec<(String, Cloud, Params)> {
+    let k = Preset::Kinect.params();
+    let mut v = vec![];
+    for (w, h, seed) in [(637u32, 479u32, 1u64), (97, 61, 2), (1, 1, 3), (1, 40, 4), (40, 1, 5), (13, 200, 6)] {
+        v.push((format!("scene {w}×{h}"), common::scene(w, h, seed), k));
+    }
+    // Near points: windows larger than 64 and than the image.
+    let mut near = common::scene(120, 90, 7);
+    for z in near.z.iter_mut().step_by(3) {
+        *z *= 0.05;
+    }
+    v.push(("near".into(), near, k));
+    let n = 30 * 20;
+    v.push(("all invalid".into(), Cloud::new(30, 20, vec![f32::NAN; n], vec![0.0; n], vec![-1.0; n]).unwrap(), k));
+    v
+}
+
+#[test]
+fn k1_on_generated_scenes() {
+    check(&[Backend::VkK1], &scenes());
+}
+
+#[test]
+fn k2_on_generated_scenes() {
+    check(&[Backend::VkK2], &scenes());
+}
+
+#[test]
+fn k3_on_generated_scenes() {
+    let mut s = scenes();
+    s[0].1 = common::half(&s[0].1); // 318×239: K3 on lavapipe is slow
+    check(&[Backend::VkK3], &s);
+}
+
+fn real(full_res: bool) -> Vec<(String, Cloud, Params)> {
+    common::real_frames()
+        .into_iter()
+        .map(|f| {
+            if full_res {
+                (f.name.to_string(), f.cloud, f.params)
+            } else {
+                // Half resolution with half the focal length: the same scene.
+                let params = Params { focal: f.params.focal / 2.0, ..f.params };
+                (format!("{} (half)", f.name), common::half(&f.cloud), params)
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn k1_k2_on_every_shared_frame() {
+    let frames = real(true);
+    if frames.is_empty() {
+        return;
+    }
+    let by_params = |p: Params| frames.iter().filter(|f| f.2 == p).cloned().collect::<Vec<_>>();
+    for p in [Preset::Kinect.params(), Preset::Stereo.params()] {
+        let group = by_params(p);
+        if !group.is_empty() {
+            check(&[Backend::VkK1, Backend::VkK2], &group);
+        }
+    }
+}
+
+#[test]
+fn k3_on_every_shared_frame() {
+    let frames = real(false);
+    for f in frames {
+        check(&[Backend::VkK3], &[f]);
+    }
+}
+
+#[test]
+fn region_copy_upload_keeps_the_sentinel_padding() {
+    let Some(mut d) = common::vk_detector(Backend::VkK1, Preset::Kinect.params()) else { return };
+    for (w, h) in [(37u32, 23u32), (64, 64), (37, 23), (5, 90)] {
+        let cloud = common::scene(w, h, (w * h) as u64);
+        d.detect(&cloud).unwrap();
+        let engine = d.engine().unwrap();
+        let layout = engine.layout().unwrap();
+        assert_eq!(layout, PaddedLayout::new(w, h));
+        let device = engine.download_cloud().unwrap();
+        assert_eq!(device.len() as u64, 3 * layout.plane);
+        let planes = [&cloud.x, &cloud.y, &cloud.z];
+        let mut interior = 0;
+        for (i, &v) in device.iter().enumerate() {
+            let (k, rest) = ((i as u64 / layout.plane) as u32, i as u64 % layout.plane);
+            let (row, col) = (
+                (rest / layout.pitch as u64) as i64 - layout.pad_top as i64,
+                (rest % layout.pitch as u64) as i64 - layout.pad_x as i64,
+            );
+            if row >= 0 && col >= 0 && col < w as i64 {
+                let host = planes[k as usize][(row as u32 * w + col as u32) as usize];
+                assert!(v.to_bits() == host.to_bits(), "{w}×{h} plane {k} ({col}, {row}): {v} vs {host}");
+                interior += 1;
+            } else {
+                assert_eq!(v.to_bits(), SENTINEL, "{w}×{h}: padding at plane {k} ({col}, {row}) overwritten");
+            }
+        }
+        assert_eq!(interior, 3 * (w * h) as usize);
+        common::assert_no_validation_messages(&mut d);
+    }
+}
+
+#[test]
+fn the_cli_falls_back_to_the_cpu_without_a_device() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"))
+        .args(["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--backend", "vk-k3"])
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "an explicit vk backend without a device must fail");
+    assert!(err.contains("vulkan:") && err.trim_end().lines().count() == 1, "{err}");
+    let info = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"))
+        .args(["info"])
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&info.stdout).contains("no Vulkan device"),
+        "{}",
+        String::from_utf8_lossy(&info.stdout)
+    );
+}
