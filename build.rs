@@ -35,7 +35,6 @@ fn compile(compiler: &shaderc::Compiler, dir: &Path, path: &Path) -> Vec<u32> {
     options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_1 as u32);
     options.set_target_spirv(shaderc::SpirvVersion::V1_3);
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
-    options.set_generate_debug_info();
     let dir = dir.to_path_buf();
     options.set_include_callback(move |name, _kind, _from, _depth| {
         let file = dir.join(name);

@@ -113,6 +113,7 @@ fn demo_runs_on_the_bundled_frame() {
     for b in ["cpu-full", "cpu-single", "cpu-multi", "cpu-k1", "cpu-k2"] {
         assert!(t.contains(&format!("| {b}")), "table lacks {b}: {t}");
     }
+    assert!(t.contains("vulkan"), "the demo says what it did with Vulkan: {t}");
     for f in ["mask.png", "overlay.png", "compare.png"] {
         assert!(dir.join(f).exists(), "{f} missing");
     }

@@ -199,7 +199,13 @@ impl Engine {
         let marks = kernels::mark_bytes(width, height);
         let m = &mut self.memory;
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        let cloud = m.buffer("cloud", layout.device_bytes(), usage, MemoryLocation::GpuOnly)?;
+        // TRANSFER_SRC: tests read the device copy back (`download_cloud`).
+        let cloud = m.buffer(
+            "cloud",
+            layout.device_bytes(),
+            usage | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
         let rest = (|| {
             let staging = m.buffer(
                 "staging",

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Runs the already-built Vulkan checks on whatever device a machine has, with
+# no Rust toolchain or network there.
+#
+#   scripts/device-check.sh pack DIR   (here) copy the release obsdet binary,
+#                                      the vulkan test binary and the frames
+#   scripts/device-check.sh run DIR    (there) print the devices, run the
+#                                      vk == cpu tests and a short profile
+set -euo pipefail
+mode=${1:?usage: device-check.sh pack|run DIR}
+dir=${2:?usage: device-check.sh pack|run DIR}
+root=$(cd "$(dirname "$0")/.." && pwd)
+
+case "$mode" in
+pack)
+    cd "$root"
+    cargo build --release --quiet
+    test_bin=$(cargo test --release --no-run --test vulkan --message-format=json 2>/dev/null |
+        sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
+    mkdir -p "$dir/data" "$dir/shared/data"
+    cp target/release/obsdet "$dir/"
+    cp "$test_bin" "$dir/vulkan-tests"
+    cp data/milk_cartoon_depth_mm.png data/milk_cartoon.toml "$dir/data/"
+    [ -d ../shared/data ] && cp -r ../shared/data/. "$dir/shared/data/"
+    cp "$0" "$dir/device-check.sh"
+    echo "packed into $dir"
+    ;;
+run)
+    cd "$dir"
+    ./obsdet info
+    # The tests look for ../shared/data from their manifest dir; run them
+    # where the packed layout matches (data/ and shared/data/ side by side).
+    ./vulkan-tests --test-threads 1 2>&1 || echo "vulkan tests FAILED"
+    for b in vk-k1 vk-k2 vk-k3 cpu-multi; do
+        OBSDET_VK_PROFILE=1 ./obsdet detect data/milk_cartoon_depth_mm.png --camera data/milk_cartoon.toml \
+            --backend "$b" --profile
+    done
+    ;;
+*)
+    echo "usage: device-check.sh pack|run DIR" >&2
+    exit 2
+    ;;
+esac
