@@ -175,14 +175,7 @@ fn kitti_disparity_to_depth() {
     };
     let img = io::png::read_u16(&path).unwrap();
     assert_eq!((img.width, img.height), (1242, 375));
-    let camera = CameraFile {
-        fx: 721.5377,
-        fy: 721.5377,
-        cx: 609.5593,
-        cy: 172.854,
-        depth_scale: 1000.0,
-        baseline: Some(0.5327),
-    };
+    let camera = common::kitti_camera();
     let c = io::load(&path, &ImageOptions { camera: Some(camera.clone()), disparity: true }).unwrap().cloud;
     let i = img.data.iter().position(|&d| d != 0).unwrap();
     let expected = 721.5377 * 0.5327 / (img.data[i] as f64 / 256.0);

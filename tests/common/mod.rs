@@ -22,6 +22,11 @@ pub fn kinect_camera() -> CameraFile {
     CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None }
 }
 
+/// The KITTI 2015 left camera and the rig's baseline (calib file).
+pub fn kitti_camera() -> CameraFile {
+    CameraFile { fx: 721.5377, fy: 721.5377, cx: 609.5593, cy: 172.854, depth_scale: 1000.0, baseline: Some(0.5327) }
+}
+
 /// A real frame with the preset and focal the README uses for it.
 pub struct RealFrame {
     pub name: &'static str,
@@ -54,14 +59,7 @@ pub fn real_frames() -> Vec<RealFrame> {
     let grabber = CameraFile { cx: 320.0, cy: 240.0, ..kinect_camera() };
     add("grabber_depth_mm.tiff", image("kinect/grabber_depth_mm.tiff", grabber, false), kinect);
     add("mug_table_stereo.pcd", shared("stereo/mug_table_stereo.pcd").map(|p| io::pcd::read(&p).unwrap()), stereo);
-    let kitti = CameraFile {
-        fx: 721.5377,
-        fy: 721.5377,
-        cx: 609.5593,
-        cy: 172.854,
-        depth_scale: 1000.0,
-        baseline: Some(0.5327),
-    };
+    let kitti = kitti_camera();
     add("kitti2015_000005_10_disparity.png", image("stereo/kitti2015_000005_10_disparity.png", kitti, true), stereo);
     frames
 }
