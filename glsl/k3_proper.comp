@@ -17,8 +17,10 @@ void main() {
     uint ww = uint(2 * a + 1);
     uint wh = uint(o_hi - o_lo + 1);
     uint rw = (ww + 3u) & ~3u;
-    // The table repeats with period L/4, which divides its 32 entries.
-    uint cls = (rw / 4u) % 32u;
+    // The table has period L/4 (it holds 32 entries, enough for L <= 128).
+    // max() keeps this a run-time operation on the spec constant rather
+    // than an OpSpecConstantOp, which naga's SPIR-V reader rejects.
+    uint cls = (rw / 4u) % (max(LANES, 4u) / 4u);
     uint step = row_step[cls / 4u][cls % 4u];
     uint rh = (wh + step - 1u) / step * step;
     ivec2 uv = ivec2(gl_WorkGroupID.xy);

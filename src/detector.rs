@@ -89,8 +89,11 @@ impl Detector {
             (Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2, _) => {
                 (cpu::multi::detect(cloud, policy, consts, &rule), None)
             }
-            (b, Some(engine)) => engine.run(b.kernel().expect("a vk backend"), cloud, &self.derived)?,
-            (b, None) => unreachable!("{b} opens its engine in Detector::new"),
+            (b, engine) => match (b.kernel(), engine) {
+                (Some(kernel), Some(engine)) => engine.run(kernel, cloud, &self.derived)?,
+                // Detector::new opens the engine of every vk backend.
+                _ => return Err(Error::Backend(format!("{b} has no Vulkan engine"))),
+            },
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection {

@@ -57,7 +57,7 @@ fn the_rounding_table_makes_blocks_multiples_of_the_lanes() {
     for lanes in [4u32, 8, 16, 32, 64, 128] {
         let table = obsdet::vk::pipeline::rounding_table(lanes);
         for rw in (4..=512u32).step_by(4) {
-            let class = (rw / 4) % 32; // as k3_proper.comp indexes it
+            let class = (rw / 4) % (lanes.max(4) / 4); // as k3_proper.comp indexes it
             let step = table[class as usize];
             assert_eq!((rw * step) % lanes, 0, "L={lanes} rw={rw} step={step}");
             // The smallest such step: never more rounding than needed.

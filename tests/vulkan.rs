@@ -8,18 +8,17 @@ fn cpu(cloud: &Cloud, params: Params, b: Backend) -> Mask {
     Detector::new(b, params).unwrap().detect(cloud).unwrap().mask
 }
 
-/// Each vk backend against its CPU twin on `clouds`, one engine each.
+/// Each vk backend against its CPU twin on `clouds`; one detector (and
+/// engine) per backend and parameter set, reused across clouds.
 fn check(backends: &[Backend], clouds: &[(String, Cloud, Params)]) {
     for &b in backends {
-        let Some(mut d) = common::vk_detector(b, clouds[0].2) else { return };
+        let mut detectors: Vec<(Params, Detector)> = vec![];
         for (name, cloud, params) in clouds {
-            let mut d2;
-            let det = if *params == clouds[0].2 {
-                &mut d
-            } else {
-                d2 = common::vk_detector(b, *params).unwrap();
-                &mut d2
-            };
+            if !detectors.iter().any(|(p, _)| p == params) {
+                let Some(d) = common::vk_detector(b, *params) else { return };
+                detectors.push((*params, d));
+            }
+            let det = &mut detectors.iter_mut().find(|(p, _)| p == params).unwrap().1;
             let got = det.detect(cloud).unwrap();
             let want = cpu(cloud, *params, b.cpu_twin());
             assert!(
@@ -89,23 +88,16 @@ fn real(full_res: bool) -> Vec<(String, Cloud, Params)> {
 #[test]
 fn k1_k2_on_every_shared_frame() {
     let frames = real(true);
-    if frames.is_empty() {
-        return;
-    }
-    let by_params = |p: Params| frames.iter().filter(|f| f.2 == p).cloned().collect::<Vec<_>>();
-    for p in [Preset::Kinect.params(), Preset::Stereo.params()] {
-        let group = by_params(p);
-        if !group.is_empty() {
-            check(&[Backend::VkK1, Backend::VkK2], &group);
-        }
+    if !frames.is_empty() {
+        check(&[Backend::VkK1, Backend::VkK2], &frames);
     }
 }
 
 #[test]
 fn k3_on_every_shared_frame() {
     let frames = real(false);
-    for f in frames {
-        check(&[Backend::VkK3], &[f]);
+    if !frames.is_empty() {
+        check(&[Backend::VkK3], &frames);
     }
 }
 

@@ -284,8 +284,8 @@ pub fn to_bytes(width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -
     .into_bytes();
     match encoding {
         Encoding::Ascii => {
-            for i in 0..n {
-                out.extend(format!("{} {} {}\n", xyz[0][i], xyz[1][i], xyz[2][i]).bytes());
+            for ((x, y), z) in xyz[0].iter().zip(xyz[1]).zip(xyz[2]) {
+                out.extend(format!("{x} {y} {z}\n").bytes());
             }
         }
         Encoding::Binary => {

@@ -68,10 +68,21 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
 }
 
 fn write(path: &Path, width: u32, height: u32, color: png::ColorType, data: &[u8]) -> Result<()> {
+    write_depth(path, width, height, color, png::BitDepth::Eight, data)
+}
+
+fn write_depth(
+    path: &Path,
+    width: u32,
+    height: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
     encoder.set_color(color);
-    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_depth(depth);
     let failed = |e: png::EncodingError| Error::io(path, std::io::Error::other(e));
     let mut writer = encoder.write_header().map_err(failed)?;
     writer.write_image_data(data).map_err(failed)?;
@@ -90,13 +101,6 @@ pub fn write_rgb(path: &Path, image: &Rgb) -> Result<()> {
 
 /// A 16-bit grayscale PNG (tests and tools that make depth images).
 pub fn write_u16(path: &Path, image: &Image16) -> Result<()> {
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), image.width, image.height);
-    encoder.set_color(png::ColorType::Grayscale);
-    encoder.set_depth(png::BitDepth::Sixteen);
-    let failed = |e: png::EncodingError| Error::io(path, std::io::Error::other(e));
     let bytes: Vec<u8> = image.data.iter().flat_map(|v| v.to_be_bytes()).collect();
-    let mut writer = encoder.write_header().map_err(failed)?;
-    writer.write_image_data(&bytes).map_err(failed)?;
-    writer.finish().map_err(failed)
+    write_depth(path, image.width, image.height, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes)
 }

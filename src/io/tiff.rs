@@ -7,7 +7,9 @@ use std::path::Path;
 use tiff::decoder::{Decoder, DecodingResult};
 use tiff::ColorType;
 
-fn open(path: &Path) -> Result<(Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType)> {
+type Opened = (Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType);
+
+fn open(path: &Path) -> Result<Opened> {
     let bad = |e: tiff::TiffError| Error::format(path.display().to_string(), format!("not a readable TIFF: {e}"));
     let mut decoder = Decoder::new(Cursor::new(super::read_file(path)?)).map_err(bad)?;
     let (width, height) = decoder.dimensions().map_err(bad)?;

@@ -58,8 +58,8 @@ pub struct Instance {
     pub entry: ash::Entry,
     pub raw: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    /// Boxed so its address, given to the messenger, is stable.
-    messages: Box<Arc<Mutex<Vec<String>>>>,
+    /// Shared with the messenger, which gets the Mutex's (stable) address.
+    messages: Arc<Mutex<Vec<String>>>,
 }
 
 impl Instance {
@@ -97,7 +97,7 @@ impl Instance {
         }
         // SAFETY: every pointer in `info` outlives the call.
         let raw = unsafe { entry.create_instance(&info, None) }.map_err(vk_err("vkCreateInstance"))?;
-        let messages: Box<Arc<Mutex<Vec<String>>>> = Box::default();
+        let messages: Arc<Mutex<Vec<String>>> = Arc::default();
         let debug = if validate {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &raw);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
@@ -110,9 +110,9 @@ impl Instance {
                         | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
                 )
                 .pfn_user_callback(Some(on_message))
-                .user_data(&*messages as *const Arc<Mutex<Vec<String>>> as *mut c_void);
-            // SAFETY: the user data (a boxed Arc) lives until the messenger
-            // is destroyed in Drop, before the box.
+                .user_data(Arc::as_ptr(&messages) as *mut c_void);
+            // SAFETY: the user data (the Mutex inside the Arc this struct
+            // holds) lives until the messenger is destroyed in Drop.
             let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) };
             match messenger {
                 Ok(m) => Some((loader, m)),
@@ -253,13 +253,13 @@ unsafe extern "system" fn on_message(
     user: *mut c_void,
 ) -> vk::Bool32 {
     // SAFETY: Vulkan passes valid callback data for the call's duration;
-    // `user` is the boxed Arc set at creation, alive while the messenger is.
+    // `user` is the Mutex set at creation, alive while the messenger is.
     let text = unsafe { data.as_ref().and_then(|d| d.message_as_c_str()).map(|m| m.to_string_lossy().into_owned()) };
     let line = format!("{severity:?}: {}", text.unwrap_or_default());
     if std::env::var_os("OBSDET_VK_VALIDATION_PRINT").is_some() {
         eprintln!("vulkan validation: {line}");
     }
-    if let Some(store) = unsafe { (user as *const Arc<Mutex<Vec<String>>>).as_ref() } {
+    if let Some(store) = unsafe { (user as *const Mutex<Vec<String>>).as_ref() } {
         if let Ok(mut v) = store.lock() {
             v.push(line);
         }

@@ -39,8 +39,8 @@ pub const BINDINGS: [(u32, vk::DescriptorType); 3] = [
 pub const ROUNDING_ENTRIES: usize = 32;
 
 /// K3's look-up table for L lanes: the row step that makes an `rw × rh`
-/// block (rw = 4j) a multiple of L cells, indexed by j mod 32 (the
-/// period L/4 divides 32 for L ≤ 128): `L / gcd(4j, L)`.
+/// block (rw = 4j) a multiple of L cells, indexed by j mod L/4:
+/// `L / gcd(4j, L)` (32 entries: L ≤ 128).
 pub fn rounding_table(lanes: u32) -> [u32; ROUNDING_ENTRIES] {
     let lanes = lanes.max(4);
     let gcd = |mut a: u32, mut b: u32| {

@@ -77,18 +77,24 @@ pub fn run(a: DemoArgs) -> Result<()> {
     Ok(())
 }
 
-/// The vk backends when a GPU is there. Without one, or on a CPU device
-/// (lavapipe), one line says why and the demo goes on with the CPU.
+/// The vk backends when a GPU is there. Without one, or with only CPU
+/// devices (lavapipe), one line says why and the demo goes on with the CPU.
+/// Only the device list is read here: each vk detector opens its own.
 fn vulkan_backends() -> Vec<Backend> {
-    match obsdet::vk::Engine::new(&obsdet::vk::Options::from_env()) {
-        Ok(e) if e.info().kind.contains("cpu") => {
+    match obsdet::vk::devices() {
+        Ok(devices) if devices.iter().any(|d| d.kind != "cpu") => Backend::VULKAN.to_vec(),
+        Ok(devices) if !devices.is_empty() => {
+            let names: Vec<_> = devices.iter().map(|d| d.name.as_str()).collect();
             println!(
                 "vulkan: {} is a CPU device; the demo skips vk-k1/k2/k3 there (`obsdet detect --backend vk-k3` runs them)",
-                e.info().name
+                names.join(", ")
             );
             vec![]
         }
-        Ok(_) => Backend::VULKAN.to_vec(),
+        Ok(_) => {
+            println!("vulkan: no device found; running the CPU backends only");
+            vec![]
+        }
         Err(e) => {
             println!("{e}; running the CPU backends only");
             vec![]
