@@ -4,6 +4,7 @@
 // normative; every float operation that decides a result is `precise`
 // (no contraction into fused multiply-adds).
 #extension GL_EXT_control_flow_attributes : enable
+#extension GL_KHR_memory_scope_semantics : require
 
 // One work-group per pivot: x = column, y = row of the dispatch.
 layout(local_size_x_id = 0) in;
@@ -79,7 +80,14 @@ bool compatible(vec3 p, vec3 q) {
 }
 
 void mark(uint pixel) {
-    atomicOr(marks[pixel >> 2], 1u << ((pixel & 3u) * 8u));
+    uint word = pixel >> 2;
+    uint bit = 1u << ((pixel & 3u) * 8u);
+    // A relaxed atomic read first: an obstacle is found by many pairs, and
+    // a read-modify-write per pair serializes on CPU devices. Marks only
+    // ever go from 0 to 1, so skipping an already set one changes nothing.
+    if ((atomicLoad(marks[word], gl_ScopeDevice, gl_StorageSemanticsBuffer, gl_SemanticsRelaxed) & bit) == 0u) {
+        atomicOr(marks[word], bit);
+    }
 }
 
 // The pivot, loaded once by invocation 0 (the paper's optimization).
@@ -114,15 +122,24 @@ void scan(int u0, int v0, uint ww, uint wh, uint rw, uint rh) {
     uint step_v = group / rw;
     uint du = gl_LocalInvocationIndex % rw;
     uint dv = gl_LocalInvocationIndex / rw;
+    bool pivot_hit = false;
     for (; dv < rh; ) {
         if (du < ww && dv < wh) {
             int uq = u0 + int(du);
             int vq = v0 + int(dv);
             uint q_index = uint(vq + int(pc.pad_top)) * pc.pitch + uint(uq + int(pc.pad_x));
-            vec3 q = load(q_index);
-            if (q_index != p_index && valid(q) && compatible(p, q)) {
-                mark(uv.y * pc.width + uv.x);
-                mark(uint(vq) * pc.width + uint(uq));
+            // y first: most candidates fail the height band, and each load
+            // is costly on CPU devices. The decision is the same boolean
+            // (valid ∧ compatible), only evaluated in another order; a NaN
+            // y fails the band as it fails validity.
+            float yq = cloud[q_index + pc.plane];
+            precise float ady = abs(yq - p.y);
+            if (pc.ht < ady && ady < pc.hmax && q_index != p_index) {
+                vec3 q = vec3(cloud[q_index], yq, cloud[q_index + 2u * pc.plane]);
+                if (valid(q) && compatible(p, q)) {
+                    pivot_hit = true;
+                    mark(uint(vq) * pc.width + uint(uq));
+                }
             }
         }
         du += step_u;
@@ -131,5 +148,9 @@ void scan(int u0, int v0, uint ww, uint wh, uint rw, uint rh) {
             du -= rw;
             dv += 1u;
         }
+    }
+    // The pivot's own mark, once per invocation instead of once per pair.
+    if (pivot_hit) {
+        mark(uv.y * pc.width + uv.x);
     }
 }

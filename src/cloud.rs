@@ -72,6 +72,24 @@ impl Cloud {
         (0..self.len()).filter(|&i| self.is_valid(i)).count()
     }
 
+    /// Every `factor`-th pixel of every `factor`-th row: the same scene at
+    /// a lower resolution (use a focal length divided by `factor` with it).
+    pub fn decimated(&self, factor: u32) -> Result<Cloud> {
+        if factor == 0 {
+            return Err(Error::param("factor", "decimation factor must be ≥ 1"));
+        }
+        let (w, h) = (self.width / factor, self.height / factor);
+        let pick = |v: &[f32]| -> Vec<f32> {
+            (0..h as usize)
+                .flat_map(|r| {
+                    (0..w as usize).map(move |c| v[r * factor as usize * self.width as usize + c * factor as usize])
+                })
+                .collect()
+        };
+        let cloud = Cloud::new(w, h, pick(&self.x), pick(&self.y), pick(&self.z))?;
+        Ok(Cloud { organized: self.organized, ..cloud })
+    }
+
     /// Back-projects a depth image (metres; 0, negative or non-finite =
     /// invalid) through a pinhole camera.
     pub fn from_depth(width: u32, height: u32, depth_m: &[f32], camera: &Pinhole) -> Result<Self> {

@@ -125,3 +125,15 @@ fn np_is_the_sum_of_paper_window_areas() {
     assert_eq!(d.np, expected);
     assert!(d.np > 0 && d.points_per_ms() > 0.0);
 }
+
+#[test]
+fn decimation_keeps_every_nth_pixel() {
+    let n = 5 * 3;
+    let v: Vec<f32> = (0..n).map(|i| i as f32).collect();
+    let c = Cloud::new(5, 3, v.clone(), v.clone(), v).unwrap();
+    let d = c.decimated(2).unwrap();
+    assert_eq!((d.width(), d.height()), (2, 1));
+    assert_eq!(d.z, vec![0.0, 2.0]);
+    assert!(c.decimated(0).is_err());
+    assert!(!c.into_unorganized().decimated(1).unwrap().is_organized());
+}

@@ -66,7 +66,7 @@ fn k2_on_generated_scenes() {
 #[test]
 fn k3_on_generated_scenes() {
     let mut s = scenes();
-    s[0].1 = common::half(&s[0].1); // 318×239: K3 on lavapipe is slow
+    s[0].1 = s[0].1.decimated(2).unwrap(); // 318×239: K3 on lavapipe is slow
     check(&[Backend::VkK3], &s);
 }
 
@@ -79,7 +79,7 @@ fn real(full_res: bool) -> Vec<(String, Cloud, Params)> {
             } else {
                 // Half resolution with half the focal length: the same scene.
                 let params = Params { focal: f.params.focal / 2.0, ..f.params };
-                (format!("{} (half)", f.name), common::half(&f.cloud), params)
+                (format!("{} (half)", f.name), f.cloud.decimated(2).unwrap(), params)
             }
         })
         .collect()

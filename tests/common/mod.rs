@@ -168,12 +168,3 @@ pub fn assert_no_validation_messages(d: &mut obsdet::Detector) {
     let messages = d.engine().expect("a vk detector").messages().take();
     assert!(messages.is_empty(), "validation messages:\n{}", messages.join("\n"));
 }
-
-/// Every second pixel of every second row, with the focal halved: the same
-/// scene at half resolution (windows shrink with the image).
-pub fn half(cloud: &Cloud) -> Cloud {
-    let (w, h) = (cloud.width() / 2, cloud.height() / 2);
-    let pick =
-        |v: &[f32]| (0..h).flat_map(|r| (0..w).map(move |c| v[(2 * r * cloud.width() + 2 * c) as usize])).collect();
-    Cloud::new(w, h, pick(&cloud.x), pick(&cloud.y), pick(&cloud.z)).unwrap()
-}

@@ -1,0 +1,57 @@
+//! Vulkan kernels K1, K2, K3 on the shared Kinect frames beside cpu-multi,
+//! in points/ms (Eq. 7), with the mean per-dispatch GPU times (upload,
+//! compute, readback) from timestamps. Skips itself without a device.
+//! Frame selection: see benches/common (OBSDET_BENCH_FRAMES, OBSDET_BENCH_HALF).
+mod common;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use obsdet::vk::StageTimes;
+use obsdet::{Backend, Detector};
+use std::time::Duration;
+
+fn bench(c: &mut Criterion) {
+    for frame in common::frames() {
+        let mut group = c.benchmark_group(format!("vk/{}", frame.name));
+        group.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
+        let mut multi_rate = None;
+        for backend in [Backend::CpuMulti, Backend::VkK1, Backend::VkK2, Backend::VkK3] {
+            let mut detector = match Detector::new(backend, frame.params) {
+                Ok(d) => d,
+                Err(e) => {
+                    println!("skipping {backend}: {e}");
+                    continue;
+                }
+            };
+            let np = detector.detect(&frame.cloud).unwrap().np;
+            group.throughput(Throughput::Elements(np));
+            let mut runs: Vec<(f64, Option<StageTimes>)> = vec![];
+            group.bench_with_input(BenchmarkId::from_parameter(backend), &frame.cloud, |b, cloud| {
+                b.iter(|| {
+                    let d = detector.detect(cloud).unwrap();
+                    runs.push((d.ms, d.stages));
+                })
+            });
+            let n = runs.len().max(1) as f64;
+            let mean = runs.iter().map(|r| r.0).sum::<f64>() / n;
+            let rate = np as f64 / mean;
+            let vs = multi_rate.map_or(String::new(), |m: f64| format!(", {:.3}× cpu-multi", rate / m));
+            println!("{} {backend}: {rate:.3e} points/ms ({mean:.1} ms per frame{vs})", frame.name);
+            let stages: Vec<StageTimes> = runs.iter().filter_map(|r| r.1).collect();
+            if !stages.is_empty() {
+                let avg = |f: fn(&StageTimes) -> f64| stages.iter().map(f).sum::<f64>() / stages.len() as f64;
+                let mean = StageTimes {
+                    upload_ns: avg(|s| s.upload_ns),
+                    compute_ns: avg(|s| s.compute_ns),
+                    readback_ns: avg(|s| s.readback_ns),
+                };
+                println!("{} {backend} per dispatch: {mean}", frame.name);
+            }
+            if backend == Backend::CpuMulti {
+                multi_rate = Some(rate);
+            }
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
