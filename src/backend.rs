@@ -5,6 +5,8 @@ use crate::window::{WindowPolicy, FIXED_SIZE};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Backend {
+    /// `proper`, bit-identical to cpu-multi, with exact pruning: the default.
+    Cpu,
     /// `full`, exact, with a spatial grid: the fidelity reference.
     CpuFull,
     /// `proper`, the paper's four loops on one thread.
@@ -24,7 +26,8 @@ pub enum Backend {
 }
 
 impl Backend {
-    pub const ALL: [Backend; 8] = [
+    pub const ALL: [Backend; 9] = [
+        Backend::Cpu,
         Backend::CpuFull,
         Backend::CpuSingle,
         Backend::CpuMulti,
@@ -34,12 +37,13 @@ impl Backend {
         Backend::VkK2,
         Backend::VkK3,
     ];
-    pub const CPU: [Backend; 5] =
-        [Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
+    pub const CPU: [Backend; 6] =
+        [Backend::Cpu, Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
     pub const VULKAN: [Backend; 3] = [Backend::VkK1, Backend::VkK2, Backend::VkK3];
 
     pub fn name(self) -> &'static str {
         match self {
+            Backend::Cpu => "cpu",
             Backend::CpuFull => "cpu-full",
             Backend::CpuSingle => "cpu-single",
             Backend::CpuMulti => "cpu-multi",
@@ -54,7 +58,7 @@ impl Backend {
     pub fn policy(self) -> WindowPolicy {
         match self {
             Backend::CpuFull => WindowPolicy::Full,
-            Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 => WindowPolicy::Proper,
+            Backend::Cpu | Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 => WindowPolicy::Proper,
             Backend::CpuK1 | Backend::VkK1 => WindowPolicy::Fixed(FIXED_SIZE),
             Backend::CpuK2 | Backend::VkK2 => WindowPolicy::Classes,
         }
@@ -80,9 +84,10 @@ impl Backend {
         }
     }
 
-    /// The backend used when none is named.
+    /// The backend used when none is named: the fastest exact one that
+    /// needs no device.
     pub fn best_available() -> Backend {
-        Backend::CpuMulti
+        Backend::Cpu
     }
 
     pub fn names() -> String {

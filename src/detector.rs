@@ -84,6 +84,7 @@ impl Detector {
         let consts = &self.derived.window;
         let start = Instant::now();
         let (mask, stages) = match (self.backend, &mut self.engine) {
+            (Backend::Cpu, _) => (cpu::fast::detect(cloud, consts, &self.derived.predicate), None),
             (Backend::CpuFull, _) => (cpu::full::detect(cloud, &self.derived.predicate), None),
             (Backend::CpuSingle, _) => (cpu::single::detect(cloud, policy, consts, &rule), None),
             (Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2, _) => {

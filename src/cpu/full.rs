@@ -10,13 +10,12 @@
 //! predicate, so no compatible pair is ever pruned; every pair that is
 //! looked at is decided by the exact f32 predicate. A pivot stops at its
 //! first partner: the relation is symmetric, so the partner finds it too.
+use super::bounds::{abs_range, gap, Reach, SLACK};
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
 use rayon::prelude::*;
 
-/// Relative slack on every bound (the predicate's rounding is ~1e-7).
-const SLACK: f64 = 1e-3;
 /// Upper bound on grid cells, so memory stays small for spread-out clouds.
 const MAX_CELLS: f64 = (1u64 << 22) as f64;
 
@@ -111,25 +110,14 @@ impl Grid {
     fn has_partner(&self, cloud: &Cloud, c: &PredicateConsts, p: usize) -> bool {
         let pp = cloud.point(p);
         let [xp, yp, zp] = pp.map(|v| v as f64);
-        let (ht, hmax, s2) = (c.ht as f64, c.hmax as f64, c.s2 as f64);
-        // dx² + dz² < dy² · cone², with room for the f32 rounding even when
-        // cot θ_T is tiny.
-        let cone = (((1.0 - s2) / s2) * (1.0 + SLACK) + 1e-5).sqrt();
-        let reach = hmax * (1.0 + SLACK) + self.cell * SLACK;
-        for cy in self.coord(1, yp - reach)..=self.coord(1, yp + reach) {
+        let reach = Reach::new(c, self.cell * SLACK);
+        for cy in self.coord(1, yp - reach.max_dy())..=self.coord(1, yp + reach.max_dy()) {
             let (y0, y1) = self.span(1, cy);
-            let dy_min = if yp < y0 {
-                y0 - yp
-            } else if yp > y1 {
-                yp - y1
-            } else {
-                0.0
-            };
-            let dy_max = (yp - y0).max(y1 - yp);
-            if dy_max <= ht * (1.0 - SLACK) || dy_min >= hmax * (1.0 + SLACK) {
+            let (dy_min, dy_max) = abs_range(y0 - yp, y1 - yp);
+            if !reach.band_meets(dy_min, dy_max) {
                 continue;
             }
-            let r = dy_max.min(hmax * (1.0 + SLACK)) * cone + self.cell * SLACK;
+            let r = reach.radius(dy_max);
             for cz in self.coord(2, zp - r)..=self.coord(2, zp + r) {
                 let dz = gap(self.span(2, cz), zp);
                 for cx in self.coord(0, xp - r)..=self.coord(0, xp + r) {
@@ -146,16 +134,5 @@ impl Grid {
             }
         }
         false
-    }
-}
-
-/// Distance from `v` to the interval `(lo, hi)`, 0 inside.
-fn gap((lo, hi): (f64, f64), v: f64) -> f64 {
-    if v < lo {
-        lo - v
-    } else if v > hi {
-        v - hi
-    } else {
-        0.0
     }
 }

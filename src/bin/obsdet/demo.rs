@@ -41,7 +41,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     println!("|------------|-------------------|--------:|----------:|-----------:|--------------:|");
     let mut runs: Vec<Detection> = Vec::new();
     // cpu-single first: the other rows compare with it.
-    let mut backends = vec![Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2, Backend::CpuFull];
+    let mut backends =
+        vec![Backend::CpuSingle, Backend::CpuMulti, Backend::Cpu, Backend::CpuK1, Backend::CpuK2, Backend::CpuFull];
     backends.extend(vulkan_backends());
     for b in backends {
         let d = Detector::new(b, params)?.detect(&cloud)?;

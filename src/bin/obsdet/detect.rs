@@ -11,8 +11,8 @@ pub struct DetectArgs {
     /// Input: .pcd (organized, x y z fields), or a 16-bit .png/.tif/.tiff
     /// depth image (needs intrinsics).
     pub input: PathBuf,
-    /// Backend: cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2, vk-k3.
-    /// Default: the best available (cpu-multi).
+    /// Backend: cpu, cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2,
+    /// vk-k3. Default: cpu (exact, the fastest without a GPU).
     #[arg(long, value_name = "NAME")]
     pub backend: Option<String>,
     #[command(flatten)]
