@@ -114,7 +114,8 @@ pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask
     Mask::new(w as u32, h as u32, marks.marks.into_iter().map(AtomicU8::into_inner).collect())
 }
 
-#[allow(clippy::too_many_arguments)]
+// q indexes x, y_valid, z and the marks alike: a range loop reads best.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn pivot(
     cloud: &Cloud,
     y_valid: &[f32],
