@@ -37,13 +37,13 @@ pub fn run(a: DemoArgs) -> Result<()> {
         params.theta_deg,
         params.focal
     );
-    println!("\n| backend    | policy            |      ms | obstacles |  points/ms | vs cpu-single |");
-    println!("|------------|-------------------|--------:|----------:|-----------:|--------------:|");
-    let mut runs: Vec<Detection> = Vec::new();
     // cpu-single first: the other rows compare with it.
     let mut backends =
         vec![Backend::CpuSingle, Backend::CpuMulti, Backend::Cpu, Backend::CpuK1, Backend::CpuK2, Backend::CpuFull];
     backends.extend(vulkan_backends());
+    println!("\n| backend    | policy            |      ms | obstacles |  points/ms | vs cpu-single |");
+    println!("|------------|-------------------|--------:|----------:|-----------:|--------------:|");
+    let mut runs: Vec<Detection> = Vec::new();
     for b in backends {
         let d = Detector::new(b, params)?.detect(&cloud)?;
         let single_ms = runs.first().map_or(d.ms, |s: &Detection| s.ms);
