@@ -4,7 +4,8 @@
 # Both first install the Debian packages the build and the GPU tests need.
 
 DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
-                   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
+                   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools \
+                   fonts-dejavu-core
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 CARGO ?= cargo
 

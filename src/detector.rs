@@ -66,6 +66,15 @@ impl Detector {
         &self.params
     }
 
+    /// New parameters for the next frames (another camera's focal, say);
+    /// buffers and the device are kept.
+    pub fn set_params(&mut self, params: Params) -> Result<()> {
+        params.validate()?;
+        self.params = params;
+        self.derived = params.derived();
+        Ok(())
+    }
+
     /// The Vulkan engine of a vk backend.
     pub fn engine(&mut self) -> Option<&mut vk::Engine> {
         self.engine.as_mut()

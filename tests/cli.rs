@@ -1,21 +1,7 @@
 //! The obsdet binary as a user runs it.
 mod common;
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn obsdet(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_obsdet")).args(args).output().expect("obsdet runs")
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("obsdet-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+use common::{obsdet, out_dir, text};
+use std::process::Command;
 
 #[test]
 fn detect_writes_every_output() {
@@ -28,7 +14,7 @@ fn detect_writes_every_output() {
     let Some(rgb) = common::shared("kinect/grabber_rgb.tiff") else {
         return;
     };
-    let dir = out_dir("detect");
+    let dir = out_dir("cli-detect");
     let [mask, overlay, points, json] = ["mask.png", "overlay.png", "points.pcd", "report.json"].map(|f| dir.join(f));
     let o = obsdet(&[
         "detect",
@@ -106,7 +92,7 @@ fn compare_prints_counts_and_recall() {
 
 #[test]
 fn demo_runs_on_the_bundled_frame() {
-    let dir = out_dir("demo");
+    let dir = out_dir("cli-demo");
     let o = obsdet(&["demo", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
@@ -172,6 +158,7 @@ fn help_is_complete_for_every_subcommand() {
         ),
         ("compare", &["--backend", "--reference", "--image"][..]),
         ("demo", &["--out"][..]),
+        ("bench", &["--backends", "--repeat", "--reference", "--out", "--cameras"][..]),
     ] {
         let o = obsdet(&[sub, "--help"]);
         let t = text(&o);

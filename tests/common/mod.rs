@@ -3,6 +3,25 @@
 use obsdet::io::{self, CameraFile, ImageOptions};
 use obsdet::{Cloud, Params, Preset};
 use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// The obsdet binary run with `args`.
+pub fn obsdet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_obsdet")).args(args).output().expect("obsdet runs")
+}
+
+/// A fresh folder for one test's outputs.
+pub fn out_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("obsdet-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// stdout and stderr of a run, for assertion messages.
+pub fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
 
 /// `../shared/data/<rel>`, or `None` (test skipped) when it is missing
 /// outside CI. In CI a missing file fails the test with its name.

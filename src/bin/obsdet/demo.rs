@@ -81,7 +81,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
 /// The vk backends when a GPU is there. Without one, or with only CPU
 /// devices (lavapipe), one line says why and the demo goes on with the CPU.
 /// Only the device list is read here: each vk detector opens its own.
-fn vulkan_backends() -> Vec<Backend> {
+pub fn vulkan_backends() -> Vec<Backend> {
     match obsdet::vk::devices() {
         Ok(devices) if devices.iter().any(|d| d.kind != "cpu") => Backend::VULKAN.to_vec(),
         Ok(devices) if !devices.is_empty() => {

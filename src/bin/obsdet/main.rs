@@ -1,5 +1,6 @@
-//! The obsdet command line: detect, compare, demo, info.
+//! The obsdet command line: detect, compare, bench, demo, info.
 mod args;
+mod bench;
 mod compare;
 mod demo;
 mod detect;
@@ -23,6 +24,7 @@ struct Cli {
 enum Command {
     Detect(detect::DetectArgs),
     Compare(compare::CompareArgs),
+    Bench(bench::BenchArgs),
     Demo(demo::DemoArgs),
     Info(info::InfoArgs),
 }
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Detect(a) => detect::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Info(a) => info::run(a),
     };

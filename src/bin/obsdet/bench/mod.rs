@@ -1,0 +1,347 @@
+//! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
+//! over logs of frames, written as Markdown, PNG and JSON.
+mod plots;
+mod record;
+mod system;
+mod tables;
+
+use crate::args::{CameraArgs, MethodArgs};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use obsdet::io::{self, CameraFile, ImageOptions};
+use obsdet::render::Rgb;
+use obsdet::{Backend, Detector, Error, Result};
+use record::{Agreement, FrameInfo, Record, Run, Stages};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Time backends over logs of frames and write the paper's tables and
+/// figures: table-iv.md, table-ii.md, fidelity.md (with --reference),
+/// times.png, points.png and report.json.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Frames (.pcd, 16-bit .png/.tif/.tiff) or directories. A directory is a
+    /// log whose frames run in name order; a file is a log of one frame.
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Backends to time, comma-separated. Default: every backend but
+    /// cpu-full, with the vk ones only on a GPU (not on a CPU device).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub backends: Option<Vec<String>>,
+    /// Detections per frame and backend.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub repeat: usize,
+    /// Compare every backend's mask with this one's (untimed), e.g. cpu-full.
+    #[arg(long, value_name = "NAME")]
+    pub reference: Option<String>,
+    /// Output folder.
+    #[arg(long, value_name = "DIR", default_value = "obsdet-bench")]
+    pub out: PathBuf,
+    /// A folder of camera files named after the frames (STEM.toml, .json or
+    /// .xml). Without it or --camera, a depth image uses STEM.toml/.json or
+    /// camera.toml/.json beside it.
+    #[arg(long, value_name = "DIR")]
+    pub cameras: Option<PathBuf>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+}
+
+/// A log: a name and its frames in order.
+struct Log {
+    name: String,
+    frames: Vec<PathBuf>,
+}
+
+fn is_frame(path: &Path) -> bool {
+    matches!(io::extension_of(path).as_str(), "pcd" | "png" | "tif" | "tiff")
+}
+
+fn logs(inputs: &[PathBuf]) -> Result<Vec<Log>> {
+    let mut logs: Vec<Log> = vec![];
+    for input in inputs {
+        let frames = if input.is_dir() {
+            let mut frames: Vec<PathBuf> = std::fs::read_dir(input)
+                .map_err(|e| Error::io(input, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && is_frame(p))
+                .collect();
+            frames.sort();
+            if frames.is_empty() {
+                return Err(Error::format(
+                    input.display().to_string(),
+                    "no frames (.pcd, .png, .tif, .tiff) in this log",
+                ));
+            }
+            frames
+        } else if input.is_file() {
+            vec![input.clone()]
+        } else {
+            return Err(Error::io(
+                input,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"),
+            ));
+        };
+        let stem = input.file_stem().or(input.file_name()).map_or("log".into(), |s| s.to_string_lossy().to_string());
+        // Two inputs with one name stay two logs.
+        let name = match logs.iter().filter(|l| l.name == stem || l.name.starts_with(&format!("{stem}#"))).count() {
+            0 => stem,
+            n => format!("{stem}#{}", n + 1),
+        };
+        logs.push(Log { name, frames });
+    }
+    Ok(logs)
+}
+
+impl BenchArgs {
+    /// The backends to time, in the order given.
+    fn backends(&self) -> Result<Vec<Backend>> {
+        let backends: Vec<Backend> = match &self.backends {
+            Some(names) => names.iter().map(|n| n.trim().parse()).collect::<Result<_>>()?,
+            None => {
+                let mut b = vec![Backend::CpuSingle, Backend::CpuMulti, Backend::Cpu, Backend::CpuK1, Backend::CpuK2];
+                b.extend(crate::demo::vulkan_backends());
+                b
+            }
+        };
+        if backends.is_empty() {
+            return Err(Error::param("backends", "the list is empty"));
+        }
+        if let Some(dup) = backends.iter().enumerate().find(|(i, b)| backends[..*i].contains(b)) {
+            return Err(Error::param("backends", format!("{} is listed twice", dup.1)));
+        }
+        Ok(backends)
+    }
+
+    /// The camera of a depth image: --camera/flags, else --cameras DIR, else
+    /// a file beside the frame.
+    fn camera_for(&self, frame: &Path) -> Result<Option<CameraFile>> {
+        if let Some(camera) = self.camera.camera()? {
+            return Ok(Some(camera));
+        }
+        let stem = frame.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        let dir = frame.parent().unwrap_or(Path::new("."));
+        let candidates: Vec<PathBuf> = match &self.cameras {
+            Some(cameras) => ["toml", "json", "xml"].iter().map(|e| cameras.join(format!("{stem}.{e}"))).collect(),
+            None => [&stem as &str, "camera"]
+                .iter()
+                .flat_map(|s| ["toml", "json"].map(|e| dir.join(format!("{s}.{e}"))))
+                .collect(),
+        };
+        candidates.iter().find(|p| p.is_file()).map(|p| CameraFile::read(p)).transpose()
+    }
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    if a.repeat == 0 {
+        return Err(Error::param("repeat", "must be at least 1"));
+    }
+    let logs = logs(&a.inputs)?;
+    let backends = a.backends()?;
+    let reference: Option<Backend> = a.reference.as_deref().map(str::parse).transpose()?;
+    // Detectors are built once; vk ones open their device here.
+    let defaults = a.method.params(None)?;
+    let mut detectors: Vec<Detector> = backends.iter().map(|&b| Detector::new(b, defaults)).collect::<Result<_>>()?;
+    let mut reference_detector = reference.map(|r| Detector::new(r, defaults)).transpose()?;
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+
+    let frames_total: usize = logs.iter().map(|l| l.frames.len()).sum();
+    let devices: Vec<obsdet::vk::DeviceInfo> =
+        detectors.iter_mut().filter_map(|d| d.engine().map(|e| e.info().clone())).collect();
+    let mut record = Record {
+        partial: true,
+        runs_planned: frames_total * backends.len(),
+        system: system::system(&devices.iter().collect::<Vec<_>>()),
+        backends: backends.iter().map(|b| b.name().to_string()).collect(),
+        reference: reference.map(|r| r.name().to_string()),
+        repeat: a.repeat,
+        ..Record::default()
+    };
+    let mut agreements: Vec<Agreement> = vec![];
+    println!(
+        "obsdet bench: {} log(s), {frames_total} frame(s), backends {}, repeat {}",
+        logs.len(),
+        record.backends.join(", "),
+        a.repeat
+    );
+    if let (Some(r), Some(first)) = (reference_detector.as_mut(), logs.first().map(|l| &l.frames[0])) {
+        estimate_reference(&a, r, first, frames_total)?;
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // The first Ctrl-C finishes the current detection and writes a partial
+    // report; a second one exits at once.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nobsdet bench: stopping after the current detection (Ctrl-C again to quit now)");
+    });
+    let steps = frames_total * (backends.len() + usize::from(reference.is_some()));
+    let bar = ProgressBar::new(steps as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}")
+            .expect("a valid progress template"),
+    );
+
+    // A report exists from the start: a kill at any point leaves one marked partial.
+    write_outputs(&a.out, &mut record, &agreements)?;
+    'logs: for log in &logs {
+        for path in &log.frames {
+            bar.set_message(format!("{}: loading {}", log.name, path.display()));
+            let frame = io::load(path, &ImageOptions { camera: a.camera_for(path)?, disparity: a.camera.disparity })?;
+            let params = a.method.params(frame.camera.as_ref())?;
+            let first_frame = record.frames.is_empty();
+            let index = record.frames.len();
+            record.frames.push(FrameInfo {
+                log: log.name.clone(),
+                path: path.display().to_string(),
+                width: frame.cloud.width(),
+                height: frame.cloud.height(),
+                valid: frame.cloud.valid_count(),
+                np: obsdet::detector::np(&frame.cloud, &params.derived()),
+                ht: params.ht,
+                hmax: params.hmax,
+                theta_deg: params.theta_deg,
+                focal: params.focal,
+            });
+            let reference_mask = match reference_detector.as_mut() {
+                Some(r) => {
+                    bar.set_message(format!("{}: reference {}", log.name, r.backend()));
+                    r.set_params(params)?;
+                    let mask = r.detect(&frame.cloud)?.mask;
+                    bar.inc(1);
+                    Some(mask)
+                }
+                None => None,
+            };
+            for detector in &mut detectors {
+                detector.set_params(params)?;
+                bar.set_message(format!("{}: {} on {}", log.name, detector.backend(), file_name(path)));
+                let mut run = Run {
+                    frame: index,
+                    backend: detector.backend().name().into(),
+                    obstacles: 0,
+                    ms: vec![],
+                    stages: vec![],
+                };
+                let mut mask = None;
+                for _ in 0..a.repeat {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let d = detector.detect(&frame.cloud)?;
+                    run.ms.push(d.ms);
+                    run.stages.extend(d.stages.map(Stages::from));
+                    run.obstacles = d.mask.count();
+                    mask = Some(d.mask);
+                }
+                if run.ms.len() == a.repeat {
+                    if let (Some(m), Some(r)) = (&mask, &reference_mask) {
+                        agreements.push(Agreement {
+                            frame: index,
+                            backend: run.backend.clone(),
+                            reference_pixels: r.count(),
+                            found: m.count_common(r),
+                            extra: m.count_not_in(r),
+                        });
+                        if first_frame {
+                            let image = a.out.join(format!("compare-{}.png", run.backend));
+                            io::png::write_rgb(&image, &Rgb::from_depth(&frame.cloud).compare(m, r)?)?;
+                        }
+                    }
+                    record.runs.push(run);
+                    record.runs_done += 1;
+                    bar.inc(1);
+                }
+                write_outputs(&a.out, &mut record, &agreements)?;
+                if stop.load(Ordering::SeqCst) {
+                    break 'logs;
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    record.partial = record.runs_done < record.runs_planned;
+    write_outputs(&a.out, &mut record, &agreements)?;
+    print!("{}", tables::table_iv(&record));
+    println!();
+    print!("{}", tables::table_ii(&record));
+    if record.reference.is_some() {
+        println!();
+        print!("{}", tables::fidelity(&record));
+    }
+    println!("\nwrote table-iv.md, table-ii.md, {}report.json to {}/", plots_written(&record), a.out.display());
+    if record.partial {
+        eprintln!(
+            "obsdet bench: stopped; the report is partial ({} of {} runs)",
+            record.runs_done, record.runs_planned
+        );
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map_or(String::new(), |n| n.to_string_lossy().to_string())
+}
+
+fn plots_written(r: &Record) -> &'static str {
+    match (plots::font(), r.reference.is_some()) {
+        (Ok(()), true) => "fidelity.md, compare-*.png, times.png, points.png, ",
+        (Ok(()), false) => "times.png, points.png, ",
+        (Err(_), true) => "fidelity.md, compare-*.png, ",
+        (Err(_), false) => "",
+    }
+}
+
+/// Every file of the report from what is measured so far.
+fn write_outputs(out: &Path, record: &mut Record, agreements: &[Agreement]) -> Result<()> {
+    record.tabulate(agreements);
+    // Written aside and renamed, so a reader never sees half a file.
+    let write = |name: &str, text: String| {
+        let (path, part) = (out.join(name), out.join(format!(".{name}.part")));
+        std::fs::write(&part, text).map_err(|e| Error::io(&part, e))?;
+        std::fs::rename(&part, &path).map_err(|e| Error::io(&path, e))
+    };
+    write("table-iv.md", tables::table_iv(record))?;
+    write("table-ii.md", tables::table_ii(record))?;
+    if record.reference.is_some() {
+        write("fidelity.md", tables::fidelity(record))?;
+    }
+    write("report.json", serde_json::to_string_pretty(record).expect("a record always serializes") + "\n")?;
+    match plots::font() {
+        Ok(()) => {
+            plots::times(&out.join("times.png"), record)?;
+            plots::points(&out.join("points.png"), record)?;
+        }
+        Err(why) => {
+            static WARNED: std::sync::Once = std::sync::Once::new();
+            WARNED.call_once(|| eprintln!("obsdet bench: times.png and points.png not drawn: {why}"));
+        }
+    }
+    Ok(())
+}
+
+/// Prints how long the untimed reference will take, from one detection on
+/// the first frame at half resolution (a quarter of the points, each with
+/// about a quarter of the neighbours: 16× less work).
+fn estimate_reference(a: &BenchArgs, reference: &mut Detector, first: &Path, frames: usize) -> Result<()> {
+    let frame = io::load(first, &ImageOptions { camera: a.camera_for(first)?, disparity: a.camera.disparity })?;
+    let half = frame.cloud.decimated(2)?;
+    let mut params = a.method.params(frame.camera.as_ref())?;
+    params.focal /= 2.0;
+    reference.set_params(params)?;
+    let start = Instant::now();
+    reference.detect(&half)?;
+    let estimate_s = start.elapsed().as_secs_f64() * 16.0 * frames as f64;
+    println!(
+        "reference {}: about {estimate_s:.1} s for {frames} frame(s), untimed (estimated from {} at half resolution)",
+        reference.backend(),
+        file_name(first)
+    );
+    Ok(())
+}

@@ -1,0 +1,222 @@
+//! `obsdet bench` as a user runs it: every file written, the Markdown
+//! tables parse and agree with report.json, Ctrl-C leaves a partial report.
+mod common;
+use common::{obsdet, out_dir, text};
+use obsdet::io::{self, depth::Image16};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A log folder with two generated frames (a PCD and a depth PNG with its
+/// camera.toml beside it) and a one-frame log file.
+fn inputs(dir: &Path) -> (PathBuf, PathBuf) {
+    let log = dir.join("walk");
+    std::fs::create_dir_all(&log).unwrap();
+    let c = common::scene(40, 30, 7);
+    io::pcd::write(&log.join("000.pcd"), 40, 30, [&c.x, &c.y, &c.z], io::pcd::Encoding::Binary).unwrap();
+    let depth = common::scene(36, 28, 9);
+    let mm = depth.z.iter().map(|z| if z.is_finite() && *z > 0.0 { (z * 1000.0) as u16 } else { 0 }).collect();
+    io::png::write_u16(&log.join("001.png"), &Image16 { width: 36, height: 28, data: mm }).unwrap();
+    std::fs::write(log.join("camera.toml"), "fx = 30.0\nfy = 30.0\ncx = 18.0\ncy = 14.0\n").unwrap();
+    let one = dir.join("one.pcd");
+    let c = common::scene(23, 17, 3);
+    io::pcd::write(&one, 23, 17, [&c.x, &c.y, &c.z], io::pcd::Encoding::Ascii).unwrap();
+    (log, one)
+}
+
+/// The data rows of a Markdown table, as cells.
+fn rows(markdown: &str) -> Vec<Vec<String>> {
+    let table: Vec<&str> = markdown.lines().filter(|l| l.starts_with('|')).collect();
+    assert!(table.len() >= 2, "no table in {markdown}");
+    assert!(table[1].chars().all(|c| "|-: ".contains(c)), "second line is not a separator: {}", table[1]);
+    let width = table[0].matches('|').count();
+    table[2..]
+        .iter()
+        .map(|l| {
+            assert_eq!(l.matches('|').count(), width, "ragged row {l}");
+            l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect()
+        })
+        .collect()
+}
+
+fn num(cell: &str) -> f64 {
+    cell.trim_end_matches('×').parse().unwrap_or_else(|_| panic!("not a number: {cell:?}"))
+}
+
+fn close(cell: &str, value: &Value) -> bool {
+    let v = value.as_f64().unwrap();
+    (num(cell) - v).abs() <= 5e-4 * v.abs().max(1.0)
+}
+
+#[test]
+fn bench_writes_every_file_and_the_tables_agree_with_the_json() {
+    let dir = out_dir("bench-all");
+    let (log, one) = inputs(&dir);
+    let out = dir.join("out");
+    let o = obsdet(&[
+        "bench",
+        log.to_str().unwrap(),
+        one.to_str().unwrap(),
+        "--backends",
+        "cpu-single,cpu-multi,cpu,cpu-k1",
+        "--reference",
+        "cpu-full",
+        "--repeat",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("reference cpu-full: about"), "no estimate: {}", text(&o));
+    for f in ["table-iv.md", "table-ii.md", "fidelity.md", "report.json", "times.png", "points.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    for b in ["cpu-single", "cpu-multi", "cpu", "cpu-k1"] {
+        assert!(io::png::read_rgb(&out.join(format!("compare-{b}.png"))).unwrap().width == 40);
+    }
+    for f in ["times.png", "points.png"] {
+        assert!(io::png::read_rgb(&out.join(f)).unwrap().width > 100, "{f} is not a picture");
+    }
+    let r: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["partial"], false);
+    assert_eq!((r["runs_done"].as_u64(), r["runs_planned"].as_u64()), (Some(12), Some(12)));
+    for key in ["git_revision", "cpu", "threads", "devices"] {
+        assert!(r["system"].get(key).is_some(), "system lacks {key}");
+    }
+    let frames = r["frames"].as_array().unwrap();
+    let logs: Vec<&str> = frames.iter().map(|f| f["log"].as_str().unwrap()).collect();
+    assert_eq!(logs, ["walk", "walk", "one"], "frames in name order, logs in input order");
+    assert_eq!(frames[1]["width"], 36, "the PNG found its camera.toml");
+
+    // The runs: two repetitions each, and the proper backends agree.
+    let runs = r["runs"].as_array().unwrap();
+    for run in runs {
+        assert_eq!(run["ms"].as_array().unwrap().len(), 2);
+    }
+    for frame in 0..3 {
+        let count =
+            |b: &str| runs.iter().find(|x| x["frame"] == frame && x["backend"] == b).unwrap()["obstacles"].clone();
+        assert_eq!(count("cpu-single"), count("cpu-multi"));
+        assert_eq!(count("cpu"), count("cpu-multi"));
+    }
+
+    // Table IV: each row is the JSON row, and the JSON row is the runs' statistics.
+    let iv = rows(&std::fs::read_to_string(out.join("table-iv.md")).unwrap());
+    let json_iv = r["table_iv"].as_array().unwrap();
+    assert_eq!(iv.len(), 8, "2 logs × 4 backends");
+    for (row, j) in iv.iter().zip(json_iv) {
+        assert_eq!((row[0].as_str(), row[1].as_str()), (j["log"].as_str().unwrap(), j["backend"].as_str().unwrap()));
+        assert_eq!(num(&row[2]), j["frames"].as_f64().unwrap());
+        assert!(
+            close(&row[3], &j["mean_ms"]) && close(&row[4], &j["max_ms"]) && close(&row[5], &j["min_ms"]),
+            "{row:?}"
+        );
+        assert!(close(&row[6], &j["speedup"]) || (num(&row[6]) - j["speedup"].as_f64().unwrap()).abs() < 0.006);
+        let samples: Vec<f64> = runs
+            .iter()
+            .filter(|x| {
+                x["backend"] == j["backend"] && frames[x["frame"].as_u64().unwrap() as usize]["log"] == j["log"]
+            })
+            .flat_map(|x| x["ms"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>())
+            .collect();
+        let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+        assert!((mean - j["mean_ms"].as_f64().unwrap()).abs() < 1e-9);
+        assert_eq!(samples.iter().copied().fold(f64::MIN, f64::max), j["max_ms"].as_f64().unwrap());
+        if j["backend"] == "cpu-single" {
+            assert_eq!(row[6], "1.00×");
+        }
+    }
+
+    // Table II and the fidelity table.
+    let ii = rows(&std::fs::read_to_string(out.join("table-ii.md")).unwrap());
+    let json_ii = r["table_ii"].as_array().unwrap();
+    assert_eq!(ii.len(), 4);
+    for (row, j) in ii.iter().zip(json_ii) {
+        assert_eq!(row[0], j["backend"].as_str().unwrap());
+        assert!(close(&row[1], &j["points_per_ms"]), "{row:?} vs {j}");
+    }
+    let fidelity = rows(&std::fs::read_to_string(out.join("fidelity.md")).unwrap());
+    let json_f = r["fidelity"].as_array().unwrap();
+    assert_eq!(fidelity.len(), 8);
+    for (row, j) in fidelity.iter().zip(json_f) {
+        assert_eq!(row[1], j["backend"].as_str().unwrap());
+        assert_eq!(num(&row[3]), j["reference_pixels"].as_f64().unwrap());
+        assert_eq!(num(&row[4]), j["found"].as_f64().unwrap());
+        assert_eq!(row[6], "0", "a projected policy never marks what full does not: {row:?}");
+        assert!(num(&row[5]) <= 100.0);
+    }
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_a_partial_report() {
+    let dir = out_dir("bench-interrupt");
+    let log = dir.join("long");
+    std::fs::create_dir_all(&log).unwrap();
+    for i in 0..200 {
+        let c = common::scene(40, 30, i + 1);
+        io::pcd::write(&log.join(format!("{i:03}.pcd")), 40, 30, [&c.x, &c.y, &c.z], io::pcd::Encoding::Binary)
+            .unwrap();
+    }
+    let out = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_obsdet"))
+        .args(["bench", log.to_str().unwrap(), "--backends", "cpu-single,cpu", "--repeat", "20"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The report is rewritten (atomically) after each run; wait for the first run.
+    let report = out.join("report.json");
+    let done = || -> u64 {
+        std::fs::read(&report).ok().and_then(|b| serde_json::from_slice::<Value>(&b).ok()).map_or(0, |r| {
+            assert_eq!(r["partial"], true, "finished before the interrupt");
+            r["runs_done"].as_u64().unwrap()
+        })
+    };
+    let start = std::time::Instant::now();
+    while done() == 0 {
+        assert!(start.elapsed().as_secs() < 120, "no run reported after 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("partial"));
+    let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(r["partial"], true);
+    assert!(r["runs_done"].as_u64() < r["runs_planned"].as_u64());
+    let iv = std::fs::read_to_string(out.join("table-iv.md")).unwrap();
+    assert!(iv.contains("> partial:"), "{iv}");
+    assert_eq!(rows(&iv).len(), r["table_iv"].as_array().unwrap().len());
+}
+
+#[test]
+fn bad_bench_calls_name_what_is_wrong() {
+    let dir = out_dir("bench-errors");
+    let (log, one) = inputs(&dir);
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let bare = dir.join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    std::fs::copy(log.join("001.png"), bare.join("001.png")).unwrap();
+    let (log, one, out) = (log.to_str().unwrap(), one.to_str().unwrap(), dir.join("out"));
+    let out = out.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["bench", empty.to_str().unwrap(), "--out", out], "no frames"),
+        (&["bench", "/nonexistent/log", "--out", out], "/nonexistent/log"),
+        (&["bench", one, "--backends", "cpu,gpu-magic", "--out", out], "unknown backend"),
+        (&["bench", one, "--backends", "cpu,cpu", "--out", out], "listed twice"),
+        (&["bench", one, "--repeat", "0", "--out", out], "repeat"),
+        (&["bench", one, "--reference", "nope", "--out", out], "unknown backend"),
+        (&["bench", bare.to_str().unwrap(), "--backends", "cpu", "--out", out], "intrinsics"),
+        (&["bench", log, "--cameras", "/nonexistent", "--backends", "cpu", "--out", out], "intrinsics"),
+    ];
+    for (args, needle) in cases {
+        let o = obsdet(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
