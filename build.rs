@@ -1,5 +1,5 @@
 //! Compiles every `glsl/*.comp` to SPIR-V with shaderc and embeds the words
-//! in `$OUT_DIR/shaders.rs` as `pub static NAME: &[u32]` (NAME = the file
+//! in `$OUT_DIR/shaders.rs` as `pub const NAME: &[u32]` (NAME = the file
 //! stem in upper case). `#include "common.glsl"` resolves inside `glsl/`.
 //! A shader error fails the build with glslang's `file:line: message`.
 // Pulls in the Debian static-link flags (the crate has no code).
@@ -25,7 +25,7 @@ fn main() {
     for path in sources.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
         let words = compile(&compiler, &glsl, path);
         let stem = path.file_stem().unwrap().to_string_lossy().to_uppercase();
-        writeln!(generated, "pub static {stem}: &[u32] = &{words:?};").unwrap();
+        writeln!(generated, "pub const {stem}: &[u32] = &{words:?};").unwrap();
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("shaders.rs");
     std::fs::write(out, generated).expect("cannot write shaders.rs");

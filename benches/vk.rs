@@ -1,4 +1,5 @@
-//! Vulkan kernels K1, K2, K3 on the shared Kinect frames beside cpu-multi,
+//! Vulkan kernels K1, K2, K3 and vk-fast on the shared Kinect frames beside
+//! cpu-multi and cpu,
 //! in points/ms (Eq. 7), with the mean per-dispatch GPU times (upload,
 //! compute, readback) from timestamps. Skips itself without a device.
 //! Frame selection: see benches/common (OBSDET_BENCH_FRAMES, OBSDET_BENCH_HALF).
@@ -12,8 +13,8 @@ fn bench(c: &mut Criterion) {
     for frame in common::frames() {
         let mut group = c.benchmark_group(format!("vk/{}", frame.name));
         group.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
-        let mut multi_rate = None;
-        for backend in [Backend::CpuMulti, Backend::VkK1, Backend::VkK2, Backend::VkK3] {
+        let (mut multi_rate, mut k3_rate) = (None, None);
+        for backend in [Backend::CpuMulti, Backend::Cpu, Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast] {
             let mut detector = match Detector::new(backend, frame.params) {
                 Ok(d) => d,
                 Err(e) => {
@@ -33,7 +34,10 @@ fn bench(c: &mut Criterion) {
             let n = runs.len().max(1) as f64;
             let mean = runs.iter().map(|r| r.0).sum::<f64>() / n;
             let rate = np as f64 / mean;
-            let vs = multi_rate.map_or(String::new(), |m: f64| format!(", {:.3}× cpu-multi", rate / m));
+            let mut vs = multi_rate.map_or(String::new(), |m: f64| format!(", {:.3}× cpu-multi", rate / m));
+            if let Some(k3) = k3_rate.filter(|_| backend == Backend::VkFast) {
+                vs += &format!(", {:.1}× vk-k3", rate / k3);
+            }
             println!("{} {backend}: {rate:.3e} points/ms ({mean:.1} ms per frame{vs})", frame.name);
             let stages: Vec<StageTimes> = runs.iter().filter_map(|r| r.1).collect();
             if !stages.is_empty() {
@@ -45,8 +49,10 @@ fn bench(c: &mut Criterion) {
                 };
                 println!("{} {backend} per dispatch: {mean}", frame.name);
             }
-            if backend == Backend::CpuMulti {
-                multi_rate = Some(rate);
+            match backend {
+                Backend::CpuMulti => multi_rate = Some(rate),
+                Backend::VkK3 => k3_rate = Some(rate),
+                _ => {}
             }
         }
         group.finish();

@@ -17,10 +17,11 @@ pack)
     cargo build --release --quiet
     test_bin=$(cargo test --release --no-run --test vulkan --message-format=json 2>/dev/null |
         sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
-    mkdir -p "$dir/data" "$dir/shared/data"
+    mkdir -p "$dir/data/cameras" "$dir/shared/data"
     cp target/release/obsdet "$dir/"
     cp "$test_bin" "$dir/vulkan-tests"
-    cp data/milk_cartoon_depth_mm.png data/milk_cartoon.toml "$dir/data/"
+    cp data/milk_cartoon_depth_mm.png "$dir/data/"
+    cp data/cameras/*.toml "$dir/data/cameras/"
     [ -d ../shared/data ] && cp -r ../shared/data/. "$dir/shared/data/"
     cp "$0" "$dir/device-check.sh"
     echo "packed into $dir"
@@ -31,10 +32,13 @@ run)
     # The tests look for ../shared/data from their manifest dir; run them
     # where the packed layout matches (data/ and shared/data/ side by side).
     ./vulkan-tests --test-threads 1 2>&1 || echo "vulkan tests FAILED"
-    for b in vk-k1 vk-k2 vk-k3 cpu-multi; do
-        OBSDET_VK_PROFILE=1 ./obsdet detect data/milk_cartoon_depth_mm.png --camera data/milk_cartoon.toml \
+    for b in vk-k1 vk-k2 vk-k3 vk-fast cpu-multi cpu; do
+        OBSDET_VK_PROFILE=1 ./obsdet detect data/milk_cartoon_depth_mm.png --camera data/cameras/milk_cartoon_depth_mm.toml \
             --backend "$b" --profile
     done
+    k=shared/data/kinect
+    ./obsdet bench "$k/milk_cartoon_depth_mm.png" "$k/tum_depth.png" "$k/grabber_depth_mm.tiff" \
+        --cameras data/cameras --backends cpu-multi,cpu,vk-k1,vk-k2,vk-k3,vk-fast --repeat 3 --out bench-out
     ;;
 *)
     echo "usage: device-check.sh pack|run DIR" >&2

@@ -23,10 +23,13 @@ pub enum Backend {
     VkK2,
     /// The paper's K3 on Vulkan (`proper`).
     VkK3,
+    /// `proper` on Vulkan, decided per pixel with tile pruning: the GPU
+    /// twin of `cpu`, bit-identical to cpu-multi.
+    VkFast,
 }
 
 impl Backend {
-    pub const ALL: [Backend; 9] = [
+    pub const ALL: [Backend; 10] = [
         Backend::Cpu,
         Backend::CpuFull,
         Backend::CpuSingle,
@@ -36,10 +39,11 @@ impl Backend {
         Backend::VkK1,
         Backend::VkK2,
         Backend::VkK3,
+        Backend::VkFast,
     ];
     pub const CPU: [Backend; 6] =
         [Backend::Cpu, Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
-    pub const VULKAN: [Backend; 3] = [Backend::VkK1, Backend::VkK2, Backend::VkK3];
+    pub const VULKAN: [Backend; 4] = [Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -52,13 +56,16 @@ impl Backend {
             Backend::VkK1 => "vk-k1",
             Backend::VkK2 => "vk-k2",
             Backend::VkK3 => "vk-k3",
+            Backend::VkFast => "vk-fast",
         }
     }
 
     pub fn policy(self) -> WindowPolicy {
         match self {
             Backend::CpuFull => WindowPolicy::Full,
-            Backend::Cpu | Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 => WindowPolicy::Proper,
+            Backend::Cpu | Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 | Backend::VkFast => {
+                WindowPolicy::Proper
+            }
             Backend::CpuK1 | Backend::VkK1 => WindowPolicy::Fixed(FIXED_SIZE),
             Backend::CpuK2 | Backend::VkK2 => WindowPolicy::Classes,
         }
@@ -70,6 +77,7 @@ impl Backend {
             Backend::VkK1 => Some(Kernel::K1),
             Backend::VkK2 => Some(Kernel::K2),
             Backend::VkK3 => Some(Kernel::K3),
+            Backend::VkFast => Some(Kernel::Fast),
             _ => None,
         }
     }
@@ -80,6 +88,7 @@ impl Backend {
             Backend::VkK1 => Backend::CpuK1,
             Backend::VkK2 => Backend::CpuK2,
             Backend::VkK3 => Backend::CpuMulti,
+            Backend::VkFast => Backend::Cpu,
             b => b,
         }
     }

@@ -144,48 +144,8 @@ fn decimation_keeps_every_nth_pixel() {
 #[test]
 fn cpu_equals_cpu_multi_on_adversarial_scenes() {
     let k = Preset::Kinect.params();
-    let mut scenes: Vec<(String, Cloud)> = vec![];
-    // A wall 0.8 m away facing the camera: every vertical pair in the band
-    // is compatible.
-    let (w, h) = (96u32, 120u32);
-    let n = (w * h) as usize;
-    let f = 420.0f32;
-    let wall = |z: f32| -> Cloud {
-        let x = (0..n).map(|i| ((i % w as usize) as f32 - 48.0) * z / f).collect();
-        let y = (0..n).map(|i| (i / w as usize) as f32 * z / f).collect();
-        Cloud::new(w, h, x, y, vec![z; n]).unwrap()
-    };
-    scenes.push(("wall".into(), wall(0.8)));
-    // Steps whose heights straddle H_T and H_max by a few ulps and by mm.
-    for rise in [0.0695f32, 0.07, 0.0705, 0.1995, 0.2, 0.2005, 0.35] {
-        let mut c = wall(1.0);
-        for i in 0..n {
-            let row = i / w as usize;
-            c.y[i] = if row < 60 { 0.5 - rise } else { 0.5 };
-            c.z[i] = 1.0 + row as f32 * 0.002;
-        }
-        scenes.push((format!("step {rise}"), c));
-    }
-    // Noise, NaN holes, zero and negative depths, tiny and huge depths.
-    let mut rng = common::Rng(4242);
-    let mut noisy = common::scene(w, h, 77);
-    for i in 0..n {
-        let r = rng.next_f32();
-        if r < 0.05 {
-            noisy.y[i] = f32::NAN;
-        } else if r < 0.07 {
-            noisy.z[i] = -1.0;
-        } else if r < 0.09 {
-            noisy.z[i] = 1e-30;
-        } else if r < 0.11 {
-            noisy.z[i] = 1e30;
-        } else if r < 0.12 {
-            noisy.x[i] = f32::INFINITY;
-        } else {
-            noisy.y[i] += 0.05 * (rng.next_f32() - 0.5);
-        }
-    }
-    scenes.push(("noise".into(), noisy));
+    let scenes = common::adversarial_scenes();
+    let n = scenes[0].1.len();
     for (name, cloud) in &scenes {
         for params in [k, Preset::Stereo.params(), Params { theta_deg: 80.0, ..k }, Params { theta_deg: 5.0, ..k }] {
             let multi = detect(cloud, params, Backend::CpuMulti);

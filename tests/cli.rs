@@ -111,13 +111,38 @@ fn errors_are_one_line_and_exit_non_zero() {
         (&["detect", "/nonexistent/frame.pcd"], "/nonexistent/frame.pcd"),
         (&["detect", "x.png", "--fx", "500"], "--fy is missing"),
         (&["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"], "unknown backend"),
-        (&["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--ht", "0.3"], "H_max"),
         (
-            &["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--theta", "95"],
+            &[
+                "detect",
+                "data/milk_cartoon_depth_mm.png",
+                "--camera",
+                "data/cameras/milk_cartoon_depth_mm.toml",
+                "--ht",
+                "0.3",
+            ],
+            "H_max",
+        ),
+        (
+            &[
+                "detect",
+                "data/milk_cartoon_depth_mm.png",
+                "--camera",
+                "data/cameras/milk_cartoon_depth_mm.toml",
+                "--theta",
+                "95",
+            ],
             "theta_T",
         ),
         (&["detect", "data/milk_cartoon_depth_mm.png"], "intrinsics"),
-        (&["detect", "data/milk_cartoon.toml", "--camera", "data/milk_cartoon.toml"], "unknown input type"),
+        (
+            &[
+                "detect",
+                "data/cameras/milk_cartoon_depth_mm.toml",
+                "--camera",
+                "data/cameras/milk_cartoon_depth_mm.toml",
+            ],
+            "unknown input type",
+        ),
     ];
     for (args, needle) in cases {
         let o = Command::new(env!("CARGO_BIN_EXE_obsdet"))

@@ -11,8 +11,8 @@ fn module(words: &[u32]) -> naga::Module {
 
 #[test]
 fn every_kernel_validates_and_matches_the_rust_layouts() {
-    for k in Kernel::ALL {
-        let m = module(k.spirv());
+    for (k, &(spirv, _)) in Kernel::ALL.iter().flat_map(|k| k.passes().iter().map(move |p| (k, p))) {
+        let m = module(spirv);
         // naga's SPIR-V front end types glslang's specialization-constant
         // work-group size composite wrongly (an InitializerExprType error on
         // a spec constant), so constant initializers are not validated;
@@ -43,9 +43,14 @@ fn every_kernel_validates_and_matches_the_rust_layouts() {
         // Unused bindings are optimized out (K1/K2 need no rounding table);
         // the rest must be the Rust layout's.
         assert!(kinds.iter().all(|b| BINDINGS.contains(b)), "{k:?}: descriptor bindings {kinds:?} vs {BINDINGS:?}");
-        assert!(kinds.starts_with(&BINDINGS[..2]), "{k:?}: cloud and marks bindings: {kinds:?}");
-        if k == Kernel::K3 {
-            assert_eq!(kinds, BINDINGS.to_vec(), "K3 uses every binding");
+        if *k != Kernel::Fast {
+            assert!(kinds.starts_with(&BINDINGS[..2]), "{k:?}: cloud and marks bindings: {kinds:?}");
+        }
+        if *k == Kernel::Fast {
+            assert!(kinds.contains(&BINDINGS[3]), "every vk-fast pass uses the scratch buffer: {kinds:?}");
+        }
+        if *k == Kernel::K3 {
+            assert_eq!(kinds, BINDINGS[..3].to_vec(), "K3 uses cloud, marks and the rounding table");
             let rounding = bindings.iter().find(|b| b.0 == 2).unwrap().2;
             assert_eq!(rounding as usize, ROUNDING_ENTRIES * 4, "rounding table size");
         }

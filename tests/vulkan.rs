@@ -1,5 +1,6 @@
 //! Vulkan kernels on lavapipe (or whatever device there is), validation on:
-//! vk-k1 == cpu-k1, vk-k2 == cpu-k2, vk-k3 == cpu-multi, bit for bit.
+//! vk-k1 == cpu-k1, vk-k2 == cpu-k2, vk-k3 == cpu-multi, vk-fast == cpu
+//! (== cpu-multi), bit for bit.
 mod common;
 use obsdet::vk::upload::{PaddedLayout, SENTINEL};
 use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
@@ -70,6 +71,31 @@ fn k3_on_generated_scenes() {
     check(&[Backend::VkK3], &s);
 }
 
+#[test]
+fn fast_on_generated_and_adversarial_scenes() {
+    let mut s = scenes();
+    let k = Preset::Kinect.params();
+    for (name, cloud) in common::adversarial_scenes() {
+        for params in [k, Preset::Stereo.params(), Params { theta_deg: 80.0, ..k }, Params { theta_deg: 5.0, ..k }] {
+            s.push((format!("{name} θ {}", params.theta_deg), cloud.clone(), params));
+        }
+    }
+    check(&[Backend::VkFast], &s);
+}
+
+#[test]
+fn fast_on_every_shared_frame_equals_cpu_multi() {
+    let frames = real(true);
+    if frames.is_empty() {
+        return;
+    }
+    check(&[Backend::VkFast], &frames);
+    // The twin is `cpu`; the policy's reference is cpu-multi.
+    let (name, cloud, params) = &frames[0];
+    let mut d = common::vk_detector(Backend::VkFast, *params).unwrap();
+    assert!(d.detect(cloud).unwrap().mask == cpu(cloud, *params, Backend::CpuMulti), "{name}");
+}
+
 fn real(full_res: bool) -> Vec<(String, Cloud, Params)> {
     common::real_frames()
         .into_iter()
@@ -136,7 +162,14 @@ fn region_copy_upload_keeps_the_sentinel_padding() {
 #[test]
 fn the_cli_falls_back_to_the_cpu_without_a_device() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"))
-        .args(["detect", "data/milk_cartoon_depth_mm.png", "--camera", "data/milk_cartoon.toml", "--backend", "vk-k3"])
+        .args([
+            "detect",
+            "data/milk_cartoon_depth_mm.png",
+            "--camera",
+            "data/cameras/milk_cartoon_depth_mm.toml",
+            "--backend",
+            "vk-k3",
+        ])
         .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
         .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
         .current_dir(env!("CARGO_MANIFEST_DIR"))

@@ -21,7 +21,7 @@ use ash::vk;
 pub use context::DeviceInfo;
 use context::{Device, Instance};
 use gpu_allocator::MemoryLocation;
-use kernels::{FrameBuffers, Kernel};
+use kernels::{FrameBuffers, Grid, Kernel};
 use memory::{Buffer, Memory};
 use pipeline::{Layout, Push, Shape};
 pub use profile::StageTimes;
@@ -63,7 +63,8 @@ impl Options {
 pub struct Engine {
     memory: ManuallyDrop<Memory>,
     layout: Layout,
-    pipelines: Vec<(Kernel, vk::Pipeline)>,
+    /// Each kernel's passes, in dispatch order.
+    pipelines: Vec<(Kernel, Vec<(vk::Pipeline, Grid)>)>,
     shape: Shape,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
@@ -123,11 +124,14 @@ impl Engine {
     fn init(&mut self) -> Result<()> {
         let d = &self.device.raw;
         for k in Kernel::ALL {
-            let p = pipeline::compute(d, &self.layout, k.spirv(), self.shape)?;
-            self.pipelines.push((k, p));
+            self.pipelines.push((k, vec![]));
+            for &(spirv, grid) in k.passes() {
+                let p = pipeline::compute(d, &self.layout, spirv, self.shape)?;
+                self.pipelines.last_mut().expect("pushed above").1.push((p, grid));
+            }
         }
         let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 2 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
         ];
         // SAFETY: create calls on a live device with local data.
@@ -214,36 +218,43 @@ impl Engine {
                 vk::BufferUsageFlags::TRANSFER_SRC,
                 MemoryLocation::CpuToGpu,
             )?;
-            let marks_b =
-                match m.buffer("marks", marks, usage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly) {
-                    Ok(b) => b,
+            let mut made = vec![staging];
+            let more = [
+                ("marks", marks, usage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
+                ("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu),
+                (
+                    "scratch",
+                    kernels::scratch_bytes(width, height),
+                    vk::BufferUsageFlags::STORAGE_BUFFER,
+                    MemoryLocation::GpuOnly,
+                ),
+            ];
+            for (name, size, usage, location) in more {
+                match m.buffer(name, size, usage, location) {
+                    Ok(b) => made.push(b),
                     Err(e) => {
-                        m.free(staging);
+                        made.into_iter().for_each(|b| m.free(b));
                         return Err(e);
                     }
-                };
-            match m.buffer("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu) {
-                Ok(r) => Ok((staging, marks_b, r)),
-                Err(e) => {
-                    m.free(staging);
-                    m.free(marks_b);
-                    Err(e)
                 }
             }
+            let [staging, marks, readback, scratch]: [Buffer; 4] = made.try_into().ok().expect("four buffers");
+            Ok((staging, marks, readback, scratch))
         })();
-        let (staging, marks_b, readback) = match rest {
+        let (staging, marks_b, readback, scratch) = match rest {
             Ok(t) => t,
             Err(e) => {
                 m.free(cloud);
                 return Err(e);
             }
         };
-        let frame = FrameBuffers { layout, cloud, staging, marks: marks_b, readback, needs_sentinel: true };
+        let frame = FrameBuffers { layout, cloud, staging, marks: marks_b, readback, scratch, needs_sentinel: true };
         let rounding = self.rounding.as_ref().expect("made in init");
         let infos = [
             [vk::DescriptorBufferInfo { buffer: frame.cloud.raw, offset: 0, range: vk::WHOLE_SIZE }],
             [vk::DescriptorBufferInfo { buffer: frame.marks.raw, offset: 0, range: vk::WHOLE_SIZE }],
             [vk::DescriptorBufferInfo { buffer: rounding.raw, offset: 0, range: vk::WHOLE_SIZE }],
+            [vk::DescriptorBufferInfo { buffer: frame.scratch.raw, offset: 0, range: vk::WHOLE_SIZE }],
         ];
         let writes: Vec<_> = pipeline::BINDINGS
             .iter()
@@ -260,7 +271,7 @@ impl Engine {
     }
 
     fn free_frame(&mut self, f: FrameBuffers) {
-        for b in [f.cloud, f.staging, f.marks, f.readback] {
+        for b in [f.cloud, f.staging, f.marks, f.readback, f.scratch] {
             self.memory.free(b);
         }
     }
@@ -269,14 +280,16 @@ impl Engine {
     pub fn run(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<(Mask, Option<StageTimes>)> {
         let (w, h) = (cloud.width(), cloud.height());
         let limits = self.device.info.max_workgroup_count;
-        if w > limits[0] || h > limits[1] {
+        let stages = &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;
+        let passes: Vec<(vk::Pipeline, [u32; 3])> =
+            stages.iter().map(|&(p, grid)| (p, grid.groups(w, h, self.shape.workgroup))).collect();
+        if let Some((_, g)) = passes.iter().find(|(_, g)| (0..3).any(|i| g[i] > limits[i])) {
             return Err(Error::Unsupported(format!(
-                "a {w}×{h} image exceeds this device's dispatch limits {}×{}",
-                limits[0], limits[1]
+                "a {w}×{h} image needs {}×{}×{} work-groups, beyond this device's limits {}×{}×{}",
+                g[0], g[1], g[2], limits[0], limits[1], limits[2]
             )));
         }
         self.frame_for(w, h)?;
-        let pipeline = self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;
         let frame = self.frame.as_mut().expect("allocated above");
         upload::stage(cloud, frame.staging.mapped());
         let l = frame.layout;
@@ -314,7 +327,7 @@ impl Engine {
                 d,
                 self.cmd,
                 frame,
-                pipeline,
+                &passes,
                 self.layout.pipeline_layout,
                 self.set,
                 &push,
@@ -398,7 +411,7 @@ impl Drop for Engine {
                 self.memory.free(r);
             }
             let d = &self.device.raw;
-            for (_, p) in self.pipelines.drain(..) {
+            for (p, _) in self.pipelines.drain(..).flat_map(|(_, passes)| passes) {
                 d.destroy_pipeline(p, None);
             }
             if let Some(p) = &self.profiler {

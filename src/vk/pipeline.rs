@@ -1,5 +1,5 @@
 //! Compute pipelines from the embedded SPIR-V: one descriptor layout for
-//! every kernel (cloud, marks, rounding table), the [`Push`] constants, and
+//! every kernel (cloud, marks, rounding table, scratch), the [`Push`] constants, and
 //! the work-group size and lane count as specialization constants.
 use super::context::DeviceInfo;
 use super::vk_err;
@@ -29,10 +29,11 @@ pub struct Push {
 }
 
 /// Bindings of set 0, as in `glsl/common.glsl`.
-pub const BINDINGS: [(u32, vk::DescriptorType); 3] = [
+pub const BINDINGS: [(u32, vk::DescriptorType); 4] = [
     (0, vk::DescriptorType::STORAGE_BUFFER), // cloud
     (1, vk::DescriptorType::STORAGE_BUFFER), // marks
     (2, vk::DescriptorType::UNIFORM_BUFFER), // K3 rounding table
+    (3, vk::DescriptorType::STORAGE_BUFFER), // vk-fast scratch
 ];
 
 /// Entries of the rounding table (uvec4 row_step[8]).

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 /// The bundled real frame (PCL's milk_cartoon, Kinect v1; data/README.md).
 const FRAME: &[u8] = include_bytes!("../../../data/milk_cartoon_depth_mm.png");
-const CAMERA: &str = include_str!("../../../data/milk_cartoon.toml");
+const CAMERA: &str = include_str!("../../../data/cameras/milk_cartoon_depth_mm.toml");
 
 /// Run every backend on a bundled Kinect frame, write its mask and overlay,
 /// and print a timing table.
@@ -87,7 +87,7 @@ pub fn vulkan_backends() -> Vec<Backend> {
         Ok(devices) if !devices.is_empty() => {
             let names: Vec<_> = devices.iter().map(|d| d.name.as_str()).collect();
             println!(
-                "vulkan: {} is a CPU device; the demo skips vk-k1/k2/k3 there (`obsdet detect --backend vk-k3` runs them)",
+                "vulkan: {} is a CPU device; the demo skips the vk backends there (`obsdet detect --backend vk-fast` runs them)",
                 names.join(", ")
             );
             vec![]

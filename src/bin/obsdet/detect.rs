@@ -12,7 +12,7 @@ pub struct DetectArgs {
     /// depth image (needs intrinsics).
     pub input: PathBuf,
     /// Backend: cpu, cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2,
-    /// vk-k3. Default: cpu (exact, the fastest without a GPU).
+    /// vk-k3, vk-fast. Default: cpu (exact, the fastest without a GPU).
     #[arg(long, value_name = "NAME")]
     pub backend: Option<String>,
     #[command(flatten)]

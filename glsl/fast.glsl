@@ -1,0 +1,60 @@
+// vk-fast's shared part: the scratch buffer the passes hand to each other
+// and the conservative tile test. Included after common.glsl.
+//
+// Scratch, in 32-bit words:
+//   [0, 4·W·H)            per pixel: o_lo, o_hi, a, valid (fast_tiles)
+//   then 12 per tile      lo.xyz, hi.xyz (float bits), o_lo, o_hi, a, count
+//   then 2 per tile row   the row's largest o_hi and a (fast_rows)
+// Tiles are TILE × TILE pixels, row-major, ceil(W/TILE) across.
+layout(std430, set = 0, binding = 3) buffer Scratch { uint scratch[]; };
+
+const uint TILE = 8u;
+const uint TILE_WORDS = 12u;
+const uint EMPTY_O_LO = 0xffffffffu;
+
+uint tiles_across() { return (pc.width + TILE - 1u) / TILE; }
+uint tiles_down() { return (pc.height + TILE - 1u) / TILE; }
+uint tile_base(uint t) { return 4u * pc.width * pc.height + TILE_WORDS * t; }
+uint row_base(uint ty) { return tile_base(tiles_across() * tiles_down()) + 2u * ty; }
+
+// The pixel's window reach (o_lo, o_hi, a) and whether it is valid.
+uvec4 window_of(uint pixel) {
+    uint b = 4u * pixel;
+    return uvec4(scratch[b], scratch[b + 1u], scratch[b + 2u], scratch[b + 3u]);
+}
+
+// The point of image pixel (u, v) from the padded planes.
+uint padded(uint u, uint v) { return (v + pc.pad_top) * pc.pitch + u + pc.pad_x; }
+
+// Relative slack on every bound (src/cpu/bounds.rs: SLACK), and an absolute
+// one for underflow. The bounds are taken in f32 from values each pair's
+// f32 arithmetic also sees: rounding is monotone, so a tile's box still
+// contains every pair's computed dy, and 1e-3 is far above the predicate's
+// few-ulp rounding; only pairs the predicate rejects are skipped.
+const float SLACK = 1e-3;
+const float PAD = 1e-6;
+
+float gap(float lo, float hi, float v) {
+    return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
+}
+
+// Whether a valid point of tile t may be compatible with the valid point p.
+bool may_match(vec3 p, uint t) {
+    uint b = tile_base(t);
+    vec3 lo = vec3(uintBitsToFloat(scratch[b]), uintBitsToFloat(scratch[b + 1u]), uintBitsToFloat(scratch[b + 2u]));
+    vec3 hi = vec3(uintBitsToFloat(scratch[b + 3u]), uintBitsToFloat(scratch[b + 4u]), uintBitsToFloat(scratch[b + 5u]));
+    float y_lo = lo.y - p.y - PAD;
+    float y_hi = hi.y - p.y + PAD;
+    float dy_min = y_lo >= 0.0 ? y_lo : (y_hi <= 0.0 ? -y_hi : 0.0);
+    float dy_max = y_lo >= 0.0 ? y_hi : (y_hi <= 0.0 ? -y_lo : max(-y_lo, y_hi));
+    float ht_lo = pc.ht * (1.0 - SLACK);
+    float hmax_hi = pc.hmax * (1.0 + SLACK);
+    // An empty tile (lo = +inf, hi = -inf) fails here.
+    if (!(dy_max > ht_lo && dy_min < hmax_hi)) return false;
+    // dx² + dz² < dy² · cot² θ_T for a compatible pair, widened.
+    float cone = sqrt(((1.0 - pc.s2) / pc.s2) * (1.0 + SLACK) + 1e-5);
+    float r = min(dy_max, hmax_hi) * cone + PAD;
+    float gx = gap(lo.x, hi.x, p.x);
+    float gz = gap(lo.z, hi.z, p.z);
+    return gx * gx + gz * gz <= r * r;
+}

@@ -1,0 +1,81 @@
+#version 450
+// vk-fast, pass 3 of 3: one invocation per pixel decides its own mark,
+// as the `cpu` backend does (src/cpu/fast.rs, where each pruning step is
+// argued exact): the proper mask holds x iff some compatible y has
+// y ∈ W(x) (upward) or x ∈ W(y) (downward). Each search stops at its
+// first partner; tiles whose bounds exclude every partner are skipped.
+#include "common.glsl"
+#include "fast.glsl"
+
+// The candidate at (uq, vq), height band first (most candidates fail it).
+bool partner(vec3 p, uint uq, uint vq, bool pivot_first) {
+    uint qi = padded(uq, vq);
+    float yq = cloud[qi + pc.plane];
+    precise float ady = abs(yq - p.y);
+    if (!(pc.ht < ady && ady < pc.hmax)) return false;
+    vec3 q = vec3(cloud[qi], yq, cloud[qi + 2u * pc.plane]);
+    return valid(q) && (pivot_first ? compatible(q, p) : compatible(p, q));
+}
+
+bool upward(uint u, uint v, vec3 p) {
+    uvec4 r = window_of(v * pc.width + u);
+    if (v < r.x) return false;
+    uint v1 = v - r.x;
+    uint v0 = v >= r.y ? v - r.y : 0u;
+    uint u0 = u >= r.z ? u - r.z : 0u;
+    uint u1 = min(u + r.z, pc.width - 1u);
+    for (uint ty = v0 / TILE; ty <= v1 / TILE; ty++) {
+        for (uint tx = u0 / TILE; tx <= u1 / TILE; tx++) {
+            if (!may_match(p, ty * tiles_across() + tx)) continue;
+            for (uint vq = max(ty * TILE, v0); vq <= min(ty * TILE + TILE - 1u, v1); vq++) {
+                for (uint uq = max(tx * TILE, u0); uq <= min(tx * TILE + TILE - 1u, u1); uq++) {
+                    if ((uq != u || vq != v) && partner(p, uq, vq, false)) return true;
+                }
+            }
+        }
+    }
+    return false;
+}
+
+bool downward(uint u, uint v, vec3 p) {
+    for (uint ty = v / TILE; ty < tiles_down(); ty++) {
+        uint row_hi = scratch[row_base(ty)];
+        uint row_a = scratch[row_base(ty) + 1u];
+        uint top = ty * TILE;
+        if (top > v + row_hi) continue; // no pivot of this tile row reaches x
+        uint c0 = (u >= row_a ? u - row_a : 0u) / TILE;
+        uint c1 = min(u + row_a, pc.width - 1u) / TILE;
+        uint bottom = min(top + TILE - 1u, pc.height - 1u);
+        for (uint tx = c0; tx <= c1; tx++) {
+            uint t = ty * tiles_across() + tx;
+            uint b = tile_base(t);
+            uint left = tx * TILE;
+            uint right = min(left + TILE - 1u, pc.width - 1u);
+            uint gap_u = u < left ? left - u : (u > right ? u - right : 0u);
+            // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
+            if (scratch[b + 9u] == 0u || gap_u > scratch[b + 8u] || top > v + scratch[b + 7u] ||
+                bottom < v + scratch[b + 6u] || !may_match(p, t)) {
+                continue;
+            }
+            for (uint vy = max(top, v); vy <= bottom; vy++) {
+                for (uint uy = left; uy <= right; uy++) {
+                    uvec4 r = window_of(vy * pc.width + uy);
+                    uint dv = vy - v;
+                    uint du = uy > u ? uy - u : u - uy;
+                    bool inside = r.w != 0u && dv >= r.x && dv <= r.y && du <= r.z;
+                    if (inside && (uy != u || vy != v) && partner(p, uy, vy, true)) return true;
+                }
+            }
+        }
+    }
+    return false;
+}
+
+void main() {
+    uint u = gl_GlobalInvocationID.x;
+    uint v = gl_GlobalInvocationID.y;
+    if (u >= pc.width) return;
+    vec3 p = load(padded(u, v));
+    if (!valid(p)) return;
+    if (upward(u, v, p) || downward(u, v, p)) mark(v * pc.width + u);
+}
