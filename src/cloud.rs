@@ -94,17 +94,28 @@ impl Cloud {
     /// invalid) through a pinhole camera.
     pub fn from_depth(width: u32, height: u32, depth_m: &[f32], camera: &Pinhole) -> Result<Self> {
         let n = pixel_count(width, height)?;
-        if depth_m.len() != n {
+        let mut cloud = Cloud::new(width, height, vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n])?;
+        cloud.fill_from_depth(depth_m, camera)?;
+        Ok(cloud)
+    }
+
+    /// [`Cloud::from_depth`] into this cloud's buffers (same size), so a
+    /// stream of frames allocates nothing.
+    pub fn fill_from_depth(&mut self, depth_m: &[f32], camera: &Pinhole) -> Result<()> {
+        let (width, height) = (self.width, self.height);
+        if depth_m.len() != self.len() {
             return Err(Error::format("depth", format!("{} values for a {width}×{height} image", depth_m.len())));
         }
-        let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
+        self.organized = true;
         for (i, &d) in depth_m.iter().enumerate() {
             if d.is_finite() && d > 0.0 {
                 let p = camera.unproject((i % width as usize) as f64, (i / width as usize) as f64, d as f64);
-                (x[i], y[i], z[i]) = (p.x as f32, p.y as f32, d);
+                (self.x[i], self.y[i], self.z[i]) = (p.x as f32, p.y as f32, d);
+            } else {
+                (self.x[i], self.y[i], self.z[i]) = (f32::NAN, f32::NAN, f32::NAN);
             }
         }
-        Cloud::new(width, height, x, y, z)
+        Ok(())
     }
 }
 

@@ -4,6 +4,7 @@
 //! Data flows one way: a reader (`io`) gives a [`Cloud`], a [`Detector`]
 //! (backend chosen once) gives a [`Mask`] with timings, writers save it.
 pub mod backend;
+pub mod capi;
 pub mod cloud;
 pub mod cpu;
 pub mod detector;
@@ -12,6 +13,7 @@ pub mod io;
 pub mod method;
 pub mod params;
 pub mod render;
+pub mod sensor;
 pub mod vk;
 pub mod window;
 
@@ -26,4 +28,5 @@ pub use detector::{Detection, Detector};
 pub use error::{Error, Result};
 pub use method::Mask;
 pub use params::{Params, Preset};
+pub use sensor::{Points, Sensor};
 pub use window::WindowPolicy;

@@ -192,3 +192,48 @@ fn help_is_complete_for_every_subcommand() {
         }
     }
 }
+
+#[test]
+fn detect_runs_a_sequence_with_per_frame_outputs_and_a_summary() {
+    let dir = out_dir("cli-sequence");
+    let log = dir.join("log");
+    std::fs::create_dir_all(&log).unwrap();
+    for i in 0..3u64 {
+        let c = common::scene(30, 20, i + 1);
+        obsdet::io::pcd::write(
+            &log.join(format!("f{i}.pcd")),
+            30,
+            20,
+            [&c.x, &c.y, &c.z],
+            obsdet::io::pcd::Encoding::Binary,
+        )
+        .unwrap();
+    }
+    let single = common::scene(25, 15, 9);
+    let extra = dir.join("extra.pcd");
+    obsdet::io::pcd::write(&extra, 25, 15, [&single.x, &single.y, &single.z], obsdet::io::pcd::Encoding::Ascii)
+        .unwrap();
+    let masks = dir.join("out/{stem}-mask.png");
+    let json = dir.join("out/{stem}.json");
+    let o = obsdet(&[
+        "detect",
+        log.to_str().unwrap(),
+        extra.to_str().unwrap(),
+        "--mask",
+        masks.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("4 frames: mean") && t.contains("frames/s"), "{t}");
+    for stem in ["f0", "f1", "f2", "extra"] {
+        assert!(dir.join(format!("out/{stem}-mask.png")).is_file(), "{stem} mask missing");
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join(format!("out/{stem}.json"))).unwrap()).unwrap();
+        assert_eq!(r["backend"], "cpu");
+    }
+    // Several frames need {stem} in every output path.
+    let o = obsdet(&["detect", log.to_str().unwrap(), "--mask", dir.join("one.png").to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o).contains("{stem}"), "{}", text(&o));
+}

@@ -12,10 +12,27 @@ pub struct Image16 {
 /// Depth in metres = value / scale (1000 for millimetres, 5000 for TUM);
 /// 0 stays invalid (NaN).
 pub fn scale_depth(image: &Image16, scale: f64) -> Result<Vec<f32>> {
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(Error::param("depth-scale", format!("{scale} must be a finite number > 0")));
+    check_scale(scale)?;
+    Ok(image.data.iter().map(|&d| metres(d, scale)).collect())
+}
+
+/// One raw depth value in metres (scale checked by the caller); 0 = NaN.
+#[inline]
+pub fn metres(raw: u16, scale: f64) -> f32 {
+    if raw == 0 {
+        f32::NAN
+    } else {
+        (raw as f64 / scale) as f32
     }
-    Ok(image.data.iter().map(|&d| if d == 0 { f32::NAN } else { (d as f64 / scale) as f32 }).collect())
+}
+
+/// Checks a depth scale (raw values per metre).
+pub fn check_scale(scale: f64) -> Result<()> {
+    if scale.is_finite() && scale > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::param("depth-scale", format!("{scale} must be a finite number > 0")))
+    }
 }
 
 /// KITTI disparity (value / 256 px, 0 = none) to depth z = fx · B / d.

@@ -1,9 +1,9 @@
 //! Flags shared by the subcommands, and how they become a camera and
 //! method parameters.
 use clap::Args;
-use obsdet::io::{CameraFile, ImageOptions};
+use obsdet::io::{self, CameraFile, ImageOptions};
 use obsdet::{Error, Params, Pinhole, Preset, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug, Clone, Default)]
 pub struct MethodArgs {
@@ -49,6 +49,35 @@ pub struct CameraArgs {
     /// Stereo baseline B in metres, for --disparity.
     #[arg(long, value_name = "M")]
     pub baseline: Option<f64>,
+    /// A folder of camera files named after the frames (STEM.toml, .json or
+    /// .xml). Without it or --camera, a depth image uses STEM.toml/.json or
+    /// camera.toml/.json beside it.
+    #[arg(long, value_name = "DIR")]
+    pub cameras: Option<PathBuf>,
+}
+
+fn is_frame(path: &Path) -> bool {
+    matches!(io::extension_of(path).as_str(), "pcd" | "png" | "tif" | "tiff")
+}
+
+/// A file, or the frames (.pcd, .png, .tif, .tiff) of a directory in name order.
+pub fn frames_in(input: &Path) -> Result<Vec<PathBuf>> {
+    if input.is_file() {
+        return Ok(vec![input.to_path_buf()]);
+    }
+    if !input.is_dir() {
+        return Err(Error::io(input, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory")));
+    }
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(input)
+        .map_err(|e| Error::io(input, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && is_frame(p))
+        .collect();
+    frames.sort();
+    if frames.is_empty() {
+        return Err(Error::format(input.display().to_string(), "no frames (.pcd, .png, .tif, .tiff) in this folder"));
+    }
+    Ok(frames)
 }
 
 fn parse_preset(s: &str) -> std::result::Result<Preset, String> {
@@ -108,6 +137,33 @@ impl CameraArgs {
 
     pub fn image_options(&self) -> Result<ImageOptions> {
         Ok(ImageOptions { camera: self.camera()?, disparity: self.disparity })
+    }
+
+    /// The camera of the frame `path`: --camera/flags, else --cameras DIR,
+    /// else a camera file beside the frame.
+    pub fn camera_for(&self, path: &Path) -> Result<Option<CameraFile>> {
+        if let Some(camera) = self.camera()? {
+            return Ok(Some(camera));
+        }
+        let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let candidates: Vec<PathBuf> = match &self.cameras {
+            Some(cameras) => ["toml", "json", "xml"].iter().map(|e| cameras.join(format!("{stem}.{e}"))).collect(),
+            None => [&stem as &str, "camera"]
+                .iter()
+                .flat_map(|s| ["toml", "json"].map(|e| dir.join(format!("{s}.{e}"))))
+                .collect(),
+        };
+        let mut camera = candidates.iter().find(|p| p.is_file()).map(|p| CameraFile::read(p)).transpose()?;
+        if let (Some(c), Some(s)) = (&mut camera, self.depth_scale) {
+            c.depth_scale = s;
+        }
+        Ok(camera)
+    }
+
+    /// Reads the frame `path` with its camera.
+    pub fn load(&self, path: &Path) -> Result<io::Frame> {
+        io::load(path, &ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity })
     }
 }
 

@@ -1,16 +1,20 @@
 use crate::args::{CameraArgs, MethodArgs};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
 use obsdet::io::{self, report::Report};
 use obsdet::render::Rgb;
-use obsdet::{Detector, Result};
+use obsdet::{Detection, Detector, Params, Result};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-/// Detect obstacles in a PCD file or a 16-bit depth/disparity image.
+/// Detect obstacles in PCD files or 16-bit depth/disparity images: one
+/// frame, several, or folders of frames (a sequence, in name order).
 #[derive(Args, Debug)]
 pub struct DetectArgs {
-    /// Input: .pcd (organized, x y z fields), or a 16-bit .png/.tif/.tiff
-    /// depth image (needs intrinsics).
-    pub input: PathBuf,
+    /// Inputs: .pcd (organized, x y z fields), 16-bit .png/.tif/.tiff depth
+    /// images (need intrinsics), or folders of them.
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
     /// Backend: cpu, cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2,
     /// vk-k3, vk-fast. Default: cpu (exact, the fastest without a GPU).
     #[arg(long, value_name = "NAME")]
@@ -22,7 +26,9 @@ pub struct DetectArgs {
     /// An RGB image (PNG or TIFF) to draw the overlay on.
     #[arg(long, value_name = "FILE")]
     pub rgb: Option<PathBuf>,
-    /// Write the mask: 8-bit gray PNG, 255 = obstacle.
+    /// Write the mask: 8-bit gray PNG, 255 = obstacle. With several frames
+    /// every output path needs `{stem}` (the frame's name), e.g.
+    /// `masks/{stem}.png`; missing folders are created.
     #[arg(long, value_name = "FILE.png")]
     pub mask: Option<PathBuf>,
     /// Write obstacles in red over the depth image (or over --rgb).
@@ -41,43 +47,110 @@ pub struct DetectArgs {
 
 pub fn run(a: DetectArgs) -> Result<()> {
     let backend = crate::backend(a.backend.as_deref())?;
-    let frame = io::load(&a.input, &a.camera.image_options()?)?;
-    let params = a.method.params(frame.camera.as_ref())?;
-    let mut detector = Detector::new(backend, params)?;
-    let d = detector.detect(&frame.cloud)?;
-    println!(
-        "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",
-        a.input.display(),
-        d.mask.width,
-        d.mask.height,
-        d.valid,
-        d.mask.count(),
-        d.backend,
-        d.ms,
-        d.points_per_ms()
-    );
-    if let Some(stages) = d.stages.filter(|_| a.profile) {
-        println!("{} GPU stages: {stages}", d.backend);
+    a.camera.camera()?; // flag errors before any file is looked at
+    let mut frames = vec![];
+    for input in &a.inputs {
+        frames.extend(crate::args::frames_in(input)?);
     }
+    let several = frames.len() > 1;
+    for (flag, path) in [("--mask", &a.mask), ("--overlay", &a.overlay), ("--points", &a.points), ("--json", &a.json)] {
+        if let Some(path) = path.as_ref().filter(|p| several && !p.to_string_lossy().contains("{stem}")) {
+            return Err(obsdet::Error::param(
+                "outputs",
+                format!(
+                    "{flag} {}: with several frames the path needs {{stem}}, e.g. out/{{stem}}.png",
+                    path.display()
+                ),
+            ));
+        }
+    }
+    if several && a.rgb.is_some() {
+        return Err(obsdet::Error::param("rgb", "--rgb names one picture; it takes a single input frame"));
+    }
+    let bar = if several { ProgressBar::new(frames.len() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}")
+            .expect("a valid progress template"),
+    );
+    let mut detector: Option<Detector> = None;
+    let mut times = vec![];
+    let wall = Instant::now();
+    for path in &frames {
+        bar.set_message(path.display().to_string());
+        let frame = a.camera.load(path)?;
+        let params = a.method.params(frame.camera.as_ref())?;
+        // One detector for the sequence: a vk device is opened once.
+        let detector = match &mut detector {
+            Some(d) => {
+                d.set_params(params)?;
+                d
+            }
+            None => detector.insert(Detector::new(backend, params)?),
+        };
+        let d = detector.detect(&frame.cloud)?;
+        bar.println(format!(
+            "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",
+            path.display(),
+            d.mask.width,
+            d.mask.height,
+            d.valid,
+            d.mask.count(),
+            d.backend,
+            d.ms,
+            d.points_per_ms()
+        ));
+        if let Some(stages) = d.stages.filter(|_| a.profile) {
+            bar.println(format!("{} GPU stages: {stages}", d.backend));
+        }
+        write_outputs(&a, path, &frame, &d, &params)?;
+        times.push(d.ms);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if several {
+        let mean = times.iter().sum::<f64>() / times.len() as f64;
+        let max = times.iter().copied().fold(0.0, f64::max);
+        let wall = wall.elapsed().as_secs_f64();
+        println!(
+            "{} frames: mean {mean:.2} ms, max {max:.2} ms per detection ({:.2} frames/s); {:.2} frames/s with reading and writing",
+            times.len(),
+            1e3 / mean,
+            times.len() as f64 / wall
+        );
+    }
+    Ok(())
+}
+
+/// `{stem}` in an output path becomes the frame's file stem.
+fn output(template: &Path, frame: &Path) -> Result<PathBuf> {
+    let stem = frame.file_stem().map_or(String::new(), |s| s.to_string_lossy().to_string());
+    let path = PathBuf::from(template.to_string_lossy().replace("{stem}", &stem));
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| obsdet::Error::io(dir, e))?;
+    }
+    Ok(path)
+}
+
+fn write_outputs(a: &DetectArgs, input: &Path, frame: &io::Frame, d: &Detection, params: &Params) -> Result<()> {
     if let Some(path) = &a.mask {
-        io::png::write_mask(path, &d.mask)?;
+        io::png::write_mask(&output(path, input)?, &d.mask)?;
     }
     if let Some(path) = &a.overlay {
         let base = match &a.rgb {
             Some(rgb) => read_rgb(rgb)?,
             None => Rgb::from_depth(&frame.cloud),
         };
-        io::png::write_rgb(path, &base.overlay(&d.mask)?)?;
+        io::png::write_rgb(&output(path, input)?, &base.overlay(&d.mask)?)?;
     }
     if let Some(path) = &a.points {
         let c = &frame.cloud;
         let keep: Vec<usize> = (0..c.len()).filter(|&i| d.mask.data[i] != 0).collect();
         let pick = |v: &[f32]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
         let (x, y, z) = (pick(&c.x), pick(&c.y), pick(&c.z));
-        io::pcd::write(path, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary)?;
+        io::pcd::write(&output(path, input)?, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary)?;
     }
     if let Some(path) = &a.json {
-        Report::new(&a.input.display().to_string(), &d, &params).write(path)?;
+        Report::new(&input.display().to_string(), d, params).write(&output(path, input)?)?;
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ mod tables;
 use crate::args::{CameraArgs, MethodArgs};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use obsdet::io::{self, CameraFile, ImageOptions};
+use obsdet::io;
 use obsdet::render::Rgb;
 use obsdet::{Backend, Detector, Error, Result};
 use record::{Agreement, FrameInfo, Record, Run, Stages};
@@ -39,11 +39,6 @@ pub struct BenchArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR", default_value = "obsdet-bench")]
     pub out: PathBuf,
-    /// A folder of camera files named after the frames (STEM.toml, .json or
-    /// .xml). Without it or --camera, a depth image uses STEM.toml/.json or
-    /// camera.toml/.json beside it.
-    #[arg(long, value_name = "DIR")]
-    pub cameras: Option<PathBuf>,
     #[command(flatten)]
     pub method: MethodArgs,
     #[command(flatten)]
@@ -56,35 +51,10 @@ struct Log {
     frames: Vec<PathBuf>,
 }
 
-fn is_frame(path: &Path) -> bool {
-    matches!(io::extension_of(path).as_str(), "pcd" | "png" | "tif" | "tiff")
-}
-
 fn logs(inputs: &[PathBuf]) -> Result<Vec<Log>> {
     let mut logs: Vec<Log> = vec![];
     for input in inputs {
-        let frames = if input.is_dir() {
-            let mut frames: Vec<PathBuf> = std::fs::read_dir(input)
-                .map_err(|e| Error::io(input, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_file() && is_frame(p))
-                .collect();
-            frames.sort();
-            if frames.is_empty() {
-                return Err(Error::format(
-                    input.display().to_string(),
-                    "no frames (.pcd, .png, .tif, .tiff) in this log",
-                ));
-            }
-            frames
-        } else if input.is_file() {
-            vec![input.clone()]
-        } else {
-            return Err(Error::io(
-                input,
-                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"),
-            ));
-        };
+        let frames = crate::args::frames_in(input)?;
         let stem = input.file_stem().or(input.file_name()).map_or("log".into(), |s| s.to_string_lossy().to_string());
         // Two inputs with one name stay two logs.
         let name = match logs.iter().filter(|l| l.name == stem || l.name.starts_with(&format!("{stem}#"))).count() {
@@ -114,24 +84,6 @@ impl BenchArgs {
             return Err(Error::param("backends", format!("{} is listed twice", dup.1)));
         }
         Ok(backends)
-    }
-
-    /// The camera of a depth image: --camera/flags, else --cameras DIR, else
-    /// a file beside the frame.
-    fn camera_for(&self, frame: &Path) -> Result<Option<CameraFile>> {
-        if let Some(camera) = self.camera.camera()? {
-            return Ok(Some(camera));
-        }
-        let stem = frame.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-        let dir = frame.parent().unwrap_or(Path::new("."));
-        let candidates: Vec<PathBuf> = match &self.cameras {
-            Some(cameras) => ["toml", "json", "xml"].iter().map(|e| cameras.join(format!("{stem}.{e}"))).collect(),
-            None => [&stem as &str, "camera"]
-                .iter()
-                .flat_map(|s| ["toml", "json"].map(|e| dir.join(format!("{s}.{e}"))))
-                .collect(),
-        };
-        candidates.iter().find(|p| p.is_file()).map(|p| CameraFile::read(p)).transpose()
     }
 }
 
@@ -192,7 +144,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     'logs: for log in &logs {
         for path in &log.frames {
             bar.set_message(format!("{}: loading {}", log.name, path.display()));
-            let frame = io::load(path, &ImageOptions { camera: a.camera_for(path)?, disparity: a.camera.disparity })?;
+            let frame = a.camera.load(path)?;
             let params = a.method.params(frame.camera.as_ref())?;
             let first_frame = record.frames.is_empty();
             let index = record.frames.len();
@@ -330,7 +282,7 @@ fn write_outputs(out: &Path, record: &mut Record, agreements: &[Agreement]) -> R
 /// the first frame at half resolution (a quarter of the points, each with
 /// about a quarter of the neighbours: 16× less work).
 fn estimate_reference(a: &BenchArgs, reference: &mut Detector, first: &Path, frames: usize) -> Result<()> {
-    let frame = io::load(first, &ImageOptions { camera: a.camera_for(first)?, disparity: a.camera.disparity })?;
+    let frame = a.camera.load(first)?;
     let half = frame.cloud.decimated(2)?;
     let mut params = a.method.params(frame.camera.as_ref())?;
     params.focal /= 2.0;

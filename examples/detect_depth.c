@@ -1,0 +1,96 @@
+/*
+ * obsdet from C: detect obstacles in a raw 16-bit depth frame and write the
+ * mask (one byte a pixel, 1 = obstacle). Dependency-free C99.
+ *
+ *   cc -std=c99 examples/detect_depth.c -Iinclude -Ltarget/release -lobsdet \
+ *      -Wl,-rpath,target/release -o detect_depth
+ *   ./detect_depth WIDTH HEIGHT DEPTH.raw SCALE FX FY CX CY BACKEND MASK.out
+ *
+ * DEPTH.raw: WIDTH·HEIGHT little-endian uint16 values, SCALE per metre
+ * (1000 = millimetres), 0 = no reading. BACKEND: cpu, vk-fast, … or
+ * "default". It also shows how bad calls are reported (status + message).
+ */
+#include "obsdet.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int fail(const char *what) {
+    fprintf(stderr, "detect_depth: %s: %s\n", what, obsdet_last_error());
+    return 1;
+}
+
+/* A call that must fail with `want`: prints its message. */
+static int expect(ObsdetStatus got, ObsdetStatus want, const char *what) {
+    if (got != want) {
+        fprintf(stderr, "detect_depth: %s returned %d, expected %d\n", what, (int)got, (int)want);
+        return 1;
+    }
+    printf("rejected %s: %s\n", what, obsdet_last_error());
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    if (argc != 11) {
+        fprintf(stderr, "usage: %s WIDTH HEIGHT DEPTH.raw SCALE FX FY CX CY BACKEND MASK.out\n", argv[0]);
+        return 2;
+    }
+    unsigned width = (unsigned)strtoul(argv[1], NULL, 10), height = (unsigned)strtoul(argv[2], NULL, 10);
+    size_t n = (size_t)width * height;
+    double scale = atof(argv[4]);
+    ObsdetCamera camera = {atof(argv[5]), atof(argv[6]), atof(argv[7]), atof(argv[8])};
+    const char *backend = strcmp(argv[9], "default") == 0 ? NULL : argv[9];
+
+    uint16_t *depth = malloc(n * sizeof *depth);
+    uint8_t *mask = malloc(n);
+    FILE *in = fopen(argv[3], "rb");
+    if (!depth || !mask || !in || fread(depth, sizeof *depth, n, in) != n) {
+        fprintf(stderr, "detect_depth: cannot read %zu depth values from %s\n", n, argv[3]);
+        return 1;
+    }
+    fclose(in);
+    /* The raw file is little-endian; so are the machines this example targets. */
+
+    ObsdetParams params;
+    if (obsdet_params_preset("kinect", &params) != OBSDET_STATUS_OK) return fail("preset");
+    params.focal = camera.fy;
+    ObsdetDetector *detector = NULL;
+    if (obsdet_detector_new(backend, &params, &camera, width, height, &detector) != OBSDET_STATUS_OK)
+        return fail("obsdet_detector_new");
+
+    ObsdetResult result;
+    if (obsdet_detect_depth_u16(detector, depth, n, scale, mask, n, &result) != OBSDET_STATUS_OK)
+        return fail("obsdet_detect_depth_u16");
+    printf("obsdet %s: %llu obstacles, %llu valid points, %.2f ms\n", obsdet_version(),
+           (unsigned long long)result.obstacles, (unsigned long long)result.valid, result.ms);
+
+    int bad = 0;
+    bad |= expect(obsdet_detect_depth_u16(NULL, depth, n, scale, mask, n, NULL), OBSDET_STATUS_NULL_POINTER,
+                  "a NULL detector");
+    bad |= expect(obsdet_detect_depth_u16(detector, NULL, n, scale, mask, n, NULL), OBSDET_STATUS_NULL_POINTER,
+                  "a NULL depth image");
+    bad |= expect(obsdet_detect_depth_u16(detector, depth, n - 1, scale, mask, n, NULL), OBSDET_STATUS_BAD_INPUT,
+                  "a depth image of the wrong size");
+    bad |= expect(obsdet_detect_depth_u16(detector, depth, n, scale, mask, n - 1, NULL), OBSDET_STATUS_BAD_INPUT,
+                  "a mask of the wrong size");
+    bad |= expect(obsdet_detect_depth_u16(detector, depth, n, -1.0, mask, n, NULL), OBSDET_STATUS_INVALID_ARGUMENT,
+                  "a negative depth scale");
+    ObsdetDetector *none = NULL;
+    bad |= expect(obsdet_detector_new("gpu-magic", &params, &camera, width, height, &none), OBSDET_STATUS_BACKEND,
+                  "an unknown backend");
+    params.theta_deg = 95.0;
+    bad |= expect(obsdet_detector_new(NULL, &params, &camera, width, height, &none), OBSDET_STATUS_INVALID_ARGUMENT,
+                  "a slope above 90 degrees");
+    if (bad || none != NULL) return 1;
+
+    FILE *out = fopen(argv[10], "wb");
+    if (!out || fwrite(mask, 1, n, out) != n || fclose(out) != 0) {
+        fprintf(stderr, "detect_depth: cannot write %s\n", argv[10]);
+        return 1;
+    }
+    obsdet_detector_free(detector);
+    free(depth);
+    free(mask);
+    return 0;
+}

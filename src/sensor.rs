@@ -1,0 +1,121 @@
+//! `Sensor`: a detector for one camera and image size, fed raw frames as
+//! robot code receives them (a depth image, or x/y/z arrays), reusing its
+//! buffers from frame to frame. The C API is a thin layer over it.
+use crate::backend::Backend;
+use crate::cloud::{pixel_count, Cloud, Pinhole};
+use crate::detector::{Detection, Detector};
+use crate::error::{Error, Result};
+use crate::io::depth;
+use crate::params::Params;
+
+/// Organized x/y/z input, row-major.
+#[derive(Clone, Copy, Debug)]
+pub enum Points<'a> {
+    /// Three arrays of one value a pixel.
+    Separate { x: &'a [f32], y: &'a [f32], z: &'a [f32] },
+    /// One array, `stride` floats a pixel, x y z first (stride 3 for xyz,
+    /// 4 for xyzw or PCL's padded PointXYZ, 8 for PointXYZRGBA-like layouts).
+    Interleaved { xyz: &'a [f32], stride: usize },
+}
+
+pub struct Sensor {
+    detector: Detector,
+    camera: Option<Pinhole>,
+    width: u32,
+    height: u32,
+    depth_m: Vec<f32>,
+    cloud: Cloud,
+}
+
+impl Sensor {
+    /// A detector for `width × height` frames; depth input needs `camera`.
+    pub fn new(backend: Backend, params: Params, camera: Option<Pinhole>, width: u32, height: u32) -> Result<Self> {
+        let n = pixel_count(width, height)?;
+        let detector = Detector::new(backend, params)?;
+        let cloud = Cloud::new(width, height, vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n])?;
+        Ok(Sensor { detector, camera, width, height, depth_m: vec![0.0; n], cloud })
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+    pub fn detector(&mut self) -> &mut Detector {
+        &mut self.detector
+    }
+
+    fn check(&self, what: &str, len: usize) -> Result<()> {
+        let n = self.cloud.len();
+        if len == n {
+            Ok(())
+        } else {
+            Err(Error::format(
+                what,
+                format!("{len} values, but this detector's {}×{} frames need {n}", self.width, self.height),
+            ))
+        }
+    }
+
+    fn camera(&self) -> Result<Pinhole> {
+        self.camera.ok_or_else(|| Error::param("camera", "depth input needs the camera intrinsics fx fy cx cy"))
+    }
+
+    /// A 16-bit depth image, `scale` raw values per metre (1000 = mm); 0 = invalid.
+    pub fn detect_depth_u16(&mut self, depth: &[u16], scale: f64) -> Result<Detection> {
+        self.check("depth image", depth.len())?;
+        depth::check_scale(scale)?;
+        let camera = self.camera()?;
+        for (m, &raw) in self.depth_m.iter_mut().zip(depth) {
+            *m = depth::metres(raw, scale);
+        }
+        self.cloud.fill_from_depth(&self.depth_m, &camera)?;
+        self.detector.detect(&self.cloud)
+    }
+
+    /// A depth image in metres; 0, negative or non-finite = invalid.
+    pub fn detect_depth(&mut self, depth_m: &[f32]) -> Result<Detection> {
+        self.check("depth image", depth_m.len())?;
+        let camera = self.camera()?;
+        self.cloud.fill_from_depth(depth_m, &camera)?;
+        self.detector.detect(&self.cloud)
+    }
+
+    /// An organized cloud; a point is valid iff finite with z > 0.
+    pub fn detect_points(&mut self, points: Points) -> Result<Detection> {
+        let n = self.cloud.len();
+        match points {
+            Points::Separate { x, y, z } => {
+                for (name, v) in [("x", x), ("y", y), ("z", z)] {
+                    self.check(name, v.len())?;
+                }
+                self.cloud.x.copy_from_slice(x);
+                self.cloud.y.copy_from_slice(y);
+                self.cloud.z.copy_from_slice(z);
+            }
+            Points::Interleaved { xyz, stride } => {
+                if stride < 3 {
+                    return Err(Error::param("stride", format!("{stride} floats a point: at least 3 (x y z)")));
+                }
+                let need = (n - 1).checked_mul(stride).and_then(|v| v.checked_add(3));
+                if need.is_none_or(|need| xyz.len() < need) {
+                    return Err(Error::format(
+                        "points",
+                        format!(
+                            "{} floats, but {} points of stride {stride} need at least {}",
+                            xyz.len(),
+                            n,
+                            need.map_or("more than addressable".into(), |v| v.to_string())
+                        ),
+                    ));
+                }
+                for i in 0..n {
+                    let p = &xyz[i * stride..i * stride + 3];
+                    (self.cloud.x[i], self.cloud.y[i], self.cloud.z[i]) = (p[0], p[1], p[2]);
+                }
+            }
+        }
+        self.detector.detect(&self.cloud)
+    }
+}

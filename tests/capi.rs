@@ -1,0 +1,304 @@
+//! The C API: the committed header is current, the C example builds with
+//! the system compiler and gives the Rust API's mask, and bad calls return
+//! status codes with messages.
+mod common;
+use obsdet::capi::*;
+use obsdet::{io, Backend, Detector, Points, Preset, Sensor};
+use std::ffi::{CStr, CString};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn the_committed_header_is_current() {
+    let config = cbindgen::Config::from_file(root().join("cbindgen.toml")).unwrap();
+    let mut generated = vec![];
+    cbindgen::Builder::new()
+        .with_crate(root())
+        .with_config(config)
+        .generate()
+        .expect("cbindgen reads src/capi.rs")
+        .write(&mut generated);
+    let path = root().join("include/obsdet.h");
+    if std::env::var_os("OBSDET_BLESS").is_some() {
+        std::fs::write(&path, &generated).unwrap();
+    }
+    let committed = std::fs::read(&path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "include/obsdet.h is out of date with src/capi.rs: run `OBSDET_BLESS=1 cargo test --release --test capi`"
+    );
+    let header = String::from_utf8(generated).unwrap();
+    for name in ["obsdet_detector_new", "obsdet_detect_depth_u16", "obsdet_detect_xyz_interleaved", "OBSDET_STATUS_OK"]
+    {
+        assert!(header.contains(name), "header lacks {name}");
+    }
+}
+
+/// The folder holding libobsdet.so (built beside the test binaries).
+fn lib_dir() -> PathBuf {
+    let release = Path::new(env!("CARGO_BIN_EXE_obsdet")).parent().unwrap().to_path_buf();
+    [release.clone(), release.join("deps")]
+        .into_iter()
+        .find(|d| d.join("libobsdet.so").exists() || d.join("libobsdet.dylib").exists())
+        .unwrap_or_else(|| panic!("no libobsdet shared library in {}", release.display()))
+}
+
+#[test]
+fn the_c_example_builds_runs_and_matches_the_rust_api() {
+    let dir = common::out_dir("capi-example");
+    let exe = dir.join("detect_depth");
+    let lib = lib_dir();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let build = Command::new(&cc)
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"])
+        .arg(root().join("examples/detect_depth.c"))
+        .arg("-I")
+        .arg(root().join("include"))
+        .arg("-L")
+        .arg(&lib)
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-lobsdet", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("a C compiler (cc) is installed");
+    assert!(build.status.success(), "cc failed:\n{}", common::text(&build));
+
+    // The bundled Kinect frame as raw little-endian u16.
+    let image = io::png::read_u16(&root().join("data/milk_cartoon_depth_mm.png")).unwrap();
+    let raw: Vec<u8> = image.data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(dir.join("depth.raw"), raw).unwrap();
+    let camera = io::CameraFile::read(&root().join("data/cameras/milk_cartoon_depth_mm.toml")).unwrap();
+    let (w, h) = (image.width.to_string(), image.height.to_string());
+    let out = dir.join("mask.bin");
+    let c = |v: f64| v.to_string();
+    let run = Command::new(&exe)
+        .args([&w, &h, dir.join("depth.raw").to_str().unwrap(), &c(camera.depth_scale)])
+        .args([c(camera.fx), c(camera.fy), c(camera.cx), c(camera.cy)])
+        .args(["default", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", common::text(&run));
+    let text = common::text(&run);
+    assert_eq!(text.matches("rejected").count(), 7, "every bad call is reported: {text}");
+    assert!(text.contains("is NULL") && text.contains("needs"), "{text}");
+
+    // The same frame through the Rust API: io::load and a Detector.
+    let frame = io::load(
+        &root().join("data/milk_cartoon_depth_mm.png"),
+        &io::ImageOptions { camera: Some(camera.clone()), disparity: false },
+    )
+    .unwrap();
+    let params = obsdet::Params { focal: camera.fy, ..Preset::Kinect.params() };
+    let want = Detector::new(Backend::Cpu, params).unwrap().detect(&frame.cloud).unwrap().mask;
+    let got = std::fs::read(&out).unwrap();
+    assert!(want.count() > 1000);
+    assert!(got == want.data, "C mask differs from the Rust API's");
+    assert!(text.contains(&format!("{} obstacles", want.count())), "{text}");
+}
+
+fn kinect() -> ObsdetParams {
+    let p = Preset::Kinect.params();
+    ObsdetParams { ht: p.ht, hmax: p.hmax, theta_deg: p.theta_deg, focal: p.focal }
+}
+
+fn last_error() -> String {
+    // SAFETY: obsdet returns a valid NUL-terminated string.
+    unsafe { CStr::from_ptr(obsdet_last_error()) }.to_string_lossy().into_owned()
+}
+
+/// A detector through the C entry points.
+fn new_detector(backend: Option<&str>, camera: Option<ObsdetCamera>, w: u32, h: u32) -> *mut ObsdetDetector {
+    let name = backend.map(|b| CString::new(b).unwrap());
+    let mut d = std::ptr::null_mut();
+    let cam = camera.as_ref().map_or(std::ptr::null(), |c| c as *const _);
+    // SAFETY: valid pointers for the duration of the call.
+    let s = unsafe {
+        obsdet_detector_new(name.as_ref().map_or(std::ptr::null(), |n| n.as_ptr()), &kinect(), cam, w, h, &mut d)
+    };
+    assert_eq!(s, ObsdetStatus::Ok, "{}", last_error());
+    d
+}
+
+#[test]
+fn xyz_input_separate_and_interleaved_equals_the_detector() {
+    let cloud = common::scene(97, 61, 11);
+    let n = cloud.len();
+    let want = Detector::new(Backend::Cpu, Preset::Kinect.params()).unwrap().detect(&cloud).unwrap();
+    let d = new_detector(Some("cpu"), None, 97, 61);
+    let mut mask = vec![9u8; n];
+    let mut r = ObsdetResult::default();
+    // SAFETY: every pointer covers the length passed with it.
+    unsafe {
+        let s =
+            obsdet_detect_xyz(d, cloud.x.as_ptr(), cloud.y.as_ptr(), cloud.z.as_ptr(), n, mask.as_mut_ptr(), n, &mut r);
+        assert_eq!(s, ObsdetStatus::Ok, "{}", last_error());
+        assert_eq!(last_error(), "");
+        assert!(mask == want.mask.data);
+        assert_eq!((r.obstacles, r.valid, r.np), (want.mask.count() as u64, want.valid as u64, want.np));
+        assert_eq!(r.compute_ms, -1.0, "no GPU stages on the CPU");
+        for stride in [3usize, 4, 8] {
+            let mut xyz = vec![f32::NAN; (n - 1) * stride + 3];
+            for i in 0..n {
+                xyz[i * stride..i * stride + 3].copy_from_slice(&cloud.point(i));
+            }
+            mask.fill(7);
+            let s = obsdet_detect_xyz_interleaved(d, xyz.as_ptr(), xyz.len(), stride, mask.as_mut_ptr(), n, &mut r);
+            assert_eq!(s, ObsdetStatus::Ok, "stride {stride}: {}", last_error());
+            assert!(mask == want.mask.data, "stride {stride}");
+        }
+        obsdet_detector_free(d);
+    }
+}
+
+#[test]
+fn bad_calls_return_codes_with_messages_and_never_crash() {
+    let camera = ObsdetCamera { fx: 80.0, fy: 80.0, cx: 20.0, cy: 15.0 };
+    let d = new_detector(None, Some(camera), 40, 30);
+    let no_camera = new_detector(None, None, 40, 30);
+    let n = 1200;
+    let (depth, depth_m, mut mask) = (vec![1000u16; n], vec![1.0f32; n], vec![0u8; n]);
+    let xyz = vec![1.0f32; n * 3];
+    let m = mask.as_mut_ptr();
+    let null_f = std::ptr::null::<f32>();
+    // Each call's status and, right after it, its message.
+    let check = |got: ObsdetStatus, want: ObsdetStatus, needle: &str| {
+        let message = last_error();
+        assert_eq!(got, want, "{needle}: {message}");
+        assert!(message.contains(needle), "{message:?} lacks {needle:?}");
+    };
+    // SAFETY: lengths match the buffers wherever a pointer is not NULL;
+    // the wrong lengths passed are smaller than the buffers (or refused
+    // before any read: usize::MAX).
+    unsafe {
+        check(
+            obsdet_detect_depth_u16(std::ptr::null_mut(), depth.as_ptr(), n, 1000.0, m, n, std::ptr::null_mut()),
+            ObsdetStatus::NullPointer,
+            "detector",
+        );
+        check(
+            obsdet_detect_depth_u16(d, std::ptr::null(), n, 1000.0, m, n, std::ptr::null_mut()),
+            ObsdetStatus::NullPointer,
+            "depth",
+        );
+        check(
+            obsdet_detect_depth_u16(d, depth.as_ptr(), n, 1000.0, std::ptr::null_mut(), n, std::ptr::null_mut()),
+            ObsdetStatus::NullPointer,
+            "mask",
+        );
+        check(
+            obsdet_detect_depth_u16(d, depth.as_ptr(), n - 40, 1000.0, m, n, std::ptr::null_mut()),
+            ObsdetStatus::BadInput,
+            "40×30",
+        );
+        check(
+            obsdet_detect_depth_u16(d, depth.as_ptr(), n, 1000.0, m, n - 1, std::ptr::null_mut()),
+            ObsdetStatus::BadInput,
+            "mask has 1199",
+        );
+        check(
+            obsdet_detect_depth_u16(d, depth.as_ptr(), n, 0.0, m, n, std::ptr::null_mut()),
+            ObsdetStatus::InvalidArgument,
+            "depth-scale",
+        );
+        check(
+            obsdet_detect_depth_u16(d, depth.as_ptr(), n, f64::NAN, m, n, std::ptr::null_mut()),
+            ObsdetStatus::InvalidArgument,
+            "depth-scale",
+        );
+        check(
+            obsdet_detect_depth_u16(no_camera, depth.as_ptr(), n, 1000.0, m, n, std::ptr::null_mut()),
+            ObsdetStatus::InvalidArgument,
+            "camera",
+        );
+        check(
+            obsdet_detect_depth_f32(d, depth_m.as_ptr(), usize::MAX, m, n, std::ptr::null_mut()),
+            ObsdetStatus::BadInput,
+            "addressable",
+        );
+        check(
+            obsdet_detect_xyz(d, xyz.as_ptr(), null_f, xyz.as_ptr(), n, m, n, std::ptr::null_mut()),
+            ObsdetStatus::NullPointer,
+            "y is NULL",
+        );
+        check(
+            obsdet_detect_xyz(d, xyz.as_ptr(), xyz.as_ptr(), xyz.as_ptr(), n + 1, m, n, std::ptr::null_mut()),
+            ObsdetStatus::BadInput,
+            "1201 values",
+        );
+        check(
+            obsdet_detect_xyz_interleaved(d, xyz.as_ptr(), xyz.len(), 2, m, n, std::ptr::null_mut()),
+            ObsdetStatus::InvalidArgument,
+            "stride",
+        );
+        check(
+            obsdet_detect_xyz_interleaved(d, xyz.as_ptr(), xyz.len(), 4, m, n, std::ptr::null_mut()),
+            ObsdetStatus::BadInput,
+            "stride 4 need",
+        );
+        check(obsdet_params_preset(c"lidar".as_ptr(), &mut kinect()), ObsdetStatus::InvalidArgument, "lidar");
+        check(obsdet_params_preset(std::ptr::null(), &mut kinect()), ObsdetStatus::NullPointer, "name");
+    }
+    let mut out = std::ptr::dangling_mut();
+    let bad = |p: ObsdetParams, out: &mut *mut ObsdetDetector| unsafe {
+        obsdet_detector_new(std::ptr::null(), &p, std::ptr::null(), 40, 30, out)
+    };
+    assert_eq!(bad(ObsdetParams { hmax: 0.01, ..kinect() }, &mut out), ObsdetStatus::InvalidArgument);
+    assert!(out.is_null(), "a failed create leaves NULL");
+    // SAFETY: NULL params and out are refused, not dereferenced.
+    unsafe {
+        assert_eq!(
+            obsdet_detector_new(std::ptr::null(), std::ptr::null(), std::ptr::null(), 4, 4, &mut out),
+            ObsdetStatus::NullPointer
+        );
+        assert_eq!(
+            obsdet_detector_new(std::ptr::null(), &kinect(), std::ptr::null(), 4, 4, std::ptr::null_mut()),
+            ObsdetStatus::NullPointer
+        );
+        assert_eq!(
+            obsdet_detector_new(std::ptr::null(), &kinect(), std::ptr::null(), 0, 4, &mut out),
+            ObsdetStatus::BadInput
+        );
+        assert_eq!(
+            obsdet_detector_new(c"vk-magic".as_ptr(), &kinect(), std::ptr::null(), 4, 4, &mut out),
+            ObsdetStatus::Backend
+        );
+        obsdet_detector_free(std::ptr::null_mut());
+        obsdet_detector_free(d);
+        obsdet_detector_free(no_camera);
+    }
+}
+
+#[test]
+fn the_sensor_stream_equals_one_shot_calls_and_survives_size_changes() {
+    let camera = obsdet::Pinhole::new(60.0, 60.0, 32.0, 24.0).unwrap();
+    let params = Preset::Kinect.params();
+    let mut sensor = Sensor::new(Backend::Cpu, params, Some(camera), 64, 48).unwrap();
+    let mut one_shot = Detector::new(Backend::Cpu, params).unwrap();
+    for seed in 1..6 {
+        let scene = common::scene(64, 48, seed);
+        let depth: Vec<u16> =
+            scene.z.iter().map(|z| if z.is_finite() && *z > 0.0 { (z * 1000.0) as u16 } else { 0 }).collect();
+        let got = sensor.detect_depth_u16(&depth, 1000.0).unwrap();
+        let metres =
+            io::depth::scale_depth(&io::depth::Image16 { width: 64, height: 48, data: depth }, 1000.0).unwrap();
+        let cloud = obsdet::Cloud::from_depth(64, 48, &metres, &camera).unwrap();
+        assert_eq!(got.mask, one_shot.detect(&cloud).unwrap().mask, "frame {seed}");
+        let pts = sensor.detect_points(Points::Separate { x: &scene.x, y: &scene.y, z: &scene.z }).unwrap();
+        assert_eq!(pts.mask, one_shot.detect(&scene).unwrap().mask, "points {seed}");
+    }
+    // A frame of another size is refused, naming both sizes.
+    let other = common::scene(32, 48, 9);
+    let e = sensor.detect_points(Points::Separate { x: &other.x, y: &other.y, z: &other.z }).unwrap_err();
+    assert!(e.to_string().contains("1536 values") && e.to_string().contains("64×48"), "{e}");
+    // One Vulkan detector fed frames whose size changes mid-stream.
+    let Some(mut vk) = common::vk_detector(Backend::VkFast, params) else { return };
+    for (w, h, seed) in [(64u32, 48u32, 1u64), (64, 48, 2), (33, 71, 3), (64, 48, 4), (5, 5, 5)] {
+        let cloud = common::scene(w, h, seed);
+        assert_eq!(vk.detect(&cloud).unwrap().mask, one_shot.detect(&cloud).unwrap().mask, "{w}×{h}");
+    }
+    common::assert_no_validation_messages(&mut vk);
+}
