@@ -48,6 +48,8 @@ fn detect_writes_every_output() {
     reader.next_frame(&mut buf).unwrap();
     let obstacles = report["obstacles"].as_u64().unwrap() as usize;
     assert!(obstacles > 0);
+    let line = format!("{obstacles} obstacles, cpu-k2 in");
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&line), "stdout lacks {line:?}: {}", text(&o));
     assert_eq!(buf.iter().filter(|&&v| v == 255).count(), obstacles);
     assert_eq!(buf.iter().filter(|&&v| v == 0).count(), 640 * 480 - obstacles);
     // The points file holds exactly the obstacle points.
@@ -227,6 +229,7 @@ fn detect_runs_a_sequence_with_per_frame_outputs_and_a_summary() {
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("4 frames: mean") && t.contains("frames/s"), "{t}");
+    assert_eq!(String::from_utf8_lossy(&o.stdout).matches(" obstacles, cpu in ").count(), 4, "a line per frame: {t}");
     for stem in ["f0", "f1", "f2", "extra"] {
         assert!(dir.join(format!("out/{stem}-mask.png")).is_file(), "{stem} mask missing");
         let r: serde_json::Value =

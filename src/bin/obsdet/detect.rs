@@ -88,19 +88,22 @@ pub fn run(a: DetectArgs) -> Result<()> {
             None => detector.insert(Detector::new(backend, params)?),
         };
         let d = detector.detect(&frame.cloud)?;
-        bar.println(format!(
-            "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",
-            path.display(),
-            d.mask.width,
-            d.mask.height,
-            d.valid,
-            d.mask.count(),
-            d.backend,
-            d.ms,
-            d.points_per_ms()
-        ));
+        // suspend, not println: a hidden bar (one frame, no terminal) drops println.
+        bar.suspend(|| {
+            println!(
+                "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",
+                path.display(),
+                d.mask.width,
+                d.mask.height,
+                d.valid,
+                d.mask.count(),
+                d.backend,
+                d.ms,
+                d.points_per_ms()
+            )
+        });
         if let Some(stages) = d.stages.filter(|_| a.profile) {
-            bar.println(format!("{} GPU stages: {stages}", d.backend));
+            bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
         }
         write_outputs(&a, path, &frame, &d, &params)?;
         times.push(d.ms);
