@@ -5,14 +5,19 @@
 //! `∃ y: compatible(x, y) ∧ (y ∈ W(x) ∨ x ∈ W(y))`. Both halves are searched
 //! per pixel, each stopping at its first partner:
 //!
-//! 1. **Upward**: a partner in x's own window.
+//! 1. **Upward**, for every valid pixel not marked yet: a partner in x's
+//!    own window.
 //! 2. **Downward**, only for pixels still unmarked: a pivot y whose window
 //!    holds x. Windows reach upwards only, so such y lie below x, within the
 //!    largest reach of their tile row; each candidate's window is checked
 //!    exactly (from the window sizes of every pixel, computed once).
 //!
-//! Each pixel decides only its own mark, so there are no races and no
-//! atomics. Pruning inside both searches:
+//! - **Both ends of a pair.** A search that finds a pair marks both points
+//!   (relaxed atomic bytes): each is an obstacle by that pair. Marks only go
+//!   from 0 to 1 and each is justified, so the final mask does not depend on
+//!   the order; a pixel already marked skips its searches.
+//!
+//! Pruning inside both searches:
 //!
 //! - **Tile bounds.** 8×8-pixel tiles keep the min/max of x, y, z of their
 //!   valid points; a tile is skipped when no point of that box can be
@@ -23,6 +28,10 @@
 //! - **Validity folded into y**: a copy of y holds NaN for invalid points,
 //!   so the predicate's first test (H_T < |dy|, false for NaN) rejects them;
 //!   for valid points the copy is y itself.
+//! - **Eight candidates at once.** Inside a tile, a row's eight candidates
+//!   are decided together (code LLVM vectorizes: the same f32 operations
+//!   in the same order per lane, combined with `&` instead of `&&`, which
+//!   changes no boolean); lanes outside the window are masked off.
 //!
 //! The predicate is symmetric bit for bit (f32 subtraction is exactly
 //! antisymmetric), and every pair tested is decided by it, with the pivot
@@ -31,18 +40,13 @@ use super::bounds::Reach;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
-use crate::window::WindowConsts;
+use crate::window::{ceil_div, floor_div, WindowConsts};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 const TILE: usize = 8;
-
-/// The proper window of one pixel: rows v − o_hi … v − o_lo, columns u ± a.
-#[derive(Clone, Copy, Default)]
-struct WindowReach {
-    o_lo: u32,
-    o_hi: u32,
-    a: u32,
-}
+/// Candidates decided together (a tile row).
+const LANES: usize = TILE;
 
 /// Bounds of the valid points of one tile, and of their windows.
 #[derive(Clone, Copy)]
@@ -62,7 +66,10 @@ struct Frame<'a> {
     w: usize,
     h: usize,
     y_valid: Vec<f32>,
-    windows: Vec<WindowReach>,
+    /// Each pixel's window, as structure of arrays for eight-lane tests.
+    o_lo: Vec<u32>,
+    o_hi: Vec<u32>,
+    a: Vec<u32>,
     across: usize,
     tiles: Vec<TileInfo>,
     /// Per row of tiles: the largest o_hi and a of its pivots.
@@ -73,33 +80,68 @@ impl<'a> Frame<'a> {
     fn new(cloud: &'a Cloud, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
         let (w, h) = (cloud.width() as usize, cloud.height() as usize);
         let k = w.max(h) as u32;
-        let valid: Vec<bool> = (0..w * h).map(|i| cloud.is_valid(i)).collect();
-        let y_valid = (0..w * h).map(|i| if valid[i] { cloud.y[i] } else { f32::NAN }).collect();
-        let windows: Vec<WindowReach> = (0..w * h)
-            .into_par_iter()
-            .map(|i| {
-                if !valid[i] {
-                    return WindowReach::default();
+        let n = w * h;
+        // Per pixel, row-parallel: y or NaN, and the window (o_lo > o_hi,
+        // an empty window, for invalid pixels).
+        let (mut y_valid, mut o_lo, mut o_hi, mut a) = (vec![f32::NAN; n], vec![1u32; n], vec![0u32; n], vec![0u32; n]);
+        y_valid
+            .par_chunks_mut(w)
+            .zip(o_lo.par_chunks_mut(w))
+            .zip(o_hi.par_chunks_mut(w))
+            .zip(a.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(v, (((yv, lo), hi), reach))| {
+                for u in 0..w {
+                    let i = v * w + u;
+                    if cloud.is_valid(i) {
+                        let z = cloud.z[i];
+                        yv[u] = cloud.y[i];
+                        lo[u] = floor_div(consts.c_lo, z, k);
+                        hi[u] = ceil_div(consts.c_hi, z, k);
+                        reach[u] = ceil_div(consts.c_a, z, k);
+                    }
                 }
-                let s = consts.sizes(cloud.z[i], k);
-                WindowReach { o_lo: s.o_lo, o_hi: s.o_hi, a: s.a }
-            })
-            .collect();
+            });
         let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
         let empty = TileInfo { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], o_lo: u32::MAX, o_hi: 0, a: 0 };
         let mut tiles = vec![empty; across * down];
-        for i in (0..w * h).filter(|&i| valid[i]) {
-            let t = &mut tiles[(i / w / TILE) * across + (i % w) / TILE];
-            for (axis, value) in cloud.point(i).into_iter().enumerate() {
-                t.lo[axis] = t.lo[axis].min(value as f64);
-                t.hi[axis] = t.hi[axis].max(value as f64);
+        tiles.par_chunks_mut(across).enumerate().for_each(|(ty, row)| {
+            for v in ty * TILE..(ty * TILE + TILE).min(h) {
+                for u in 0..w {
+                    let i = v * w + u;
+                    if y_valid[i].is_nan() {
+                        continue; // invalid
+                    }
+                    let t = &mut row[u / TILE];
+                    for (axis, value) in cloud.point(i).into_iter().enumerate() {
+                        t.lo[axis] = t.lo[axis].min(value as f64);
+                        t.hi[axis] = t.hi[axis].max(value as f64);
+                    }
+                    (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(o_lo[i]), t.o_hi.max(o_hi[i]), t.a.max(a[i]));
+                }
             }
-            let r = windows[i];
-            (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(r.o_lo), t.o_hi.max(r.o_hi), t.a.max(r.a));
-        }
+        });
         let row_reach =
             tiles.chunks(across).map(|row| row.iter().fold((0, 0), |(o, a), t| (o.max(t.o_hi), a.max(t.a)))).collect();
-        Frame { cloud, c, reach: Reach::new(c, 1e-6), w, h, y_valid, windows, across, tiles, row_reach }
+        Frame { cloud, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
+    }
+
+    /// Bit i set when candidate `start + i` is compatible with `p` (and
+    /// valid: invalid points carry a NaN y).
+    #[inline(always)]
+    fn lanes(&self, p: [f32; 3], start: usize) -> u32 {
+        let lane = |v: &[f32]| -> [f32; LANES] { v[start..start + LANES].try_into().expect("eight values") };
+        let (x, y, z) = (lane(&self.cloud.x), lane(&self.y_valid), lane(&self.cloud.z));
+        let c = self.c;
+        let mut hit = [false; LANES];
+        for i in 0..LANES {
+            let dx = x[i] - p[0];
+            let dy = y[i] - p[1];
+            let dz = z[i] - p[2];
+            let ady = dy.abs();
+            hit[i] = (c.ht < ady) & (ady < c.hmax) & (ady * ady > c.s2 * ((dx * dx + dy * dy) + dz * dz));
+        }
+        hit.iter().enumerate().fold(0, |m, (i, &h)| m | (h as u32) << i)
     }
 
     fn q(&self, i: usize) -> [f32; 3] {
@@ -112,34 +154,48 @@ impl<'a> Frame<'a> {
     }
 
     /// A partner of the valid pivot `x` inside its own window.
-    fn upward(&self, x: usize) -> bool {
+    fn upward(&self, x: usize) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
-        let r = self.windows[x];
-        let (u0, u1) = (u.saturating_sub(r.a as usize), (u + r.a as usize).min(self.w - 1));
-        let Some(v1) = v.checked_sub(r.o_lo as usize) else { return false };
-        let v0 = v.saturating_sub(r.o_hi as usize);
+        // The window: rows v − o_hi … v − o_lo, columns u ± a.
+        let (o_lo, o_hi, a) = (self.o_lo[x] as usize, self.o_hi[x] as usize, self.a[x] as usize);
+        let (u0, u1) = (u.saturating_sub(a), (u + a).min(self.w - 1));
+        let v1 = v.checked_sub(o_lo)?;
+        let v0 = v.saturating_sub(o_hi);
         let (p, pf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
         for ty in v0 / TILE..=v1 / TILE {
             for tx in u0 / TILE..=u1 / TILE {
                 if !self.may_match(ty * self.across + tx, pf) {
                     continue;
                 }
+                let (c0, c1) = ((tx * TILE).max(u0), (tx * TILE + TILE - 1).min(u1));
                 for vq in (ty * TILE).max(v0)..=(ty * TILE + TILE - 1).min(v1) {
                     let row = vq * self.w;
-                    for q in row + (tx * TILE).max(u0)..=row + (tx * TILE + TILE - 1).min(u1) {
+                    if tx * TILE + LANES <= self.w {
+                        // Lanes c0..=c1 of the tile row, not the pivot itself.
+                        let mut keep = (u32::MAX >> (31 - (c1 - tx * TILE))) & (u32::MAX << (c0 - tx * TILE));
+                        if vq == v {
+                            keep &= !(1 << (u - tx * TILE));
+                        }
+                        let hits = self.lanes(p, row + tx * TILE) & keep;
+                        if hits != 0 {
+                            return Some(row + tx * TILE + hits.trailing_zeros() as usize);
+                        }
+                        continue;
+                    }
+                    for q in row + c0..=row + c1 {
                         if q != x && compatible(self.c, p, self.q(q)) {
-                            return true;
+                            return Some(q);
                         }
                     }
                 }
             }
         }
-        false
+        None
     }
 
     /// A pivot below the valid pixel `x` whose window holds it and that is
     /// compatible with it.
-    fn downward(&self, x: usize) -> bool {
+    fn downward(&self, x: usize) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         let (xp, xf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
         for ty in v / TILE..self.h.div_ceil(TILE) {
@@ -166,28 +222,63 @@ impl<'a> Frame<'a> {
                 }
                 for vy in top.max(v)..=bottom {
                     let row = vy * self.w;
+                    if left + LANES <= self.w {
+                        let dv = (vy - v) as u32;
+                        let start = row + left;
+                        let lane = |v: &[u32]| -> [u32; LANES] { v[start..start + LANES].try_into().expect("eight") };
+                        let (lo, hi, reach) = (lane(&self.o_lo), lane(&self.o_hi), lane(&self.a));
+                        let mut inside = 0u32;
+                        for i in 0..LANES {
+                            let du = ((left + i) as u32).abs_diff(u as u32);
+                            inside |= (((dv >= lo[i]) & (dv <= hi[i]) & (du <= reach[i])) as u32) << i;
+                        }
+                        if vy == v && (left..left + LANES).contains(&u) {
+                            inside &= !(1 << (u - left));
+                        }
+                        // Symmetric bit for bit: x against y is y against x.
+                        let hits = if inside != 0 { self.lanes(xp, start) & inside } else { 0 };
+                        if hits != 0 {
+                            return Some(start + hits.trailing_zeros() as usize);
+                        }
+                        continue;
+                    }
                     for y in row + left..=row + right.min(self.w - 1) {
-                        let r = self.windows[y];
-                        let (uy, dv) = (y - row, vy - v);
-                        let inside = dv >= r.o_lo as usize && dv <= r.o_hi as usize && uy.abs_diff(u) <= r.a as usize;
+                        let (uy, dv) = (y - row, (vy - v) as u32);
+                        let inside = dv >= self.o_lo[y] && dv <= self.o_hi[y] && (uy.abs_diff(u) as u32) <= self.a[y];
                         if inside && y != x && compatible(self.c, self.q(y), xp) {
-                            return true;
+                            return Some(y);
                         }
                     }
                 }
             }
         }
-        false
+        None
     }
 }
 
 pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
     let f = Frame::new(cloud, consts, c);
     let (w, h) = (f.w, f.h);
-    let marks: Vec<u8> = (0..w * h)
-        .into_par_iter()
-        .with_min_len(w)
-        .map(|x| (cloud.is_valid(x) && (f.upward(x) || f.downward(x))) as u8)
-        .collect();
-    Mask::new(w as u32, h as u32, marks)
+    // A pair found by one search marks both its points (the predicate is
+    // symmetric and each point is an obstacle). Marks only go from 0 to 1,
+    // each justified by a compatible pair of the proper policy, so neither
+    // the order nor a lost race changes the final mask; a pixel marked
+    // already skips its searches.
+    let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
+    let mark = |i: usize| marks[i].store(1, Ordering::Relaxed);
+    let marked = |i: usize| marks[i].load(Ordering::Relaxed) != 0;
+    (0..w * h).into_par_iter().with_min_len(w).filter(|&x| cloud.is_valid(x) && !marked(x)).for_each(|x| {
+        if let Some(q) = f.upward(x) {
+            mark(x);
+            mark(q);
+        }
+    });
+    // Downward only for pixels no pair has marked yet.
+    (0..w * h).into_par_iter().with_min_len(w).filter(|&x| cloud.is_valid(x) && !marked(x)).for_each(|x| {
+        if let Some(y) = f.downward(x) {
+            mark(x);
+            mark(y);
+        }
+    });
+    Mask::new(w as u32, h as u32, marks.into_iter().map(AtomicU8::into_inner).collect())
 }
