@@ -90,6 +90,11 @@ void mark(uint pixel) {
     }
 }
 
+bool is_marked(uint pixel) {
+    uint bit = 1u << ((pixel & 3u) * 8u);
+    return (atomicLoad(marks[pixel >> 2], gl_ScopeDevice, gl_StorageSemanticsBuffer, gl_SemanticsRelaxed) & bit) != 0u;
+}
+
 // The pivot, loaded once by invocation 0 (the paper's optimization).
 shared vec3 s_pivot;
 shared bool s_valid;

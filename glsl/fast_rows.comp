@@ -1,5 +1,5 @@
 #version 450
-// vk-fast, pass 2 of 3: per row of tiles, the largest o_hi and a of its
+// vk-fast, pass 2 of 4: per row of tiles, the largest o_hi and a of its
 // pivots, so the downward search skips whole rows that cannot reach.
 #include "common.glsl"
 #include "fast.glsl"

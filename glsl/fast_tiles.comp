@@ -1,5 +1,5 @@
 #version 450
-// vk-fast, pass 1 of 3: one invocation per 8×8 tile writes each pixel's
+// vk-fast, pass 1 of 4: one invocation per 8×8 tile writes each pixel's
 // proper window (the same exact division as K3) and the tile's bounds:
 // the box of its valid points and the extremes of their windows.
 #include "common.glsl"

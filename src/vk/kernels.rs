@@ -14,7 +14,7 @@ pub enum Kernel {
     K2,
     K3,
     /// The `proper` policy decided per pixel with tile pruning (the GPU
-    /// twin of the `cpu` backend): three passes.
+    /// twin of the `cpu` backend): four passes.
     Fast,
 }
 
@@ -54,7 +54,12 @@ impl Kernel {
             Kernel::K1 => &[(K1_FIXED, Grid::GroupPerPixel)],
             Kernel::K2 => &[(K2_CLASSES, Grid::GroupPerPixel)],
             Kernel::K3 => &[(K3_PROPER, Grid::GroupPerPixel)],
-            Kernel::Fast => &[(FAST_TILES, Grid::PerTile), (FAST_ROWS, Grid::PerTileRow), (FAST_MARKS, Grid::PerPixel)],
+            Kernel::Fast => &[
+                (FAST_TILES, Grid::PerTile),
+                (FAST_ROWS, Grid::PerTileRow),
+                (FAST_UP, Grid::PerPixel),
+                (FAST_DOWN, Grid::PerPixel),
+            ],
         }
     }
 

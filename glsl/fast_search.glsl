@@ -1,11 +1,9 @@
-#version 450
-// vk-fast, pass 3 of 3: one invocation per pixel decides its own mark,
-// as the `cpu` backend does (src/cpu/fast.rs, where each pruning step is
-// argued exact): the proper mask holds x iff some compatible y has
-// y ∈ W(x) (upward) or x ∈ W(y) (downward). Each search stops at its
-// first partner; tiles whose bounds exclude every partner are skipped.
-#include "common.glsl"
-#include "fast.glsl"
+// vk-fast's two searches, as in the `cpu` backend (src/cpu/fast.rs, where
+// each pruning step is argued exact): the proper mask holds x iff some
+// compatible y has y ∈ W(x) (upward) or x ∈ W(y) (downward). Each search
+// stops at its first partner and returns it (NONE without one); tiles whose
+// bounds exclude every partner are skipped. Included after fast.glsl.
+const uint NONE = 0xffffffffu;
 
 // The candidate at (uq, vq), height band first (most candidates fail it).
 bool partner(vec3 p, uint uq, uint vq, bool pivot_first) {
@@ -17,9 +15,9 @@ bool partner(vec3 p, uint uq, uint vq, bool pivot_first) {
     return valid(q) && (pivot_first ? compatible(q, p) : compatible(p, q));
 }
 
-bool upward(uint u, uint v, vec3 p) {
+uint upward(uint u, uint v, vec3 p) {
     uvec4 r = window_of(v * pc.width + u);
-    if (v < r.x) return false;
+    if (v < r.x) return NONE;
     uint v1 = v - r.x;
     uint v0 = v >= r.y ? v - r.y : 0u;
     uint u0 = u >= r.z ? u - r.z : 0u;
@@ -29,15 +27,15 @@ bool upward(uint u, uint v, vec3 p) {
             if (!may_match(p, ty * tiles_across() + tx)) continue;
             for (uint vq = max(ty * TILE, v0); vq <= min(ty * TILE + TILE - 1u, v1); vq++) {
                 for (uint uq = max(tx * TILE, u0); uq <= min(tx * TILE + TILE - 1u, u1); uq++) {
-                    if ((uq != u || vq != v) && partner(p, uq, vq, false)) return true;
+                    if ((uq != u || vq != v) && partner(p, uq, vq, false)) return vq * pc.width + uq;
                 }
             }
         }
     }
-    return false;
+    return NONE;
 }
 
-bool downward(uint u, uint v, vec3 p) {
+uint downward(uint u, uint v, vec3 p) {
     for (uint ty = v / TILE; ty < tiles_down(); ty++) {
         uint row_hi = scratch[row_base(ty)];
         uint row_a = scratch[row_base(ty) + 1u];
@@ -63,19 +61,10 @@ bool downward(uint u, uint v, vec3 p) {
                     uint dv = vy - v;
                     uint du = uy > u ? uy - u : u - uy;
                     bool inside = r.w != 0u && dv >= r.x && dv <= r.y && du <= r.z;
-                    if (inside && (uy != u || vy != v) && partner(p, uy, vy, true)) return true;
+                    if (inside && (uy != u || vy != v) && partner(p, uy, vy, true)) return vy * pc.width + uy;
                 }
             }
         }
     }
-    return false;
-}
-
-void main() {
-    uint u = gl_GlobalInvocationID.x;
-    uint v = gl_GlobalInvocationID.y;
-    if (u >= pc.width) return;
-    vec3 p = load(padded(u, v));
-    if (!valid(p)) return;
-    if (upward(u, v, p) || downward(u, v, p)) mark(v * pc.width + u);
+    return NONE;
 }
