@@ -117,6 +117,89 @@ impl Detector {
     }
 }
 
+/// A frame submitted by [`Pipelined::push`] and not yet returned.
+struct Pending {
+    ticket: vk::Ticket,
+    valid: usize,
+    np: u64,
+    start: Instant,
+}
+
+/// Up to `depth` frames in flight on a vk backend: the host stages frame
+/// n+1 and reads frame n−1 back while the device computes frame n, so a
+/// stream's throughput is bounded by its slowest stage rather than their
+/// sum. Masks come back in submission order, equal to one-shot `detect`.
+/// On a CPU backend every push returns its detection at once.
+pub struct Pipelined<'a> {
+    detector: &'a mut Detector,
+    depth: usize,
+    pending: std::collections::VecDeque<Pending>,
+}
+
+impl Detector {
+    /// A stream with up to `depth` frames in flight (1 ..= the engine's
+    /// slots, 3).
+    pub fn pipelined(&mut self, depth: usize) -> Result<Pipelined<'_>> {
+        let slots = self.engine.as_ref().map_or(1, vk::Engine::slots);
+        if depth == 0 || depth > slots {
+            return Err(Error::param("depth", format!("{depth} frames in flight: 1 to {slots}")));
+        }
+        Ok(Pipelined { detector: self, depth, pending: Default::default() })
+    }
+}
+
+impl Pipelined<'_> {
+    /// Submits `cloud`; returns the oldest frame's detection once `depth`
+    /// frames are in flight (its `ms` is the latency from its push).
+    pub fn push(&mut self, cloud: &Cloud) -> Result<Option<Detection>> {
+        let d = &mut *self.detector;
+        let (Some(kernel), Some(engine)) = (d.backend.kernel(), d.engine.as_mut()) else {
+            return d.detect(cloud).map(Some);
+        };
+        let start = Instant::now();
+        let ticket = engine.submit(kernel, cloud, &d.derived)?;
+        self.pending.push_back(Pending { ticket, valid: cloud.valid_count(), np: np(cloud, &d.derived), start });
+        if self.pending.len() >= self.depth {
+            return self.pop().map(Some);
+        }
+        Ok(None)
+    }
+
+    /// Every frame still in flight, oldest first.
+    pub fn finish(mut self) -> Result<Vec<Detection>> {
+        let mut out = vec![];
+        while !self.pending.is_empty() {
+            out.push(self.pop()?);
+        }
+        Ok(out)
+    }
+
+    fn pop(&mut self) -> Result<Detection> {
+        let p = self.pending.pop_front().expect("a pending frame");
+        let d = &mut *self.detector;
+        let engine = d.engine.as_mut().expect("a vk backend");
+        let (mask, stages) = engine.wait(p.ticket)?;
+        Ok(Detection {
+            backend: d.backend,
+            mask,
+            valid: p.valid,
+            np: p.np,
+            ms: p.start.elapsed().as_secs_f64() * 1e3,
+            stages,
+        })
+    }
+}
+
+impl Drop for Pipelined<'_> {
+    /// Frames never collected are waited on and dropped, so the engine's
+    /// slots are free again.
+    fn drop(&mut self) {
+        while !self.pending.is_empty() {
+            let _ = self.pop();
+        }
+    }
+}
+
 /// Eq. (7) of the paper for a cloud.
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
     let k = cloud.width().max(cloud.height());

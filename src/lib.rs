@@ -24,7 +24,7 @@ pub mod shaders {
 
 pub use backend::Backend;
 pub use cloud::{Cloud, Pinhole};
-pub use detector::{Detection, Detector};
+pub use detector::{Detection, Detector, Pipelined};
 pub use error::{Error, Result};
 pub use method::Mask;
 pub use params::{Params, Preset};

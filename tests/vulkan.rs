@@ -190,3 +190,41 @@ fn the_cli_falls_back_to_the_cpu_without_a_device() {
         String::from_utf8_lossy(&info.stdout)
     );
 }
+
+#[test]
+fn pipelined_stream_equals_one_shot_calls_and_survives_size_changes() {
+    let params = Preset::Kinect.params();
+    let Some(mut d) = common::vk_detector(Backend::VkFast, params) else { return };
+    let frames: Vec<Cloud> = [(64u32, 48u32), (64, 48), (33, 71), (64, 48), (5, 5), (64, 48), (97, 61)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(w, h))| common::scene(w, h, i as u64 + 1))
+        .collect();
+    let want: Vec<Mask> = frames.iter().map(|c| cpu(c, params, Backend::CpuMulti)).collect();
+    for depth in 1..=3 {
+        let mut stream = d.pipelined(depth).unwrap();
+        let mut got = vec![];
+        for (i, cloud) in frames.iter().enumerate() {
+            got.extend(stream.push(cloud).unwrap());
+            assert_eq!(got.len(), (i + 2).saturating_sub(depth), "depth {depth}: frames in flight after push {i}");
+        }
+        got.extend(stream.finish().unwrap());
+        assert_eq!(got.len(), frames.len(), "depth {depth}: every frame comes back");
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!(g.mask == *w, "depth {depth}, frame {i}: differs from cpu-multi");
+            assert!(g.stages.is_some());
+        }
+    }
+    // Frames left in flight are collected when the stream is dropped.
+    let mut stream = d.pipelined(3).unwrap();
+    assert!(stream.push(&frames[0]).unwrap().is_none());
+    assert!(stream.push(&frames[1]).unwrap().is_none());
+    drop(stream);
+    assert!(d.detect(&frames[2]).unwrap().mask == want[2]);
+    assert!(d.pipelined(0).is_err() && d.pipelined(4).is_err());
+    common::assert_no_validation_messages(&mut d);
+    // A CPU backend returns each detection at once.
+    let mut cpu_d = Detector::new(Backend::Cpu, params).unwrap();
+    let mut s = cpu_d.pipelined(1).unwrap();
+    assert!(s.push(&frames[0]).unwrap().unwrap().mask == want[0]);
+}

@@ -1,16 +1,19 @@
 //! The Vulkan compute engine, split by concern: `context` (instance, device
 //! choice, limits), `memory` (gpu-allocator buffers), `upload` (padded SoA,
 //! region copies), `pipeline` (SPIR-V, push and specialization constants),
-//! `kernels` (K1/K2/K3 and the frame's commands), `profile` (timestamps).
+//! `kernels` (K1/K2/K3, vk-fast and the frame's commands), `slots` (frames
+//! in flight), `profile` (timestamps).
 //!
 //! The vocabulary: an [`Engine`] owns a device; `run(kernel, cloud)` gives
-//! a mask and its stage times. Unsafe code stays in these files, each block
-//! with the reason it is sound.
+//! a mask and its stage times; `submit` and `wait` keep up to three frames
+//! in flight (`slots`). Unsafe code stays in these files, each block with
+//! the reason it is sound.
 pub mod context;
 pub mod kernels;
 pub mod memory;
 pub mod pipeline;
 pub mod profile;
+pub mod slots;
 pub mod upload;
 
 use crate::cloud::Cloud;
@@ -21,10 +24,11 @@ use ash::vk;
 pub use context::DeviceInfo;
 use context::{Device, Instance};
 use gpu_allocator::MemoryLocation;
-use kernels::{FrameBuffers, Grid, Kernel};
+use kernels::{Grid, Kernel};
 use memory::{Buffer, Memory};
 use pipeline::{Layout, Push, Shape};
 pub use profile::StageTimes;
+use slots::{Slot, SLOTS};
 use std::mem::ManuallyDrop;
 use std::sync::{Arc, Mutex};
 use upload::PaddedLayout;
@@ -67,15 +71,22 @@ pub struct Engine {
     pipelines: Vec<(Kernel, Vec<(vk::Pipeline, Grid)>)>,
     shape: Shape,
     pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
     commands: vk::CommandPool,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-    profiler: Option<profile::Profiler>,
+    slots: Vec<Slot>,
+    /// The slot of the last submit.
+    last: Option<usize>,
     rounding: Option<Buffer>,
-    frame: Option<FrameBuffers>,
     device: ManuallyDrop<Device>,
     instance: ManuallyDrop<Instance>,
+}
+
+/// A submitted frame, redeemed by [`Engine::wait`].
+#[derive(Debug)]
+#[must_use = "a submitted frame must be waited on"]
+pub struct Ticket {
+    slot: usize,
+    width: u32,
+    height: u32,
 }
 
 /// Lists every device (for `obsdet info`).
@@ -106,13 +117,10 @@ impl Engine {
             pipelines: vec![],
             shape,
             pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
             commands: vk::CommandPool::null(),
-            cmd: vk::CommandBuffer::null(),
-            fence: vk::Fence::null(),
-            profiler: None,
+            slots: vec![],
+            last: None,
             rounding: None,
-            frame: None,
             device: ManuallyDrop::new(device),
             instance: ManuallyDrop::new(instance),
         };
@@ -130,21 +138,22 @@ impl Engine {
                 self.pipelines.last_mut().expect("pushed above").1.push((p, grid));
             }
         }
+        let n = SLOTS as u32;
         let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 * n },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
         ];
         // SAFETY: create calls on a live device with local data.
-        unsafe {
+        let (sets, cmds) = unsafe {
             self.pool = d
-                .create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
+                .create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(n).pool_sizes(&sizes), None)
                 .map_err(vk_err("vkCreateDescriptorPool"))?;
-            let layouts = [self.layout.set_layout];
-            self.set = d
+            let layouts = [self.layout.set_layout; SLOTS];
+            let sets = d
                 .allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts),
                 )
-                .map_err(vk_err("vkAllocateDescriptorSets"))?[0];
+                .map_err(vk_err("vkAllocateDescriptorSets"))?;
             self.commands = d
                 .create_command_pool(
                     &vk::CommandPoolCreateInfo::default()
@@ -153,14 +162,17 @@ impl Engine {
                     None,
                 )
                 .map_err(vk_err("vkCreateCommandPool"))?;
-            self.cmd = d
+            let cmds = d
                 .allocate_command_buffers(
-                    &vk::CommandBufferAllocateInfo::default().command_pool(self.commands).command_buffer_count(1),
+                    &vk::CommandBufferAllocateInfo::default().command_pool(self.commands).command_buffer_count(n),
                 )
-                .map_err(vk_err("vkAllocateCommandBuffers"))?[0];
-            self.fence = d.create_fence(&vk::FenceCreateInfo::default(), None).map_err(vk_err("vkCreateFence"))?;
+                .map_err(vk_err("vkAllocateCommandBuffers"))?;
+            (sets, cmds)
+        };
+        let stamps = (self.device.info.timestamp_bits, self.device.info.timestamp_period);
+        for (set, cmd) in sets.into_iter().zip(cmds) {
+            self.slots.push(Slot::new(d, set, cmd, stamps)?);
         }
-        self.profiler = profile::Profiler::new(d, self.device.info.timestamp_bits, self.device.info.timestamp_period)?;
         let table = pipeline::rounding_table(self.shape.lanes);
         let mut rounding = self.memory.buffer(
             "rounding table",
@@ -187,97 +199,27 @@ impl Engine {
         self.instance.messages()
     }
 
-    /// The padded layout of the current frame size, if any frame ran.
+    /// The padded layout of the last frame submitted, if any.
     pub fn layout(&self) -> Option<PaddedLayout> {
-        self.frame.as_ref().map(|f| f.layout)
+        self.last.and_then(|s| self.slots[s].frame.as_ref()).map(|f| f.layout)
     }
 
-    /// Buffers for this size: reused when it did not change.
-    fn frame_for(&mut self, width: u32, height: u32) -> Result<()> {
-        if self.frame.as_ref().is_some_and(|f| (f.layout.width, f.layout.height) == (width, height)) {
-            return Ok(());
-        }
-        if let Some(old) = self.frame.take() {
-            self.free_frame(old);
-        }
-        let layout = PaddedLayout::new(width, height);
-        let marks = kernels::mark_bytes(width, height);
-        let m = &mut self.memory;
-        let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        // TRANSFER_SRC: tests read the device copy back (`download_cloud`).
-        let cloud = m.buffer(
-            "cloud",
-            layout.device_bytes(),
-            usage | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
-        let rest = (|| {
-            let staging = m.buffer(
-                "staging",
-                layout.staging_bytes(),
-                vk::BufferUsageFlags::TRANSFER_SRC,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let mut made = vec![staging];
-            let more = [
-                ("marks", marks, usage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
-                ("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu),
-                (
-                    "scratch",
-                    kernels::scratch_bytes(width, height),
-                    vk::BufferUsageFlags::STORAGE_BUFFER,
-                    MemoryLocation::GpuOnly,
-                ),
-            ];
-            for (name, size, usage, location) in more {
-                match m.buffer(name, size, usage, location) {
-                    Ok(b) => made.push(b),
-                    Err(e) => {
-                        made.into_iter().for_each(|b| m.free(b));
-                        return Err(e);
-                    }
-                }
-            }
-            let [staging, marks, readback, scratch]: [Buffer; 4] = made.try_into().ok().expect("four buffers");
-            Ok((staging, marks, readback, scratch))
-        })();
-        let (staging, marks_b, readback, scratch) = match rest {
-            Ok(t) => t,
-            Err(e) => {
-                m.free(cloud);
-                return Err(e);
-            }
-        };
-        let frame = FrameBuffers { layout, cloud, staging, marks: marks_b, readback, scratch, needs_sentinel: true };
-        let rounding = self.rounding.as_ref().expect("made in init");
-        let infos = [
-            [vk::DescriptorBufferInfo { buffer: frame.cloud.raw, offset: 0, range: vk::WHOLE_SIZE }],
-            [vk::DescriptorBufferInfo { buffer: frame.marks.raw, offset: 0, range: vk::WHOLE_SIZE }],
-            [vk::DescriptorBufferInfo { buffer: rounding.raw, offset: 0, range: vk::WHOLE_SIZE }],
-            [vk::DescriptorBufferInfo { buffer: frame.scratch.raw, offset: 0, range: vk::WHOLE_SIZE }],
-        ];
-        let writes: Vec<_> = pipeline::BINDINGS
-            .iter()
-            .zip(&infos)
-            .map(|(&(b, ty), info)| {
-                vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_type(ty).buffer_info(info)
-            })
-            .collect();
-        // SAFETY: the set is not in use (the previous frame's fence was
-        // waited on before `run` returned).
-        unsafe { self.device.raw.update_descriptor_sets(&writes, &[]) };
-        self.frame = Some(frame);
-        Ok(())
-    }
-
-    fn free_frame(&mut self, f: FrameBuffers) {
-        for b in [f.cloud, f.staging, f.marks, f.readback, f.scratch] {
-            self.memory.free(b);
-        }
+    /// Frames that can be in flight at once.
+    pub fn slots(&self) -> usize {
+        self.slots.len()
     }
 
     /// Runs `kernel` on `cloud`: the mask and the GPU time of each stage.
     pub fn run(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<(Mask, Option<StageTimes>)> {
+        let ticket = self.submit(kernel, cloud, derived)?;
+        self.wait(ticket)
+    }
+
+    /// Stages `cloud` into an idle slot and submits its frame without
+    /// waiting; the host may stage the next frame while the device works.
+    /// Fails when that slot still holds a frame not waited on (more than
+    /// [`Engine::slots`] frames in flight).
+    pub fn submit(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<Ticket> {
         let (w, h) = (cloud.width(), cloud.height());
         let limits = self.device.info.max_workgroup_count;
         let stages = &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;
@@ -289,8 +231,17 @@ impl Engine {
                 g[0], g[1], g[2], limits[0], limits[1], limits[2]
             )));
         }
-        self.frame_for(w, h)?;
-        let frame = self.frame.as_mut().expect("allocated above");
+        // The first idle slot: a lone `run` always reuses slot 0's buffers.
+        let Some(index) = self.slots.iter().position(|s| !s.busy) else {
+            return Err(Error::Vulkan(format!(
+                "{} frames already in flight: wait for one before submitting another",
+                self.slots.len()
+            )));
+        };
+        let rounding = self.rounding.as_ref().expect("made in init");
+        let slot = &mut self.slots[index];
+        slot.frame_for(&self.device.raw, &mut self.memory, rounding, w, h)?;
+        let frame = slot.frame.as_mut().expect("allocated above");
         upload::stage(cloud, frame.staging.mapped());
         let l = frame.layout;
         let c = derived.window;
@@ -315,56 +266,78 @@ impl Engine {
             s2: p.s2,
         };
         let d = &self.device.raw;
-        // SAFETY: the command buffer is idle (the last submit was waited
-        // on); the fence is unsignalled (reset after each wait).
+        // SAFETY: the slot is idle (not busy: its last submit was waited
+        // on), so its command buffer can be re-recorded and its fence is
+        // unsignalled (reset after each wait).
         unsafe {
             d.begin_command_buffer(
-                self.cmd,
+                slot.cmd,
                 &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
             .map_err(vk_err("vkBeginCommandBuffer"))?;
             kernels::record(
                 d,
-                self.cmd,
+                slot.cmd,
                 frame,
                 &passes,
                 self.layout.pipeline_layout,
-                self.set,
+                slot.set,
                 &push,
-                self.profiler.as_ref(),
+                slot.profiler.as_ref(),
             );
-            d.end_command_buffer(self.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
-            let cmds = [self.cmd];
+            d.end_command_buffer(slot.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
+            let cmds = [slot.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-            d.queue_submit(self.device.queue, &submit, self.fence).map_err(vk_err("vkQueueSubmit"))?;
-            let waited = d.wait_for_fences(&[self.fence], true, u64::MAX);
-            d.reset_fences(&[self.fence]).map_err(vk_err("vkResetFences"))?;
+            d.queue_submit(self.device.queue, &submit, slot.fence).map_err(vk_err("vkQueueSubmit"))?;
+        }
+        slot.busy = true;
+        self.last = Some(index);
+        Ok(Ticket { slot: index, width: w, height: h })
+    }
+
+    /// Waits for a submitted frame: its mask and stage times.
+    pub fn wait(&mut self, ticket: Ticket) -> Result<(Mask, Option<StageTimes>)> {
+        let d = &self.device.raw;
+        let slot = &mut self.slots[ticket.slot];
+        // SAFETY: the fence belongs to the slot's submit; it is reset after
+        // the wait so the next submit finds it unsignalled.
+        unsafe {
+            let waited = d.wait_for_fences(&[slot.fence], true, u64::MAX);
+            slot.busy = false;
+            d.reset_fences(&[slot.fence]).map_err(vk_err("vkResetFences"))?;
             waited.map_err(vk_err("vkWaitForFences"))?;
         }
-        let n = (w * h) as usize;
-        let bytes = frame.readback.mapped()[..n].to_vec();
-        let times = match &self.profiler {
+        let (w, h) = (ticket.width, ticket.height);
+        let frame = slot.frame.as_mut().expect("a submitted slot has buffers");
+        let bytes = frame.readback.mapped()[..(w * h) as usize].to_vec();
+        let times = match &slot.profiler {
             Some(p) => Some(p.read(d)?),
             None => None,
         };
         Ok((Mask::new(w, h, bytes), times))
     }
 
-    /// The device's copy of the cloud (all three padded planes), for tests
-    /// of the upload.
+    /// The device's copy of the last frame's cloud (all three padded
+    /// planes), for tests of the upload.
     pub fn download_cloud(&mut self) -> Result<Vec<f32>> {
-        let frame = self.frame.as_ref().ok_or_else(|| Error::Vulkan("no frame uploaded yet".into()))?;
+        let index = self.last.ok_or_else(|| Error::Vulkan("no frame uploaded yet".into()))?;
+        let slot = &self.slots[index];
+        if slot.busy {
+            return Err(Error::Vulkan("the last frame is still in flight".into()));
+        }
+        let frame = slot.frame.as_ref().expect("a submitted slot has buffers");
         let size = frame.cloud.size;
         let mut host =
             self.memory.buffer("download", size, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
         let d = &self.device.raw;
-        // SAFETY: as in `run`: idle command buffer, unsignalled fence.
+        let (cmd, fence) = (slot.cmd, slot.fence);
+        // SAFETY: as in `submit`: the slot is idle, its fence unsignalled.
         let result = unsafe {
             (|| {
-                d.begin_command_buffer(self.cmd, &vk::CommandBufferBeginInfo::default())
+                d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
                     .map_err(vk_err("vkBeginCommandBuffer"))?;
                 d.cmd_copy_buffer(
-                    self.cmd,
+                    cmd,
                     frame.cloud.raw,
                     host.raw,
                     &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size }],
@@ -373,7 +346,7 @@ impl Engine {
                     .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
                     .dst_access_mask(vk::AccessFlags::HOST_READ)];
                 d.cmd_pipeline_barrier(
-                    self.cmd,
+                    cmd,
                     vk::PipelineStageFlags::TRANSFER,
                     vk::PipelineStageFlags::HOST,
                     vk::DependencyFlags::empty(),
@@ -381,12 +354,12 @@ impl Engine {
                     &[],
                     &[],
                 );
-                d.end_command_buffer(self.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
-                let cmds = [self.cmd];
-                d.queue_submit(self.device.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], self.fence)
+                d.end_command_buffer(cmd).map_err(vk_err("vkEndCommandBuffer"))?;
+                let cmds = [cmd];
+                d.queue_submit(self.device.queue, &[vk::SubmitInfo::default().command_buffers(&cmds)], fence)
                     .map_err(vk_err("vkQueueSubmit"))?;
-                let waited = d.wait_for_fences(&[self.fence], true, u64::MAX);
-                d.reset_fences(&[self.fence]).map_err(vk_err("vkResetFences"))?;
+                let waited = d.wait_for_fences(&[fence], true, u64::MAX);
+                d.reset_fences(&[fence]).map_err(vk_err("vkResetFences"))?;
                 waited.map_err(vk_err("vkWaitForFences"))
             })()
         };
@@ -404,8 +377,8 @@ impl Drop for Engine {
         unsafe {
             let d = &self.device.raw;
             let _ = d.device_wait_idle();
-            if let Some(f) = self.frame.take() {
-                self.free_frame(f);
+            for mut slot in std::mem::take(&mut self.slots) {
+                slot.destroy(&self.device.raw, &mut self.memory);
             }
             if let Some(r) = self.rounding.take() {
                 self.memory.free(r);
@@ -414,10 +387,6 @@ impl Drop for Engine {
             for (p, _) in self.pipelines.drain(..).flat_map(|(_, passes)| passes) {
                 d.destroy_pipeline(p, None);
             }
-            if let Some(p) = &self.profiler {
-                p.destroy(d);
-            }
-            d.destroy_fence(self.fence, None);
             d.destroy_command_pool(self.commands, None);
             d.destroy_descriptor_pool(self.pool, None);
             self.layout.destroy(d);

@@ -1,0 +1,129 @@
+//! Frames in flight: each slot owns what one frame needs on the device (its
+//! buffers, descriptor set, command buffer, fence and timestamp pool), so
+//! the host can stage frame n+1 and read frame n−1 back while the device
+//! works on frame n.
+use super::kernels::{self, FrameBuffers};
+use super::memory::{Buffer, Memory};
+use super::pipeline;
+use super::profile::Profiler;
+use super::upload::PaddedLayout;
+use super::vk_err;
+use crate::error::Result;
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+/// Slots an engine keeps: up to three frames in flight (upload, compute,
+/// readback of three consecutive frames).
+pub const SLOTS: usize = 3;
+
+pub struct Slot {
+    pub set: vk::DescriptorSet,
+    pub cmd: vk::CommandBuffer,
+    pub fence: vk::Fence,
+    pub profiler: Option<Profiler>,
+    pub frame: Option<FrameBuffers>,
+    /// Submitted and not yet waited on.
+    pub busy: bool,
+}
+
+impl Slot {
+    /// A slot without buffers (they come with the first frame's size).
+    pub fn new(
+        device: &ash::Device,
+        set: vk::DescriptorSet,
+        cmd: vk::CommandBuffer,
+        timestamps: (u32, f32),
+    ) -> Result<Self> {
+        // SAFETY: plain create on a live device.
+        let fence =
+            unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.map_err(vk_err("vkCreateFence"))?;
+        let profiler = match Profiler::new(device, timestamps.0, timestamps.1) {
+            Ok(p) => p,
+            Err(e) => {
+                // SAFETY: the fence was never submitted.
+                unsafe { device.destroy_fence(fence, None) };
+                return Err(e);
+            }
+        };
+        Ok(Slot { set, cmd, fence, profiler, frame: None, busy: false })
+    }
+
+    /// Buffers for a `width × height` frame, reused when the size did not
+    /// change. The slot must be idle.
+    pub fn frame_for(
+        &mut self,
+        device: &ash::Device,
+        memory: &mut Memory,
+        rounding: &Buffer,
+        width: u32,
+        height: u32,
+    ) -> Result<()> {
+        if self.frame.as_ref().is_some_and(|f| (f.layout.width, f.layout.height) == (width, height)) {
+            return Ok(());
+        }
+        if let Some(old) = self.frame.take() {
+            free_frame(memory, old);
+        }
+        let layout = PaddedLayout::new(width, height);
+        let marks = kernels::mark_bytes(width, height);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        // TRANSFER_SRC on cloud and marks: tests read the device copy back
+        // (`download_cloud`), and the marks are copied to the readback buffer.
+        let wanted = [
+            ("cloud", layout.device_bytes(), storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
+            ("staging", layout.staging_bytes(), vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu),
+            ("marks", marks, storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
+            ("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu),
+            (
+                "scratch",
+                kernels::scratch_bytes(width, height),
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::GpuOnly,
+            ),
+        ];
+        let mut made = vec![];
+        for (name, size, usage, location) in wanted {
+            match memory.buffer(name, size, usage, location) {
+                Ok(b) => made.push(b),
+                Err(e) => {
+                    made.into_iter().for_each(|b| memory.free(b));
+                    return Err(e);
+                }
+            }
+        }
+        let [cloud, staging, marks, readback, scratch]: [Buffer; 5] = made.try_into().ok().expect("five buffers");
+        let frame = FrameBuffers { layout, cloud, staging, marks, readback, scratch, needs_sentinel: true };
+        let whole = |b: &Buffer| [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: vk::WHOLE_SIZE }];
+        let infos = [whole(&frame.cloud), whole(&frame.marks), whole(rounding), whole(&frame.scratch)];
+        let writes: Vec<_> = pipeline::BINDINGS
+            .iter()
+            .zip(&infos)
+            .map(|(&(b, ty), info)| {
+                vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_type(ty).buffer_info(info)
+            })
+            .collect();
+        // SAFETY: the set is not in use: the slot is idle (its last submit
+        // was waited on).
+        unsafe { device.update_descriptor_sets(&writes, &[]) };
+        self.frame = Some(frame);
+        Ok(())
+    }
+
+    /// Frees everything the slot made. The device must be idle.
+    pub fn destroy(&mut self, device: &ash::Device, memory: &mut Memory) {
+        if let Some(f) = self.frame.take() {
+            free_frame(memory, f);
+        }
+        if let Some(p) = self.profiler.take() {
+            p.destroy(device);
+        }
+        // SAFETY: the device is idle, so the fence is not in use.
+        unsafe { device.destroy_fence(self.fence, None) };
+    }
+}
+
+fn free_frame(memory: &mut Memory, f: FrameBuffers) {
+    for b in [f.cloud, f.staging, f.marks, f.readback, f.scratch] {
+        memory.free(b);
+    }
+}
