@@ -18,6 +18,8 @@ fn bench(c: &mut Criterion) {
             return;
         }
     };
+    let names: Vec<&str> = frames.iter().map(|f| f.name).collect();
+    println!("streaming {} on {backend}", names.join(", "));
     let mut group = c.benchmark_group(format!("stream/{backend}"));
     group.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
     group.throughput(Throughput::Elements(frames.len() as u64));
