@@ -26,6 +26,8 @@ pub struct DeviceInfo {
     pub max_workgroup_size_x: u32,
     pub max_workgroup_count: [u32; 3],
     pub max_push_constants: u32,
+    /// The largest storage buffer a descriptor may cover, bytes.
+    pub max_storage_buffer_range: u32,
     /// Nanoseconds per timestamp tick.
     pub timestamp_period: f32,
     /// Valid bits of compute-queue timestamps (0 = no timestamps).
@@ -207,6 +209,7 @@ impl Instance {
             max_workgroup_size_x: limits.max_compute_work_group_size[0],
             max_workgroup_count: limits.max_compute_work_group_count,
             max_push_constants: limits.max_push_constants_size,
+            max_storage_buffer_range: limits.max_storage_buffer_range,
             timestamp_period: limits.timestamp_period,
             timestamp_bits: families[family as usize].timestamp_valid_bits,
             queue_family: family,

@@ -240,7 +240,7 @@ impl Engine {
         };
         let rounding = self.rounding.as_ref().expect("made in init");
         let slot = &mut self.slots[index];
-        slot.frame_for(&self.device.raw, &mut self.memory, rounding, w, h)?;
+        slot.frame_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h)?;
         let frame = slot.frame.as_mut().expect("allocated above");
         upload::stage(cloud, frame.staging.mapped());
         let l = frame.layout;

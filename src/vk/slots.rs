@@ -8,7 +8,8 @@ use super::pipeline;
 use super::profile::Profiler;
 use super::upload::PaddedLayout;
 use super::vk_err;
-use crate::error::Result;
+use super::context::DeviceInfo;
+use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
@@ -55,6 +56,7 @@ impl Slot {
         device: &ash::Device,
         memory: &mut Memory,
         rounding: &Buffer,
+        info: &DeviceInfo,
         width: u32,
         height: u32,
     ) -> Result<()> {
@@ -81,6 +83,19 @@ impl Slot {
                 MemoryLocation::GpuOnly,
             ),
         ];
+        // A storage binding may not exceed the device's range: refuse the
+        // frame before allocating anything.
+        let limit = info.max_storage_buffer_range as u64;
+        if let Some((name, size, ..)) = wanted
+            .iter()
+            .find(|(_, size, usage, _)| usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) && *size > limit)
+        {
+            return Err(Error::Unsupported(format!(
+                "a {width}×{height} frame needs a {} MiB {name} buffer, beyond this device's {} MiB storage buffers",
+                size >> 20,
+                limit >> 20
+            )));
+        }
         let mut made = vec![];
         for (name, size, usage, location) in wanted {
             match memory.buffer(name, size, usage, location) {

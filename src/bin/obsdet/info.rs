@@ -34,7 +34,11 @@ pub fn run(_: InfoArgs) -> Result<()> {
         } else {
             "none".into()
         };
-        println!("    push constants {} bytes, timestamps: {ts}", d.max_push_constants);
+        println!(
+            "    push constants {} bytes, storage buffers up to {} MiB, timestamps: {ts}",
+            d.max_push_constants,
+            d.max_storage_buffer_range >> 20
+        );
     }
     Ok(())
 }
