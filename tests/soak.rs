@@ -1,0 +1,101 @@
+//! Resources over time: creating and dropping Vulkan detectors leaks no
+//! object (the validation layer reports leaks at device destruction) and
+//! no memory (process RSS flat); long streams keep RSS flat. The long runs
+//! are ignored tests: `cargo test --release --test soak -- --ignored --nocapture`.
+mod common;
+use obsdet::{Backend, Cloud, Preset};
+
+/// Resident set size of this process, bytes (Linux).
+fn rss() -> u64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    statm.split_whitespace().nth(1).and_then(|p| p.parse::<u64>().ok()).unwrap_or(0) * 4096
+}
+
+/// Creates, uses and drops a vk detector `times` times; the RSS growth
+/// after the first few (allocator and driver caches warm up).
+fn create_drop(times: usize) -> Option<(u64, u64)> {
+    let cloud = common::scene(64, 48, 3);
+    let mut base = 0;
+    for i in 0..times {
+        let mut d = common::vk_detector(Backend::VkFast, Preset::Kinect.params())?;
+        d.detect(&cloud).unwrap();
+        let messages = d.engine().unwrap().messages();
+        drop(d);
+        // Leaked objects are reported while the device is destroyed.
+        let m = messages.take();
+        assert!(m.is_empty(), "iteration {i}: validation messages:\n{}", m.join("\n"));
+        if i == 4 {
+            base = rss();
+        }
+    }
+    Some((base, rss()))
+}
+
+#[test]
+fn creating_and_dropping_detectors_leaks_nothing() {
+    if let Some((base, end)) = create_drop(30) {
+        // 25 engines after the warm-up: a leak of one frame's buffers each
+        // (≥ 1 MB) would show; allow allocator noise.
+        assert!(end < base + 8 << 20, "RSS grew from {} to {} MB", base >> 20, end >> 20);
+    }
+}
+
+#[test]
+#[ignore]
+fn create_and_drop_1000_times() {
+    if let Some((base, end)) = create_drop(1000) {
+        println!(
+            "1000 vk-fast detectors created and dropped: RSS {} MB after 5, {} MB after 1000",
+            base >> 20,
+            end >> 20
+        );
+        assert!(end < base + 16 << 20);
+    }
+}
+
+/// A 640×480 frame with a few objects on an invalid background: cheap per
+/// frame, so a long stream measures resources rather than compute.
+fn sparse_frame(seed: u64) -> Cloud {
+    let mut c = common::scene(640, 480, seed);
+    for i in 0..c.len() {
+        if (i % 640) / 80 % 3 != 0 || (i / 640) < 200 {
+            c.z[i] = f32::NAN;
+        }
+    }
+    c
+}
+
+#[test]
+#[ignore]
+fn soak_10000_frames() {
+    let frames: Vec<Cloud> = (1..=4).map(sparse_frame).collect();
+    for backend in [Backend::VkFast, Backend::Cpu] {
+        let Some(mut d) = (match backend.kernel() {
+            Some(_) => common::vk_detector(backend, Preset::Kinect.params()),
+            None => obsdet::Detector::new(backend, Preset::Kinect.params()).ok(),
+        }) else {
+            continue;
+        };
+        let start = std::time::Instant::now();
+        let (mut base, mut peak) = (0, 0);
+        let mut stream = d.pipelined(if backend.kernel().is_some() { 3 } else { 1 }).unwrap();
+        for i in 0..10_000 {
+            stream.push(&frames[i % frames.len()]).unwrap();
+            if i == 100 {
+                base = rss();
+            }
+            if i > 100 {
+                peak = peak.max(rss());
+            }
+        }
+        stream.finish().unwrap();
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "{backend}: 10000 frames of 640×480 in {s:.1} s ({:.1} frames/s), RSS {} MB after 100 frames, peak {} MB after",
+            10_000.0 / s,
+            base >> 20,
+            peak >> 20
+        );
+        assert!(peak < base + 16 << 20, "{backend}: RSS grew from {} to {} MB", base >> 20, peak >> 20);
+    }
+}
