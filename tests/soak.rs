@@ -36,7 +36,7 @@ fn creating_and_dropping_detectors_leaks_nothing() {
     if let Some((base, end)) = create_drop(30) {
         // 25 engines after the warm-up: a leak of one frame's buffers each
         // (≥ 1 MB) would show; allow allocator noise.
-        assert!(end < base + 8 << 20, "RSS grew from {} to {} MB", base >> 20, end >> 20);
+        assert!(end < base + (8 << 20), "RSS grew from {} to {} MB", base >> 20, end >> 20);
     }
 }
 
@@ -49,7 +49,7 @@ fn create_and_drop_1000_times() {
             base >> 20,
             end >> 20
         );
-        assert!(end < base + 16 << 20);
+        assert!(end < base + (16 << 20));
     }
 }
 
@@ -96,6 +96,6 @@ fn soak_10000_frames() {
             base >> 20,
             peak >> 20
         );
-        assert!(peak < base + 16 << 20, "{backend}: RSS grew from {} to {} MB", base >> 20, peak >> 20);
+        assert!(peak < base + (16 << 20), "{backend}: RSS grew from {} to {} MB", base >> 20, peak >> 20);
     }
 }
