@@ -232,3 +232,14 @@ fn malformed_images_and_camera_files() {
     format_error(Cloud::new(0, 5, vec![], vec![], vec![]), "empty");
     format_error(Cloud::new(2, 2, vec![0.0; 4], vec![0.0; 3], vec![0.0; 4]), "y has 3 values");
 }
+
+/// Inputs the fuzzers (fuzz/) found, kept as regression tests.
+#[test]
+fn fuzz_regressions() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions");
+    // A 1242×2130706432 16-bit PNG header (found by fuzz/run.sh png16, CRCs
+    // made valid): 5 TB claimed, refused before allocation.
+    let png = std::fs::read(dir.join("png16-huge-height.png")).unwrap();
+    format_error(io::png::decode_u16("huge.png", &png), "more than obsdet decodes");
+    format_error(io::png::read_rgb(&dir.join("png16-huge-height.png")), "more than obsdet decodes");
+}

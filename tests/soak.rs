@@ -53,12 +53,14 @@ fn create_and_drop_1000_times() {
     }
 }
 
-/// A 640×480 frame with a few objects on an invalid background: cheap per
-/// frame, so a long stream measures resources rather than compute.
+/// A 640×480 frame whose valid points fill one 64×48 patch (a generated
+/// scene): every buffer and command of a full frame, little compute, so a
+/// long stream measures resources rather than the device.
 fn sparse_frame(seed: u64) -> Cloud {
     let mut c = common::scene(640, 480, seed);
     for i in 0..c.len() {
-        if (i % 640) / 80 % 3 != 0 || (i / 640) < 200 {
+        let (u, v) = (i % 640, i / 640);
+        if !(288..352).contains(&u) || !(216..264).contains(&v) {
             c.z[i] = f32::NAN;
         }
     }

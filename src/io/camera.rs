@@ -40,21 +40,26 @@ impl CameraFile {
 
     /// Reads `.toml`, `.json` or `.xml` (PCL grabber) by extension.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = super::read_file(path)?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| Error::format(path.display().to_string(), "camera file is not UTF-8 text"))?;
-        let bad = |m: String| Error::format(path.display().to_string(), m);
-        let camera = match super::extension_of(path).as_str() {
-            "toml" => toml::from_str::<CameraFile>(&text).map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
-            "json" => serde_json::from_str::<CameraFile>(&text).map_err(|e| bad(format!("camera JSON: {e}")))?,
-            "xml" => parse_grabber_xml(&text).map_err(|m| bad(format!("grabber XML: {m}")))?,
+        let name = path.display().to_string();
+        Self::parse(&name, &super::extension_of(path), &super::read_file(path)?)
+    }
+
+    /// A camera file's content; `kind` is "toml", "json" or "xml", `name`
+    /// for messages.
+    pub fn parse(name: &str, kind: &str, bytes: &[u8]) -> Result<Self> {
+        let text = std::str::from_utf8(bytes).map_err(|_| Error::format(name, "camera file is not UTF-8 text"))?;
+        let bad = |m: String| Error::format(name, m);
+        let camera = match kind {
+            "toml" => toml::from_str::<CameraFile>(text).map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
+            "json" => serde_json::from_str::<CameraFile>(text).map_err(|e| bad(format!("camera JSON: {e}")))?,
+            "xml" => parse_grabber_xml(text).map_err(|m| bad(format!("grabber XML: {m}")))?,
             other => return Err(bad(format!("unknown camera file type {other:?}: expected .toml, .json or .xml"))),
         };
         camera.pinhole()?;
         if !(camera.depth_scale.is_finite() && camera.depth_scale > 0.0) {
             return Err(Error::param(
                 "depth_scale",
-                format!("{} in {} must be > 0", camera.depth_scale, path.display()),
+                format!("{} in {name} must be > 0", camera.depth_scale),
             ));
         }
         Ok(camera)

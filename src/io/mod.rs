@@ -14,6 +14,10 @@ use std::path::Path;
 
 pub use camera::CameraFile;
 
+/// The largest decoded image obsdet allocates (a 16-bit 16384×16384 depth
+/// image): a header claiming more is refused before allocation.
+pub const MAX_IMAGE_BYTES: usize = 512 << 20;
+
 /// An input as the detector sees it, with what the writers need beside it.
 #[derive(Clone, Debug)]
 pub struct Frame {

@@ -16,6 +16,14 @@ fn decoder<'a>(name: &str, bytes: &'a [u8]) -> Result<Reader<'a>> {
 
 fn frame(name: &str, reader: &mut Reader) -> Result<Vec<u8>> {
     let size = reader.output_buffer_size().ok_or_else(|| Error::format(name, "PNG image too large"))?;
+    // The header's claim, checked before anything is allocated.
+    let (w, h) = (reader.info().width, reader.info().height);
+    if size > super::MAX_IMAGE_BYTES {
+        return Err(Error::format(
+            name,
+            format!("a {w}×{h} PNG needs {} MiB, more than obsdet decodes ({} MiB)", size >> 20, super::MAX_IMAGE_BYTES >> 20),
+        ));
+    }
     let mut buf = vec![0; size];
     let info = reader.next_frame(&mut buf).map_err(|e| Error::format(name, format!("PNG data is damaged: {e}")))?;
     buf.truncate(info.buffer_size());

@@ -9,48 +9,51 @@ use tiff::ColorType;
 
 type Opened = (Decoder<Cursor<Vec<u8>>>, u32, u32, ColorType);
 
-fn open(path: &Path) -> Result<Opened> {
-    let bad = |e: tiff::TiffError| Error::format(path.display().to_string(), format!("not a readable TIFF: {e}"));
-    let mut decoder = Decoder::new(Cursor::new(super::read_file(path)?)).map_err(bad)?;
+/// The tiff crate's default limits bound every allocation (256 MiB of
+/// decoded data), whatever the header claims.
+fn open(name: &str, bytes: Vec<u8>) -> Result<Opened> {
+    let bad = |e: tiff::TiffError| Error::format(name, format!("not a readable TIFF: {e}"));
+    let mut decoder = Decoder::new(Cursor::new(bytes)).map_err(bad)?;
     let (width, height) = decoder.dimensions().map_err(bad)?;
     let color = decoder.colortype().map_err(bad)?;
     Ok((decoder, width, height, color))
 }
 
-fn pixels(path: &Path, decoder: &mut Decoder<Cursor<Vec<u8>>>) -> Result<DecodingResult> {
-    decoder.read_image().map_err(|e| Error::format(path.display().to_string(), format!("TIFF data is damaged: {e}")))
+fn pixels(name: &str, decoder: &mut Decoder<Cursor<Vec<u8>>>) -> Result<DecodingResult> {
+    decoder.read_image().map_err(|e| Error::format(name, format!("TIFF data is damaged: {e}")))
 }
 
 pub fn read_u16(path: &Path) -> Result<Image16> {
-    let (mut decoder, width, height, color) = open(path)?;
+    decode_u16(&path.display().to_string(), super::read_file(path)?)
+}
+
+/// A 16-bit single-channel TIFF from memory (`name` for messages).
+pub fn decode_u16(name: &str, bytes: Vec<u8>) -> Result<Image16> {
+    let (mut decoder, width, height, color) = open(name, bytes)?;
     if color != ColorType::Gray(16) {
-        return Err(Error::format(
-            path.display().to_string(),
-            format!("a depth image must be 16-bit grayscale, this TIFF is {color:?}"),
-        ));
+        return Err(Error::format(name, format!("a depth image must be 16-bit grayscale, this TIFF is {color:?}")));
     }
-    match pixels(path, &mut decoder)? {
+    match pixels(name, &mut decoder)? {
         DecodingResult::U16(data) if data.len() == width as usize * height as usize => {
             Ok(Image16 { width, height, data })
         }
-        _ => Err(Error::format(path.display().to_string(), "TIFF pixel data does not match its size")),
+        _ => Err(Error::format(name, "TIFF pixel data does not match its size")),
     }
 }
 
 pub fn read_rgb(path: &Path) -> Result<Rgb> {
-    let (mut decoder, width, height, color) = open(path)?;
+    let name = path.display().to_string();
+    let name = name.as_str();
+    let (mut decoder, width, height, color) = open(name, super::read_file(path)?)?;
     let channels = match color {
         ColorType::RGB(8) => 3,
         ColorType::RGBA(8) => 4,
         ColorType::Gray(8) => 1,
         other => {
-            return Err(Error::format(
-                path.display().to_string(),
-                format!("an RGB image must be 8-bit, this TIFF is {other:?}"),
-            ))
+            return Err(Error::format(name, format!("an RGB image must be 8-bit, this TIFF is {other:?}")))
         }
     };
-    match pixels(path, &mut decoder)? {
+    match pixels(name, &mut decoder)? {
         DecodingResult::U8(bytes) if bytes.len() == width as usize * height as usize * channels => {
             let data = bytes
                 .chunks_exact(channels)
@@ -58,6 +61,6 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
                 .collect();
             Ok(Rgb { width, height, data })
         }
-        _ => Err(Error::format(path.display().to_string(), "TIFF pixel data does not match its size")),
+        _ => Err(Error::format(name, "TIFF pixel data does not match its size")),
     }
 }
