@@ -53,15 +53,18 @@ fn create_and_drop_1000_times() {
     }
 }
 
-/// A 640×480 frame whose valid points fill one 64×48 patch (a generated
-/// scene): every buffer and command of a full frame, little compute, so a
-/// long stream measures resources rather than the device.
+/// A 640×480 frame whose valid points are one 32×32 patch of a tilted
+/// plane (`seed` shifts it): every buffer and command of a full frame,
+/// little compute, so a long stream measures resources, not the device.
 fn sparse_frame(seed: u64) -> Cloud {
-    let mut c = common::scene(640, 480, seed);
-    for i in 0..c.len() {
-        let (u, v) = (i % 640, i / 640);
-        if !(288..352).contains(&u) || !(216..264).contains(&v) {
-            c.z[i] = f32::NAN;
+    let (w, h) = (640usize, 480usize);
+    let mut c = Cloud::new(640, 480, vec![f32::NAN; w * h], vec![f32::NAN; w * h], vec![f32::NAN; w * h]).unwrap();
+    let u0 = 300 + seed as usize * 4;
+    for v in 224..256 {
+        for u in u0..u0 + 32 {
+            let i = v * w + u;
+            let z = 1.0 + 0.002 * (u - u0) as f32 + 0.01 * (v - 224) as f32;
+            (c.x[i], c.y[i], c.z[i]) = ((u as f32 - 320.0) / 525.0 * z, (v as f32 - 240.0) / 525.0 * z, z);
         }
     }
     c
@@ -70,6 +73,7 @@ fn sparse_frame(seed: u64) -> Cloud {
 #[test]
 #[ignore]
 fn soak_10000_frames() {
+    // OBSDET_SOAK_FRAMES overrides the count (for a quick look).
     let frames: Vec<Cloud> = (1..=4).map(sparse_frame).collect();
     for backend in [Backend::VkFast, Backend::Cpu] {
         let Some(mut d) = (match backend.kernel() {
@@ -81,8 +85,12 @@ fn soak_10000_frames() {
         let start = std::time::Instant::now();
         let (mut base, mut peak) = (0, 0);
         let mut stream = d.pipelined(if backend.kernel().is_some() { 3 } else { 1 }).unwrap();
-        for i in 0..10_000 {
+        let total: usize = std::env::var("OBSDET_SOAK_FRAMES").map_or(10_000, |v| v.parse().unwrap());
+        for i in 0..total {
             stream.push(&frames[i % frames.len()]).unwrap();
+            if i % 1000 == 999 {
+                println!("{backend}: {} frames, {:.1} s, RSS {} MB", i + 1, start.elapsed().as_secs_f64(), rss() >> 20);
+            }
             if i == 100 {
                 base = rss();
             }
@@ -93,8 +101,8 @@ fn soak_10000_frames() {
         stream.finish().unwrap();
         let s = start.elapsed().as_secs_f64();
         println!(
-            "{backend}: 10000 frames of 640×480 in {s:.1} s ({:.1} frames/s), RSS {} MB after 100 frames, peak {} MB after",
-            10_000.0 / s,
+            "{backend}: {total} frames of 640×480 in {s:.1} s ({:.1} frames/s), RSS {} MB after 100 frames, peak {} MB after",
+            total as f64 / s,
             base >> 20,
             peak >> 20
         );

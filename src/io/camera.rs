@@ -57,10 +57,7 @@ impl CameraFile {
         };
         camera.pinhole()?;
         if !(camera.depth_scale.is_finite() && camera.depth_scale > 0.0) {
-            return Err(Error::param(
-                "depth_scale",
-                format!("{} in {name} must be > 0", camera.depth_scale),
-            ));
+            return Err(Error::param("depth_scale", format!("{} in {name} must be > 0", camera.depth_scale)));
         }
         Ok(camera)
     }

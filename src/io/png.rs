@@ -21,7 +21,11 @@ fn frame(name: &str, reader: &mut Reader) -> Result<Vec<u8>> {
     if size > super::MAX_IMAGE_BYTES {
         return Err(Error::format(
             name,
-            format!("a {w}×{h} PNG needs {} MiB, more than obsdet decodes ({} MiB)", size >> 20, super::MAX_IMAGE_BYTES >> 20),
+            format!(
+                "a {w}×{h} PNG needs {} MiB, more than obsdet decodes ({} MiB)",
+                size >> 20,
+                super::MAX_IMAGE_BYTES >> 20
+            ),
         ));
     }
     let mut buf = vec![0; size];

@@ -49,9 +49,7 @@ pub fn read_rgb(path: &Path) -> Result<Rgb> {
         ColorType::RGB(8) => 3,
         ColorType::RGBA(8) => 4,
         ColorType::Gray(8) => 1,
-        other => {
-            return Err(Error::format(name, format!("an RGB image must be 8-bit, this TIFF is {other:?}")))
-        }
+        other => return Err(Error::format(name, format!("an RGB image must be 8-bit, this TIFF is {other:?}"))),
     };
     match pixels(name, &mut decoder)? {
         DecodingResult::U8(bytes) if bytes.len() == width as usize * height as usize * channels => {
