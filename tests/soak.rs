@@ -76,10 +76,11 @@ fn soak_10000_frames() {
     // OBSDET_SOAK_FRAMES overrides the count (for a quick look).
     let frames: Vec<Cloud> = (1..=4).map(sparse_frame).collect();
     for backend in [Backend::VkFast, Backend::Cpu] {
-        let Some(mut d) = (match backend.kernel() {
-            Some(_) => common::vk_detector(backend, Preset::Kinect.params()),
-            None => obsdet::Detector::new(backend, Preset::Kinect.params()).ok(),
-        }) else {
+        // Without validation: the synchronization checks of 1 440 copy
+        // regions a frame would dominate; leaks of Vulkan objects are the
+        // create/drop tests' part.
+        let Ok(mut d) = obsdet::Detector::new(backend, Preset::Kinect.params()) else {
+            assert!(std::env::var_os("CI").is_none(), "CI needs a Vulkan device");
             continue;
         };
         let start = std::time::Instant::now();
