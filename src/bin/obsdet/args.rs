@@ -56,6 +56,16 @@ pub struct CameraArgs {
     pub cameras: Option<PathBuf>,
 }
 
+/// The progress bar of detect and bench: `len` steps on stderr (drawn only
+/// on a terminal); `hidden` draws nothing.
+pub fn progress(len: usize, hidden: bool) -> indicatif::ProgressBar {
+    let bar = if hidden { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(len as u64) };
+    bar.with_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}")
+            .expect("a valid progress template"),
+    )
+}
+
 fn is_frame(path: &Path) -> bool {
     matches!(io::extension_of(path).as_str(), "pcd" | "png" | "tif" | "tiff")
 }

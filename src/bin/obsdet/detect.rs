@@ -1,6 +1,5 @@
 use crate::args::{CameraArgs, MethodArgs};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use obsdet::io::{self, report::Report};
 use obsdet::render::Rgb;
 use obsdet::{Detection, Detector, Params, Result};
@@ -67,11 +66,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
     if several && a.rgb.is_some() {
         return Err(obsdet::Error::param("rgb", "--rgb names one picture; it takes a single input frame"));
     }
-    let bar = if several { ProgressBar::new(frames.len() as u64) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}")
-            .expect("a valid progress template"),
-    );
+    let bar = crate::args::progress(frames.len(), !several);
     let mut detector: Option<Detector> = None;
     let mut times = vec![];
     let wall = Instant::now();

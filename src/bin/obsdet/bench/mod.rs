@@ -7,7 +7,6 @@ mod tables;
 
 use crate::args::{CameraArgs, MethodArgs};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use obsdet::io;
 use obsdet::render::Rgb;
 use obsdet::{Backend, Detector, Error, Result};
@@ -134,10 +133,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         eprintln!("\nobsdet bench: stopping after the current detection (Ctrl-C again to quit now)");
     });
     let steps = frames_total * (backends.len() + usize::from(reference.is_some()));
-    let bar = ProgressBar::new(steps as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}")
-            .expect("a valid progress template"),
-    );
+    let bar = crate::args::progress(steps, false);
 
     // A report exists from the start: a kill at any point leaves one marked partial.
     write_outputs(&a.out, &mut record, &agreements)?;
