@@ -38,30 +38,57 @@ impl Reach {
     }
 
     /// Whether some |dy| in [dy_min, dy_max] can lie in (H_T, H_max).
+    #[inline(always)]
     pub fn band_meets(&self, dy_min: f64, dy_max: f64) -> bool {
         dy_max > self.ht_lo && dy_min < self.hmax_hi
     }
 
     /// The horizontal distance within which a point whose |dy| is at most
     /// `dy_max` can be compatible.
+    #[inline(always)]
     pub fn radius(&self, dy_max: f64) -> f64 {
         dy_max.min(self.hmax_hi) * self.cone + self.pad
     }
 
     /// Whether a point of the box `[lo, hi]` (x, y, z) can be compatible
     /// with the pivot `p`.
+    #[inline(always)]
     pub fn may_match(&self, p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
-        let (dy_min, dy_max) = abs_range(lo[1] - p[1] - self.pad, hi[1] - p[1] + self.pad);
+        self.boxes_may_match((p, p), (lo, hi))
+    }
+
+    /// Whether some point of box `a` can be compatible with some point of
+    /// box `b` (each `(lo, hi)`). For a box `a`, false implies false for
+    /// every point of it: each bound moves monotonically with the box (the
+    /// |dy| range widens, the gaps shrink), and every f64 operation here is
+    /// monotone under rounding.
+    #[inline(always)]
+    pub fn boxes_may_match(&self, (alo, ahi): ([f64; 3], [f64; 3]), (lo, hi): ([f64; 3], [f64; 3])) -> bool {
+        let (dy_min, dy_max) = abs_range(lo[1] - ahi[1] - self.pad, hi[1] - alo[1] + self.pad);
         if !self.band_meets(dy_min, dy_max) {
             return false;
         }
         let r = self.radius(dy_max);
-        let (dx, dz) = (gap((lo[0], hi[0]), p[0]), gap((lo[2], hi[2]), p[2]));
+        let (dx, dz) = (interval_gap((lo[0], hi[0]), (alo[0], ahi[0])), interval_gap((lo[2], hi[2]), (alo[2], ahi[2])));
         dx * dx + dz * dz <= r * r
     }
 }
 
+/// Distance between the intervals `(lo, hi)` and `(vlo, vhi)`, 0 when they
+/// meet.
+#[inline(always)]
+pub fn interval_gap((lo, hi): (f64, f64), (vlo, vhi): (f64, f64)) -> f64 {
+    if vhi < lo {
+        lo - vhi
+    } else if vlo > hi {
+        vlo - hi
+    } else {
+        0.0
+    }
+}
+
 /// Distance from `v` to the interval `(lo, hi)`, 0 inside.
+#[inline(always)]
 pub fn gap((lo, hi): (f64, f64), v: f64) -> f64 {
     if v < lo {
         lo - v
@@ -73,6 +100,7 @@ pub fn gap((lo, hi): (f64, f64), v: f64) -> f64 {
 }
 
 /// The range of |t| for t in [lo, hi].
+#[inline(always)]
 pub fn abs_range(lo: f64, hi: f64) -> (f64, f64) {
     if lo >= 0.0 {
         (lo, hi)

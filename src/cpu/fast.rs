@@ -29,14 +29,15 @@
 //!   so the predicate's first test (H_T < |dy|, false for NaN) rejects them;
 //!   for valid points the copy is y itself.
 //! - **Eight candidates at once.** Inside a tile, a row's eight candidates
-//!   are decided together (code LLVM vectorizes: the same f32 operations
-//!   in the same order per lane, combined with `&` instead of `&&`, which
-//!   changes no boolean); lanes outside the window are masked off.
+//!   are decided together ([`lanes`]: the same f32 operations in the same
+//!   order per lane, AVX2 when the CPU has it); lanes outside the window
+//!   are masked off.
 //!
 //! The predicate is symmetric bit for bit (f32 subtraction is exactly
 //! antisymmetric), and every pair tested is decided by it, with the pivot
 //! first as in cpu-multi.
 use super::bounds::Reach;
+use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
@@ -46,7 +47,8 @@ use std::sync::atomic::{AtomicU8, Ordering};
 
 const TILE: usize = 8;
 /// Candidates decided together (a tile row).
-const LANES: usize = TILE;
+const LANES: usize = lanes::LANES;
+const _: () = assert!(LANES == TILE, "a tile row is one eight-lane test");
 
 /// Bounds of the valid points of one tile, and of their windows.
 #[derive(Clone, Copy)]
@@ -129,19 +131,18 @@ impl<'a> Frame<'a> {
     /// Bit i set when candidate `start + i` is compatible with `p` (and
     /// valid: invalid points carry a NaN y).
     #[inline(always)]
-    fn lanes(&self, p: [f32; 3], start: usize) -> u32 {
-        let lane = |v: &[f32]| -> [f32; LANES] { v[start..start + LANES].try_into().expect("eight values") };
-        let (x, y, z) = (lane(&self.cloud.x), lane(&self.y_valid), lane(&self.cloud.z));
-        let c = self.c;
-        let mut hit = [false; LANES];
-        for i in 0..LANES {
-            let dx = x[i] - p[0];
-            let dy = y[i] - p[1];
-            let dz = z[i] - p[2];
-            let ady = dy.abs();
-            hit[i] = (c.ht < ady) & (ady < c.hmax) & (ady * ady > c.s2 * ((dx * dx + dy * dy) + dz * dz));
+    fn lanes<const AVX2: bool>(&self, p: [f32; 3], start: usize) -> u32 {
+        fn lane(v: &[f32], start: usize) -> &lanes::Row {
+            v[start..start + LANES].try_into().expect("eight values")
         }
-        hit.iter().enumerate().fold(0, |m, (i, &h)| m | (h as u32) << i)
+        let (x, y, z) = (lane(&self.cloud.x, start), lane(&self.y_valid, start), lane(&self.cloud.z, start));
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is true only in searches that run after the CPU
+            // was checked for AVX2 (see `searcher`).
+            return unsafe { lanes::avx2(self.c, p, x, y, z) };
+        }
+        lanes::portable(self.c, p, x, y, z)
     }
 
     fn q(&self, i: usize) -> [f32; 3] {
@@ -149,12 +150,14 @@ impl<'a> Frame<'a> {
     }
 
     /// Whether a valid point of tile `t` may be compatible with `p`.
+    #[inline(always)]
     fn may_match(&self, t: usize, p: [f64; 3]) -> bool {
         self.reach.may_match(p, self.tiles[t].lo, self.tiles[t].hi)
     }
 
     /// A partner of the valid pivot `x` inside its own window.
-    fn upward(&self, x: usize) -> Option<usize> {
+    #[inline(always)]
+    fn upward<const AVX2: bool>(&self, x: usize, pairs: &mut TilePairs) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         // The window: rows v − o_hi … v − o_lo, columns u ± a.
         let (o_lo, o_hi, a) = (self.o_lo[x] as usize, self.o_hi[x] as usize, self.a[x] as usize);
@@ -164,7 +167,8 @@ impl<'a> Frame<'a> {
         let (p, pf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
         for ty in v0 / TILE..=v1 / TILE {
             for tx in u0 / TILE..=u1 / TILE {
-                if !self.may_match(ty * self.across + tx, pf) {
+                let t = ty * self.across + tx;
+                if !pairs.allows(self, t) || !self.may_match(t, pf) {
                     continue;
                 }
                 let (c0, c1) = ((tx * TILE).max(u0), (tx * TILE + TILE - 1).min(u1));
@@ -176,7 +180,7 @@ impl<'a> Frame<'a> {
                         if vq == v {
                             keep &= !(1 << (u - tx * TILE));
                         }
-                        let hits = self.lanes(p, row + tx * TILE) & keep;
+                        let hits = self.lanes::<AVX2>(p, row + tx * TILE) & keep;
                         if hits != 0 {
                             return Some(row + tx * TILE + hits.trailing_zeros() as usize);
                         }
@@ -195,7 +199,8 @@ impl<'a> Frame<'a> {
 
     /// A pivot below the valid pixel `x` whose window holds it and that is
     /// compatible with it.
-    fn downward(&self, x: usize) -> Option<usize> {
+    #[inline(always)]
+    fn downward<const AVX2: bool>(&self, x: usize, pairs: &mut TilePairs) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         let (xp, xf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
         for ty in v / TILE..self.h.div_ceil(TILE) {
@@ -216,6 +221,7 @@ impl<'a> Frame<'a> {
                     || gap > info.a as usize
                     || top > v + info.o_hi as usize
                     || bottom < v + info.o_lo as usize
+                    || !pairs.allows(self, t)
                     || !self.may_match(t, xf)
                 {
                     continue;
@@ -236,7 +242,7 @@ impl<'a> Frame<'a> {
                             inside &= !(1 << (u - left));
                         }
                         // Symmetric bit for bit: x against y is y against x.
-                        let hits = if inside != 0 { self.lanes(xp, start) & inside } else { 0 };
+                        let hits = if inside != 0 { self.lanes::<AVX2>(xp, start) & inside } else { 0 };
                         if hits != 0 {
                             return Some(start + hits.trailing_zeros() as usize);
                         }
@@ -256,6 +262,85 @@ impl<'a> Frame<'a> {
     }
 }
 
+/// For the pivots of one tile, which tiles can hold a partner of any of
+/// them: [`Reach::boxes_may_match`] of the two tiles' boxes, computed once
+/// per tile pair on first use. A rejected pair rejects every pivot of the
+/// tile (the box test is implied by the point test), so a pivot then skips
+/// the tile without its own test.
+struct TilePairs {
+    pivot: usize,
+    /// Per tile: `generation << 1 | allowed`, valid for this generation.
+    seen: Vec<u32>,
+    generation: u32,
+}
+
+impl TilePairs {
+    fn new(tiles: usize) -> Self {
+        TilePairs { pivot: 0, seen: vec![0; tiles], generation: 0 }
+    }
+
+    /// The pivots that follow belong to tile `pivot`.
+    fn start(&mut self, _f: &Frame, pivot: usize) {
+        self.pivot = pivot;
+        self.generation += 1;
+    }
+
+    #[inline(always)]
+    fn allows(&mut self, f: &Frame, t: usize) -> bool {
+        let s = self.seen[t];
+        if s >> 1 == self.generation {
+            return s & 1 != 0;
+        }
+        let (p, q) = (&f.tiles[self.pivot], &f.tiles[t]);
+        let ok = f.reach.boxes_may_match((p.lo, p.hi), (q.lo, q.hi));
+        self.seen[t] = self.generation << 1 | ok as u32;
+        ok
+    }
+}
+
+/// Which search a pass runs.
+#[derive(Clone, Copy)]
+enum Search {
+    Upward,
+    Downward,
+}
+
+impl Frame<'_> {
+    #[inline(always)]
+    fn search<const AVX2: bool>(&self, x: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
+        match search {
+            Search::Upward => self.upward::<AVX2>(x, pairs),
+            Search::Downward => self.downward::<AVX2>(x, pairs),
+        }
+    }
+
+    /// The same searches compiled for AVX2, with the eight-lane predicate
+    /// in one register ([`lanes::avx2`]); the bounds code is the same
+    /// source, and Rust never contracts `*` and `+` into fused multiply-adds.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn search_avx2(&self, x: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
+        self.search::<true>(x, search, pairs)
+    }
+}
+
+/// The searches for this CPU: AVX2 when it has it (checked once per frame).
+fn searcher<'f>(f: &'f Frame<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    move |x, search, pairs| {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { f.search_avx2(x, search, pairs) };
+        }
+        let _ = avx2;
+        f.search::<false>(x, search, pairs)
+    }
+}
+
 pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
     let f = Frame::new(cloud, consts, c);
     let (w, h) = (f.w, f.h);
@@ -264,21 +349,32 @@ pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask
     // each justified by a compatible pair of the proper policy, so neither
     // the order nor a lost race changes the final mask; a pixel marked
     // already skips its searches.
+    let search = searcher(&f);
     let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
     let mark = |i: usize| marks[i].store(1, Ordering::Relaxed);
     let marked = |i: usize| marks[i].load(Ordering::Relaxed) != 0;
-    (0..w * h).into_par_iter().with_min_len(w).filter(|&x| cloud.is_valid(x) && !marked(x)).for_each(|x| {
-        if let Some(q) = f.upward(x) {
-            mark(x);
-            mark(q);
-        }
-    });
+    // Pivots go tile by tile, so that each tile pair is bounded once.
+    let pass = |search_kind: Search| {
+        (0..h.div_ceil(TILE)).into_par_iter().for_each(|ty| {
+            let mut pairs = TilePairs::new(f.tiles.len());
+            for tx in 0..f.across {
+                pairs.start(&f, ty * f.across + tx);
+                for v in ty * TILE..(ty * TILE + TILE).min(h) {
+                    for x in v * w + tx * TILE..v * w + (tx * TILE + TILE).min(w) {
+                        if !cloud.is_valid(x) || marked(x) {
+                            continue;
+                        }
+                        if let Some(q) = search(x, search_kind, &mut pairs) {
+                            mark(x);
+                            mark(q);
+                        }
+                    }
+                }
+            }
+        })
+    };
+    pass(Search::Upward);
     // Downward only for pixels no pair has marked yet.
-    (0..w * h).into_par_iter().with_min_len(w).filter(|&x| cloud.is_valid(x) && !marked(x)).for_each(|x| {
-        if let Some(y) = f.downward(x) {
-            mark(x);
-            mark(y);
-        }
-    });
+    pass(Search::Downward);
     Mask::new(w as u32, h as u32, marks.into_iter().map(AtomicU8::into_inner).collect())
 }

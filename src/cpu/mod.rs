@@ -5,6 +5,7 @@
 pub mod bounds;
 pub mod fast;
 pub mod full;
+mod lanes;
 pub mod multi;
 pub mod single;
 
