@@ -40,13 +40,7 @@ fn bench(c: &mut Criterion) {
             }
             println!("{} {backend}: {rate:.3e} points/ms ({mean:.1} ms per frame{vs})", frame.name);
             let stages: Vec<StageTimes> = runs.iter().filter_map(|r| r.1).collect();
-            if !stages.is_empty() {
-                let avg = |f: fn(&StageTimes) -> f64| stages.iter().map(f).sum::<f64>() / stages.len() as f64;
-                let mean = StageTimes {
-                    upload_ns: avg(|s| s.upload_ns),
-                    compute_ns: avg(|s| s.compute_ns),
-                    readback_ns: avg(|s| s.readback_ns),
-                };
+            if let Some(mean) = StageTimes::mean(&stages) {
                 println!("{} {backend} per dispatch: {mean}", frame.name);
             }
             match backend {

@@ -11,7 +11,7 @@ fn module(words: &[u32]) -> naga::Module {
 
 #[test]
 fn every_kernel_validates_and_matches_the_rust_layouts() {
-    for (k, &(spirv, _)) in Kernel::ALL.iter().flat_map(|k| k.passes().iter().map(move |p| (k, p))) {
+    for (k, spirv) in Kernel::ALL.iter().flat_map(|k| k.passes().iter().map(move |p| (k, p.spirv))) {
         let m = module(spirv);
         // naga's SPIR-V front end types glslang's specialization-constant
         // work-group size composite wrongly (an InitializerExprType error on

@@ -32,6 +32,12 @@ fn check(backends: &[Backend], clouds: &[(String, Cloud, Params)]) {
             );
             let stages = got.stages.expect("lavapipe has timestamps");
             assert!(stages.compute_ns > 0.0, "{name}: {stages:?}");
+            // One stamp per dispatch, named after its shader, within compute.
+            let names: Vec<&str> = stages.dispatches().iter().map(|d| d.0).collect();
+            let want_names: Vec<&str> = b.kernel().unwrap().passes().iter().map(|p| p.name).collect();
+            assert_eq!(names, want_names, "{name}: {stages:?}");
+            let sum: f64 = stages.dispatches().iter().map(|d| d.1).sum();
+            assert!(sum > 0.0 && sum <= stages.compute_ns * (1.0 + 1e-9), "{name}: {stages:?}");
             common::assert_no_validation_messages(det);
         }
     }

@@ -53,8 +53,10 @@ const _: () = assert!(LANES == TILE, "a tile row is one eight-lane test");
 /// Bounds of the valid points of one tile, and of their windows.
 #[derive(Clone, Copy)]
 struct TileInfo {
-    lo: [f64; 3],
-    hi: [f64; 3],
+    /// f32 as the points are (min and max are exact); widened to f64, an
+    /// exact conversion, when tested.
+    lo: [f32; 3],
+    hi: [f32; 3],
     /// Smallest o_lo, largest o_hi and a over the tile's valid pivots.
     o_lo: u32,
     o_hi: u32,
@@ -93,19 +95,30 @@ impl<'a> Frame<'a> {
             .zip(a.par_chunks_mut(w))
             .enumerate()
             .for_each(|(v, (((yv, lo), hi), reach))| {
+                // Depth sensors quantize z, so a row holds few distinct
+                // depths: the window is a function of z alone, kept in a
+                // small table keyed by z's bits.
+                // (u32::MAX is a NaN, never a valid z: an empty slot.)
+                let mut seen = [(u32::MAX, [0u32; 3]); 256];
                 for u in 0..w {
                     let i = v * w + u;
                     if cloud.is_valid(i) {
                         let z = cloud.z[i];
                         yv[u] = cloud.y[i];
-                        lo[u] = floor_div(consts.c_lo, z, k);
-                        hi[u] = ceil_div(consts.c_hi, z, k);
-                        reach[u] = ceil_div(consts.c_a, z, k);
+                        let bits = z.to_bits();
+                        let slot = &mut seen[(bits ^ bits >> 8 ^ bits >> 16) as usize & 255];
+                        if slot.0 != bits {
+                            let window =
+                                [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
+                            *slot = (bits, window);
+                        }
+                        let window = slot.1;
+                        [lo[u], hi[u], reach[u]] = window;
                     }
                 }
             });
         let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
-        let empty = TileInfo { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], o_lo: u32::MAX, o_hi: 0, a: 0 };
+        let empty = TileInfo { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3], o_lo: u32::MAX, o_hi: 0, a: 0 };
         let mut tiles = vec![empty; across * down];
         tiles.par_chunks_mut(across).enumerate().for_each(|(ty, row)| {
             for v in ty * TILE..(ty * TILE + TILE).min(h) {
@@ -116,8 +129,8 @@ impl<'a> Frame<'a> {
                     }
                     let t = &mut row[u / TILE];
                     for (axis, value) in cloud.point(i).into_iter().enumerate() {
-                        t.lo[axis] = t.lo[axis].min(value as f64);
-                        t.hi[axis] = t.hi[axis].max(value as f64);
+                        t.lo[axis] = t.lo[axis].min(value);
+                        t.hi[axis] = t.hi[axis].max(value);
                     }
                     (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(o_lo[i]), t.o_hi.max(o_hi[i]), t.a.max(a[i]));
                 }
@@ -152,7 +165,8 @@ impl<'a> Frame<'a> {
     /// Whether a valid point of tile `t` may be compatible with `p`.
     #[inline(always)]
     fn may_match(&self, t: usize, p: [f64; 3]) -> bool {
-        self.reach.may_match(p, self.tiles[t].lo, self.tiles[t].hi)
+        let t = &self.tiles[t];
+        self.reach.may_match(p, wide(t.lo), wide(t.hi))
     }
 
     /// A partner of the valid pivot `x` inside its own window.
@@ -280,7 +294,7 @@ impl TilePairs {
     }
 
     /// The pivots that follow belong to tile `pivot`.
-    fn start(&mut self, _f: &Frame, pivot: usize) {
+    fn start(&mut self, pivot: usize) {
         self.pivot = pivot;
         self.generation += 1;
     }
@@ -292,10 +306,15 @@ impl TilePairs {
             return s & 1 != 0;
         }
         let (p, q) = (&f.tiles[self.pivot], &f.tiles[t]);
-        let ok = f.reach.boxes_may_match((p.lo, p.hi), (q.lo, q.hi));
+        let ok = f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)));
         self.seen[t] = self.generation << 1 | ok as u32;
         ok
     }
+}
+
+/// A tile's f32 bounds as f64 (exact).
+fn wide(v: [f32; 3]) -> [f64; 3] {
+    v.map(f64::from)
 }
 
 /// Which search a pass runs.
@@ -358,7 +377,7 @@ pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask
         (0..h.div_ceil(TILE)).into_par_iter().for_each(|ty| {
             let mut pairs = TilePairs::new(f.tiles.len());
             for tx in 0..f.across {
-                pairs.start(&f, ty * f.across + tx);
+                pairs.start(ty * f.across + tx);
                 for v in ty * TILE..(ty * TILE + TILE).min(h) {
                     for x in v * w + tx * TILE..v * w + (tx * TILE + TILE).min(w) {
                         if !cloud.is_valid(x) || marked(x) {

@@ -44,21 +44,39 @@ impl Grid {
     }
 }
 
+// Every frame's stamps fit the profiler's query pool.
+const _: () = {
+    let mut i = 0;
+    while i < Kernel::ALL.len() {
+        assert!(Kernel::ALL[i].passes().len() <= super::profile::MAX_DISPATCHES);
+        i += 1;
+    }
+};
+
+/// One dispatch of a kernel: its shader (named after its glsl/ file), its
+/// SPIR-V and its grid.
+#[derive(Clone, Copy, Debug)]
+pub struct Pass {
+    pub name: &'static str,
+    pub spirv: &'static [u32],
+    pub grid: Grid,
+}
+
 impl Kernel {
     pub const ALL: [Kernel; 4] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast];
 
-    /// The passes in dispatch order: SPIR-V and grid of each.
-    pub fn passes(self) -> &'static [(&'static [u32], Grid)] {
+    /// The passes in dispatch order.
+    pub const fn passes(self) -> &'static [Pass] {
         use crate::shaders::*;
         match self {
-            Kernel::K1 => &[(K1_FIXED, Grid::GroupPerPixel)],
-            Kernel::K2 => &[(K2_CLASSES, Grid::GroupPerPixel)],
-            Kernel::K3 => &[(K3_PROPER, Grid::GroupPerPixel)],
+            Kernel::K1 => &[Pass { name: "k1_fixed", spirv: K1_FIXED, grid: Grid::GroupPerPixel }],
+            Kernel::K2 => &[Pass { name: "k2_classes", spirv: K2_CLASSES, grid: Grid::GroupPerPixel }],
+            Kernel::K3 => &[Pass { name: "k3_proper", spirv: K3_PROPER, grid: Grid::GroupPerPixel }],
             Kernel::Fast => &[
-                (FAST_TILES, Grid::PerTile),
-                (FAST_ROWS, Grid::PerTileRow),
-                (FAST_UP, Grid::PerPixel),
-                (FAST_DOWN, Grid::PerPixel),
+                Pass { name: "fast_tiles", spirv: FAST_TILES, grid: Grid::PerTile },
+                Pass { name: "fast_rows", spirv: FAST_ROWS, grid: Grid::PerTileRow },
+                Pass { name: "fast_up", spirv: FAST_UP, grid: Grid::PerPixel },
+                Pass { name: "fast_down", spirv: FAST_DOWN, grid: Grid::PerPixel },
             ],
         }
     }
@@ -153,10 +171,11 @@ pub fn record(
             }
             device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
             device.cmd_dispatch(cmd, x, y, z);
+            if let Some(p) = profiler {
+                device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::COMPUTE_SHADER, p.pool, 2 + i as u32);
+            }
         }
-        if let Some(p) = profiler {
-            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::COMPUTE_SHADER, p.pool, 2);
-        }
+        let last = 2 + passes.len() as u32;
         barrier(
             device,
             cmd,
@@ -172,7 +191,7 @@ pub fn record(
         );
         barrier(device, cmd, transfer, (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ));
         if let Some(p) = profiler {
-            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TRANSFER, p.pool, 3);
+            device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TRANSFER, p.pool, last);
         }
     }
 }

@@ -85,6 +85,7 @@ pub struct Engine {
 #[must_use = "a submitted frame must be waited on"]
 pub struct Ticket {
     slot: usize,
+    kernel: Kernel,
     width: u32,
     height: u32,
 }
@@ -133,9 +134,9 @@ impl Engine {
         let d = &self.device.raw;
         for k in Kernel::ALL {
             self.pipelines.push((k, vec![]));
-            for &(spirv, grid) in k.passes() {
-                let p = pipeline::compute(d, &self.layout, spirv, self.shape)?;
-                self.pipelines.last_mut().expect("pushed above").1.push((p, grid));
+            for pass in k.passes() {
+                let p = pipeline::compute(d, &self.layout, pass.spirv, self.shape)?;
+                self.pipelines.last_mut().expect("pushed above").1.push((p, pass.grid));
             }
         }
         let n = SLOTS as u32;
@@ -292,7 +293,7 @@ impl Engine {
         }
         slot.busy = true;
         self.last = Some(index);
-        Ok(Ticket { slot: index, width: w, height: h })
+        Ok(Ticket { slot: index, kernel, width: w, height: h })
     }
 
     /// Waits for a submitted frame: its mask and stage times.
@@ -311,7 +312,10 @@ impl Engine {
         let frame = slot.frame.as_mut().expect("a submitted slot has buffers");
         let bytes = frame.readback.mapped()[..(w * h) as usize].to_vec();
         let times = match &slot.profiler {
-            Some(p) => Some(p.read(d)?),
+            Some(p) => {
+                let names: Vec<&'static str> = ticket.kernel.passes().iter().map(|pass| pass.name).collect();
+                Some(p.read(d, &names)?)
+            }
             None => None,
         };
         Ok((Mask::new(w, h, bytes), times))

@@ -1,21 +1,54 @@
-//! Per-dispatch timestamps: a query pool of four, written around the
-//! upload, the dispatch and the readback, converted with timestampPeriod.
-//! `OBSDET_VK_PROFILE=1` logs every frame's stages to stderr.
+//! Per-dispatch timestamps: one query pool per slot, written before the
+//! upload, after it, after each dispatch and after the readback, converted
+//! with timestampPeriod. `OBSDET_VK_PROFILE=1` logs every frame's stages
+//! and dispatches to stderr.
 use super::vk_err;
 use crate::error::Result;
 use ash::vk;
+
+/// The most dispatches one frame records (vk-fast has four passes).
+pub const MAX_DISPATCHES: usize = 4;
+/// Start, after the upload, after each dispatch, after the readback.
+pub const STAMPS: u32 = MAX_DISPATCHES as u32 + 3;
 
 /// GPU time of each stage of one frame, in nanoseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct StageTimes {
     pub upload_ns: f64,
+    /// All dispatches (and the barriers between them).
     pub compute_ns: f64,
     pub readback_ns: f64,
+    /// Each dispatch in order: its pass name and time; the first
+    /// `dispatch_count` entries are used.
+    pub dispatch: [(&'static str, f64); MAX_DISPATCHES],
+    pub dispatch_count: usize,
 }
 
 impl StageTimes {
     pub fn total_ms(&self) -> f64 {
         (self.upload_ns + self.compute_ns + self.readback_ns) / 1e6
+    }
+
+    /// (pass name, ns) of each dispatch, in order.
+    pub fn dispatches(&self) -> &[(&'static str, f64)] {
+        &self.dispatch[..self.dispatch_count]
+    }
+
+    /// The mean of several frames' times of the same kernel.
+    pub fn mean(times: &[StageTimes]) -> Option<StageTimes> {
+        let first = times.first()?;
+        let n = times.len() as f64;
+        let avg = |f: &dyn Fn(&StageTimes) -> f64| times.iter().map(f).sum::<f64>() / n;
+        let mut mean = StageTimes {
+            upload_ns: avg(&|s| s.upload_ns),
+            compute_ns: avg(&|s| s.compute_ns),
+            readback_ns: avg(&|s| s.readback_ns),
+            ..*first
+        };
+        for i in 0..first.dispatch_count {
+            mean.dispatch[i].1 = avg(&|s| s.dispatch[i].1);
+        }
+        Some(mean)
     }
 }
 
@@ -27,11 +60,14 @@ impl std::fmt::Display for StageTimes {
             self.upload_ns / 1e6,
             self.compute_ns / 1e6,
             self.readback_ns / 1e6
-        )
+        )?;
+        if self.dispatch_count > 1 {
+            let parts: Vec<String> = self.dispatches().iter().map(|(n, t)| format!("{n} {:.3}", t / 1e6)).collect();
+            write!(f, "; dispatches (ms): {}", parts.join(", "))?;
+        }
+        Ok(())
     }
 }
-
-pub const STAMPS: u32 = 4;
 
 pub struct Profiler {
     pub pool: vk::QueryPool,
@@ -52,21 +88,34 @@ impl Profiler {
         Ok(Some(Profiler { pool, period_ns: period_ns as f64, mask }))
     }
 
-    /// Reads the four stamps of the finished frame.
-    pub fn read(&self, device: &ash::Device) -> Result<StageTimes> {
+    /// Reads the stamps of the finished frame, whose dispatches were the
+    /// passes `names` (at most [`MAX_DISPATCHES`], as recorded).
+    pub fn read(&self, device: &ash::Device, names: &[&'static str]) -> Result<StageTimes> {
+        let n = names.len();
+        assert!(n <= MAX_DISPATCHES, "{n} dispatches recorded, the pool holds stamps for {MAX_DISPATCHES}");
         let mut t = [0u64; STAMPS as usize];
-        // SAFETY: the frame's fence was waited on, so all four are written.
+        // SAFETY: the frame's fence was waited on, so the n + 3 stamps it
+        // recorded are written.
         unsafe {
             device.get_query_pool_results(
                 self.pool,
                 0,
-                &mut t,
+                &mut t[..n + 3],
                 vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
             )
         }
         .map_err(vk_err("vkGetQueryPoolResults"))?;
         let ns = |a: usize, b: usize| (t[b].wrapping_sub(t[a]) & self.mask) as f64 * self.period_ns;
-        let times = StageTimes { upload_ns: ns(0, 1), compute_ns: ns(1, 2), readback_ns: ns(2, 3) };
+        let mut times = StageTimes {
+            upload_ns: ns(0, 1),
+            compute_ns: ns(1, n + 1),
+            readback_ns: ns(n + 1, n + 2),
+            dispatch_count: n,
+            ..StageTimes::default()
+        };
+        for (i, &name) in names.iter().enumerate() {
+            times.dispatch[i] = (name, ns(i + 1, i + 2));
+        }
         if std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1") {
             eprintln!("obsdet vk profile: {times}");
         }

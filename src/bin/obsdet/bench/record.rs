@@ -69,16 +69,24 @@ pub struct Run {
     pub stages: Vec<Stages>,
 }
 
-#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Stages {
     pub upload_ms: f64,
     pub compute_ms: f64,
     pub readback_ms: f64,
+    /// Each dispatch: its pass (shader) name and milliseconds.
+    #[serde(default)]
+    pub dispatch_ms: Vec<(String, f64)>,
 }
 
 impl From<StageTimes> for Stages {
     fn from(s: StageTimes) -> Self {
-        Stages { upload_ms: s.upload_ns * 1e-6, compute_ms: s.compute_ns * 1e-6, readback_ms: s.readback_ns * 1e-6 }
+        Stages {
+            upload_ms: s.upload_ns * 1e-6,
+            compute_ms: s.compute_ns * 1e-6,
+            readback_ms: s.readback_ns * 1e-6,
+            dispatch_ms: s.dispatches().iter().map(|&(n, t)| (n.to_string(), t * 1e-6)).collect(),
+        }
     }
 }
 
@@ -176,6 +184,15 @@ impl Record {
                         upload_ms: mean(stages.iter().map(|s| s.upload_ms)).unwrap(),
                         compute_ms: mean(stages.iter().map(|s| s.compute_ms)).unwrap(),
                         readback_ms: mean(stages.iter().map(|s| s.readback_ms)).unwrap(),
+                        // One backend: the same passes in every run.
+                        dispatch_ms: (stages[0].dispatch_ms.iter().enumerate())
+                            .map(|(i, (name, _))| {
+                                (
+                                    name.clone(),
+                                    mean(stages.iter().filter_map(|s| s.dispatch_ms.get(i).map(|d| d.1))).unwrap(),
+                                )
+                            })
+                            .collect(),
                     }),
                 });
             }
