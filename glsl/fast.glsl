@@ -38,8 +38,19 @@ float gap(float lo, float hi, float v) {
     return v < lo ? lo - v : (v > hi ? v - hi : 0.0);
 }
 
+// The bounds' constants, computed once per search (not per tile).
+struct Reach {
+    float ht_lo;
+    float hmax_hi;
+    float cone; // dx² + dz² < dy² · cot² θ_T for a compatible pair, widened
+};
+
+Reach reach() {
+    return Reach(pc.ht * (1.0 - SLACK), pc.hmax * (1.0 + SLACK), sqrt(((1.0 - pc.s2) / pc.s2) * (1.0 + SLACK) + 1e-5));
+}
+
 // Whether a valid point of tile t may be compatible with the valid point p.
-bool may_match(vec3 p, uint t) {
+bool may_match(vec3 p, uint t, Reach k) {
     uint b = tile_base(t);
     vec3 lo = vec3(uintBitsToFloat(scratch[b]), uintBitsToFloat(scratch[b + 1u]), uintBitsToFloat(scratch[b + 2u]));
     vec3 hi = vec3(uintBitsToFloat(scratch[b + 3u]), uintBitsToFloat(scratch[b + 4u]), uintBitsToFloat(scratch[b + 5u]));
@@ -47,13 +58,9 @@ bool may_match(vec3 p, uint t) {
     float y_hi = hi.y - p.y + PAD;
     float dy_min = y_lo >= 0.0 ? y_lo : (y_hi <= 0.0 ? -y_hi : 0.0);
     float dy_max = y_lo >= 0.0 ? y_hi : (y_hi <= 0.0 ? -y_lo : max(-y_lo, y_hi));
-    float ht_lo = pc.ht * (1.0 - SLACK);
-    float hmax_hi = pc.hmax * (1.0 + SLACK);
     // An empty tile (lo = +inf, hi = -inf) fails here.
-    if (!(dy_max > ht_lo && dy_min < hmax_hi)) return false;
-    // dx² + dz² < dy² · cot² θ_T for a compatible pair, widened.
-    float cone = sqrt(((1.0 - pc.s2) / pc.s2) * (1.0 + SLACK) + 1e-5);
-    float r = min(dy_max, hmax_hi) * cone + PAD;
+    if (!(dy_max > k.ht_lo && dy_min < k.hmax_hi)) return false;
+    float r = min(dy_max, k.hmax_hi) * k.cone + PAD;
     float gx = gap(lo.x, hi.x, p.x);
     float gz = gap(lo.z, hi.z, p.z);
     return gx * gx + gz * gz <= r * r;

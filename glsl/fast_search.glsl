@@ -16,6 +16,7 @@ bool partner(vec3 p, uint uq, uint vq, bool pivot_first) {
 }
 
 uint upward(uint u, uint v, vec3 p) {
+    Reach k = reach();
     uvec4 r = window_of(v * pc.width + u);
     if (v < r.x) return NONE;
     uint v1 = v - r.x;
@@ -24,7 +25,7 @@ uint upward(uint u, uint v, vec3 p) {
     uint u1 = min(u + r.z, pc.width - 1u);
     for (uint ty = v0 / TILE; ty <= v1 / TILE; ty++) {
         for (uint tx = u0 / TILE; tx <= u1 / TILE; tx++) {
-            if (!may_match(p, ty * tiles_across() + tx)) continue;
+            if (!may_match(p, ty * tiles_across() + tx, k)) continue;
             for (uint vq = max(ty * TILE, v0); vq <= min(ty * TILE + TILE - 1u, v1); vq++) {
                 for (uint uq = max(tx * TILE, u0); uq <= min(tx * TILE + TILE - 1u, u1); uq++) {
                     if ((uq != u || vq != v) && partner(p, uq, vq, false)) return vq * pc.width + uq;
@@ -36,6 +37,7 @@ uint upward(uint u, uint v, vec3 p) {
 }
 
 uint downward(uint u, uint v, vec3 p) {
+    Reach k = reach();
     for (uint ty = v / TILE; ty < tiles_down(); ty++) {
         uint row_hi = scratch[row_base(ty)];
         uint row_a = scratch[row_base(ty) + 1u];
@@ -52,16 +54,18 @@ uint downward(uint u, uint v, vec3 p) {
             uint gap_u = u < left ? left - u : (u > right ? u - right : 0u);
             // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
             if (scratch[b + 9u] == 0u || gap_u > scratch[b + 8u] || top > v + scratch[b + 7u] ||
-                bottom < v + scratch[b + 6u] || !may_match(p, t)) {
+                bottom < v + scratch[b + 6u] || !may_match(p, t, k)) {
                 continue;
             }
             for (uint vy = max(top, v); vy <= bottom; vy++) {
                 for (uint uy = left; uy <= right; uy++) {
+                    // The pair first: its height band rejects most candidates
+                    // with one load, before the window's four.
+                    if ((uy == u && vy == v) || !partner(p, uy, vy, true)) continue;
                     uvec4 r = window_of(vy * pc.width + uy);
                     uint dv = vy - v;
                     uint du = uy > u ? uy - u : u - uy;
-                    bool inside = r.w != 0u && dv >= r.x && dv <= r.y && du <= r.z;
-                    if (inside && (uy != u || vy != v) && partner(p, uy, vy, true)) return vy * pc.width + uy;
+                    if (r.w != 0u && dv >= r.x && dv <= r.y && du <= r.z) return vy * pc.width + uy;
                 }
             }
         }

@@ -11,7 +11,9 @@
 
 void main() {
     uint u = gl_GlobalInvocationID.x;
-    uint v = gl_GlobalInvocationID.y;
+    // Bottom rows first: a partner found above is marked before its own
+    // row's turn, which then skips its search.
+    uint v = pc.height - 1u - gl_GlobalInvocationID.y;
     if (u >= pc.width) return;
     uint x = v * pc.width + u;
     vec3 p = load(padded(u, v));
