@@ -60,8 +60,16 @@ int main(int argc, char **argv) {
         return fail("obsdet_detector_new");
 
     ObsdetResult result;
-    if (obsdet_detect_depth_u16(detector, depth, n, scale, mask, n, &result) != OBSDET_STATUS_OK)
-        return fail("obsdet_detect_depth_u16");
+    ObsdetStatus status = obsdet_detect_depth_u16(detector, depth, n, scale, mask, n, &result);
+    if (status == OBSDET_STATUS_DEVICE_LOST) {
+        /* The GPU is gone for this detector: a robot would free it and go on
+         * with a new one, or with the "cpu" backend. */
+        fprintf(stderr, "detect_depth: the GPU was lost (%s); free the detector and create another\n",
+                obsdet_last_error());
+        obsdet_detector_free(detector);
+        return 2;
+    }
+    if (status != OBSDET_STATUS_OK) return fail("obsdet_detect_depth_u16");
     printf("obsdet %s: %llu obstacles, %llu valid points, %.2f ms\n", obsdet_version(),
            (unsigned long long)result.obstacles, (unsigned long long)result.valid, result.ms);
 

@@ -59,6 +59,11 @@ typedef enum {
    * A bug in obsdet, caught at the boundary.
    */
   OBSDET_STATUS_PANIC = 8,
+  /**
+   * The Vulkan device was lost: free this detector and create another
+   * (or use a CPU backend).
+   */
+  OBSDET_STATUS_DEVICE_LOST = 9,
 } ObsdetStatus;
 
 typedef struct Backend Backend;

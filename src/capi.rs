@@ -40,6 +40,9 @@ pub enum ObsdetStatus {
     Io = 7,
     /// A bug in obsdet, caught at the boundary.
     Panic = 8,
+    /// The Vulkan device was lost: free this detector and create another
+    /// (or use a CPU backend).
+    DeviceLost = 9,
 }
 
 /// The method's parameters (the paper's Table I).
@@ -109,6 +112,7 @@ fn status_of(e: &Error) -> ObsdetStatus {
         Error::Unsupported(_) => ObsdetStatus::Unsupported,
         Error::Backend(_) => ObsdetStatus::Backend,
         Error::Vulkan(_) => ObsdetStatus::Vulkan,
+        Error::DeviceLost(_) => ObsdetStatus::DeviceLost,
     }
 }
 

@@ -46,7 +46,7 @@ impl Detector {
     /// A detector; a vk backend opens its device here (device and
     /// validation from `OBSDET_VK_DEVICE` / `OBSDET_VK_VALIDATION`).
     pub fn new(backend: Backend, params: Params) -> Result<Self> {
-        Self::with_vulkan(backend, params, &vk::Options::from_env())
+        Self::with_vulkan(backend, params, &vk::Options::from_env()?)
     }
 
     pub fn with_vulkan(backend: Backend, params: Params, options: &vk::Options) -> Result<Self> {

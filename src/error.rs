@@ -20,9 +20,13 @@ pub enum Error {
     /// No such backend, or it is not available on this machine.
     #[error("{0}")]
     Backend(String),
-    /// A Vulkan call failed, or no usable device.
+    /// A Vulkan call failed (out of memory among them), or no usable device.
     #[error("vulkan: {0}")]
     Vulkan(String),
+    /// The Vulkan device was lost (driver reset, GPU fault, unplugged): the
+    /// detector cannot run again; create a new one (or use a CPU backend).
+    #[error("vulkan: device lost: {0}")]
+    DeviceLost(String),
 }
 
 impl Error {

@@ -220,3 +220,47 @@ fn bad_bench_calls_name_what_is_wrong() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Without --backends, the vk backends are the bench's own choice (the
+/// device named, so lavapipe counts): one that fails mid-run (the device
+/// lost at its second frame) is dropped with a line and the bench finishes
+/// with the others. A vk backend the user listed fails the bench instead.
+#[test]
+fn a_failing_vk_backend_is_dropped_unless_it_was_asked_for() {
+    if common::vk_detector(obsdet::Backend::VkFast, obsdet::Preset::Kinect.params()).is_none() {
+        return;
+    }
+    let dir = out_dir("bench-fault");
+    let (log, one) = inputs(&dir);
+    let device = std::env::var("OBSDET_VK_DEVICE").unwrap_or("0".into());
+    let run = |extra: &[&str], out: &Path| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_obsdet"));
+        cmd.args(["bench", log.to_str().unwrap(), one.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        cmd.args(extra).env("OBSDET_VK_DEVICE", &device).env("OBSDET_VK_FAULT", "device-lost:2");
+        cmd.output().unwrap()
+    };
+    let out = dir.join("chosen");
+    let o = run(&[], &out);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["partial"], false, "{t}");
+    let dropped: Vec<&str> =
+        report["dropped"].as_array().unwrap().iter().map(|d| d["backend"].as_str().unwrap()).collect();
+    assert_eq!(dropped, ["vk-k1", "vk-k2", "vk-k3", "vk-fast"], "{t}");
+    for d in report["dropped"].as_array().unwrap() {
+        assert!(d["error"].as_str().unwrap().contains("device lost"), "{d}");
+        let b = d["backend"].as_str().unwrap();
+        assert!(t.contains(&format!("obsdet bench: {b}: vulkan: device lost")), "no line for {b}: {t}");
+    }
+    let runs = report["runs"].as_array().unwrap();
+    let count = |b: &str| runs.iter().filter(|r| r["backend"] == b).count();
+    // Three frames: the CPU backends ran them all, each vk one only its first.
+    assert_eq!((count("cpu"), count("cpu-single"), count("vk-fast"), count("vk-k3")), (3, 3, 1, 1), "{t}");
+    let table = std::fs::read_to_string(out.join("table-iv.md")).unwrap();
+    assert!(table.contains("> dropped: vk-fast (vulkan: device lost"), "{table}");
+
+    let o = run(&["--backends", "cpu,vk-fast"], &dir.join("asked"));
+    assert!(!o.status.success(), "a listed backend that fails fails the bench: {}", text(&o));
+    assert!(text(&o).contains("device lost"), "{}", text(&o));
+}

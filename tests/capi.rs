@@ -98,6 +98,20 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     assert!(want.count() > 1000);
     assert!(got == want.data, "C mask differs from the Rust API's");
     assert!(text.contains(&format!("{} obstacles", want.count())), "{text}");
+
+    // A lost GPU (injected) reaches C as OBSDET_STATUS_DEVICE_LOST.
+    if common::vk_detector(Backend::VkFast, params).is_some() {
+        let run = Command::new(&exe)
+            .args([&w, &h, dir.join("depth.raw").to_str().unwrap(), &c(camera.depth_scale)])
+            .args([c(camera.fx), c(camera.fy), c(camera.cx), c(camera.cy)])
+            .args(["vk-fast", out.to_str().unwrap()])
+            .env("OBSDET_VK_FAULT", "device-lost:1")
+            .output()
+            .unwrap();
+        let text = common::text(&run);
+        assert_eq!(run.status.code(), Some(2), "{text}");
+        assert!(text.contains("the GPU was lost (vulkan: device lost: vkQueueSubmit"), "{text}");
+    }
 }
 
 fn kinect() -> ObsdetParams {

@@ -92,16 +92,33 @@ fn compare_prints_counts_and_recall() {
     assert!(obsdet::io::png::read_rgb(&image).unwrap().width == 1242);
 }
 
+/// The demo on the bundled frame. With a Vulkan device, the device is
+/// named (so its vk rows run even on lavapipe) and lost at its first
+/// submit: each vk row then says so and the CPU rows still run.
 #[test]
-fn demo_runs_on_the_bundled_frame() {
+fn demo_runs_on_the_bundled_frame_and_goes_on_when_a_vk_backend_fails() {
     let dir = out_dir("cli-demo");
-    let o = obsdet(&["demo", "--out", dir.to_str().unwrap()]);
+    let device = common::vk_detector(obsdet::Backend::VkFast, obsdet::Preset::Kinect.params()).is_some();
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"));
+    cmd.args(["demo", "--out", dir.to_str().unwrap()]);
+    if device {
+        cmd.env("OBSDET_VK_DEVICE", std::env::var("OBSDET_VK_DEVICE").unwrap_or("0".into()));
+        cmd.env("OBSDET_VK_FAULT", "device-lost:1");
+    }
+    let o = cmd.output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     for b in ["cpu-full", "cpu-single", "cpu-multi", "cpu-k1", "cpu-k2"] {
         assert!(t.contains(&format!("| {b}")), "table lacks {b}: {t}");
     }
     assert!(t.contains("vulkan"), "the demo says what it did with Vulkan: {t}");
+    if device {
+        for b in ["vk-k1", "vk-k2", "vk-k3", "vk-fast"] {
+            let line =
+                t.lines().find(|l| l.starts_with(&format!("| {b} "))).unwrap_or_else(|| panic!("no {b} row: {t}"));
+            assert!(line.contains("failed: vulkan: device lost") && line.contains("CPU backends"), "{line}");
+        }
+    }
     for f in ["mask.png", "overlay.png", "compare.png"] {
         assert!(dir.join(f).exists(), "{f} missing");
     }

@@ -1,6 +1,7 @@
 //! Buffers through gpu-allocator: each [`Buffer`] owns its VkBuffer and its
 //! allocation and is freed by [`Memory::free`], deterministically, before
 //! the device goes.
+use super::fault::Injector;
 use super::vk_err;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -24,10 +25,16 @@ impl Buffer {
 pub struct Memory {
     allocator: Allocator,
     device: ash::Device,
+    faults: Injector,
 }
 
 impl Memory {
-    pub fn new(instance: &ash::Instance, device: &ash::Device, physical: vk::PhysicalDevice) -> Result<Self> {
+    pub(crate) fn new(
+        instance: &ash::Instance,
+        device: &ash::Device,
+        physical: vk::PhysicalDevice,
+        faults: Injector,
+    ) -> Result<Self> {
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: device.clone(),
@@ -37,7 +44,7 @@ impl Memory {
             allocation_sizes: Default::default(),
         })
         .map_err(|e| Error::Vulkan(format!("gpu-allocator: {e}")))?;
-        Ok(Memory { allocator, device: device.clone() })
+        Ok(Memory { allocator, device: device.clone(), faults })
     }
 
     /// A buffer of `size` bytes for `usage`, in `location` (host-visible
@@ -49,6 +56,9 @@ impl Memory {
         usage: vk::BufferUsageFlags,
         location: MemoryLocation,
     ) -> Result<Buffer> {
+        self.faults.allocation().map_err(|r| {
+            Error::Vulkan(format!("cannot allocate {size} bytes for {name}: {r} ({r:?}, injected by OBSDET_VK_FAULT)"))
+        })?;
         let info =
             vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: a plain create call on a live device.

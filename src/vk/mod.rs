@@ -9,6 +9,7 @@
 //! in flight (`slots`). Unsafe code stays in these files, each block with
 //! the reason it is sound.
 pub mod context;
+pub mod fault;
 pub mod kernels;
 pub mod memory;
 pub mod pipeline;
@@ -23,6 +24,8 @@ use crate::params::Derived;
 use ash::vk;
 pub use context::DeviceInfo;
 use context::{Device, Instance};
+pub use fault::Faults;
+use fault::Injector;
 use gpu_allocator::MemoryLocation;
 use kernels::{Grid, Kernel};
 use memory::{Buffer, Memory};
@@ -34,7 +37,10 @@ use std::sync::{Arc, Mutex};
 use upload::PaddedLayout;
 
 pub(crate) fn vk_err(what: &'static str) -> impl Fn(vk::Result) -> Error {
-    move |r| Error::Vulkan(format!("{what} failed: {r}"))
+    move |r| match r {
+        vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(format!("{what} returned {r:?}")),
+        _ => Error::Vulkan(format!("{what} failed: {r} ({r:?})")),
+    }
 }
 
 /// Validation-layer messages collected by the debug messenger.
@@ -54,13 +60,20 @@ pub struct Options {
     pub device: Option<String>,
     /// Enable the validation layers (and synchronization validation).
     pub validate: bool,
+    /// Faults to inject (tests of the error paths; see [`fault`]).
+    pub faults: Faults,
 }
 
 impl Options {
     /// Validation when `OBSDET_VK_VALIDATION=1`; the device from
     /// `OBSDET_VK_DEVICE` when set.
-    pub fn from_env() -> Self {
-        Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate: context::validation_requested() }
+    /// Faults from `OBSDET_VK_FAULT`.
+    pub fn from_env() -> Result<Self> {
+        Ok(Options {
+            device: std::env::var("OBSDET_VK_DEVICE").ok(),
+            validate: context::validation_requested(),
+            faults: Faults::from_env()?,
+        })
     }
 }
 
@@ -78,6 +91,9 @@ pub struct Engine {
     rounding: Option<Buffer>,
     device: ManuallyDrop<Device>,
     instance: ManuallyDrop<Instance>,
+    faults: Injector,
+    /// Why the device was lost, once it was: nothing runs after that.
+    lost: Option<String>,
 }
 
 /// A submitted frame, redeemed by [`Engine::wait`].
@@ -101,7 +117,7 @@ impl Engine {
         let instance = Instance::new(options.validate)?;
         let (physical, info) = instance.choose(options.device.as_deref())?;
         let device = Device::new(&instance, physical, info)?;
-        let memory = Memory::new(&instance.raw, &device.raw, physical)?;
+        let memory = Memory::new(&instance.raw, &device.raw, physical, Injector::new(options.faults))?;
         let layout = match Layout::new(&device.raw, &device.info) {
             Ok(l) => l,
             Err(e) => {
@@ -124,6 +140,8 @@ impl Engine {
             rounding: None,
             device: ManuallyDrop::new(device),
             instance: ManuallyDrop::new(instance),
+            faults: Injector::new(options.faults),
+            lost: None,
         };
         // From here on, Drop releases whatever was made.
         engine.init()?;
@@ -221,6 +239,24 @@ impl Engine {
     /// Fails when that slot still holds a frame not waited on (more than
     /// [`Engine::slots`] frames in flight).
     pub fn submit(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<Ticket> {
+        if let Some(why) = &self.lost {
+            return Err(Error::DeviceLost(format!(
+                "{why} on an earlier frame; this engine cannot run again: create a new detector"
+            )));
+        }
+        let submitted = self.submit_frame(kernel, cloud, derived);
+        self.note_loss(submitted)
+    }
+
+    /// Remembers a device loss: every later submit is refused.
+    fn note_loss<T>(&mut self, result: Result<T>) -> Result<T> {
+        if let Err(Error::DeviceLost(why)) = &result {
+            self.lost.get_or_insert_with(|| why.clone());
+        }
+        result
+    }
+
+    fn submit_frame(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<Ticket> {
         let (w, h) = (cloud.width(), cloud.height());
         let limits = self.device.info.max_workgroup_count;
         let stages = &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;
@@ -289,6 +325,10 @@ impl Engine {
             d.end_command_buffer(slot.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
             let cmds = [slot.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            self.faults.submit().map_err(|r| match vk_err("vkQueueSubmit")(r) {
+                Error::DeviceLost(why) => Error::DeviceLost(format!("{why} (injected by OBSDET_VK_FAULT)")),
+                other => other,
+            })?;
             d.queue_submit(self.device.queue, &submit, slot.fence).map_err(vk_err("vkQueueSubmit"))?;
         }
         slot.busy = true;
@@ -298,6 +338,16 @@ impl Engine {
 
     /// Waits for a submitted frame: its mask and stage times.
     pub fn wait(&mut self, ticket: Ticket) -> Result<(Mask, Option<StageTimes>)> {
+        let waited = self.wait_frame(ticket);
+        match (self.note_loss(waited), &self.lost) {
+            // A frame still in flight when the device was lost is not
+            // trusted, even when its fence signalled.
+            (Ok(_), Some(why)) => Err(Error::DeviceLost(format!("{why} while this frame was in flight"))),
+            (waited, _) => waited,
+        }
+    }
+
+    fn wait_frame(&mut self, ticket: Ticket) -> Result<(Mask, Option<StageTimes>)> {
         let d = &self.device.raw;
         let slot = &mut self.slots[ticket.slot];
         // SAFETY: the fence belongs to the slot's submit; it is reset after

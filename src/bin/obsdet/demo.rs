@@ -45,7 +45,16 @@ pub fn run(a: DemoArgs) -> Result<()> {
     println!("|------------|-------------------|--------:|----------:|-----------:|--------------:|");
     let mut runs: Vec<Detection> = Vec::new();
     for b in backends {
-        let d = Detector::new(b, params)?.detect(&cloud)?;
+        // The vk rows are there because a device is: when one fails (out of
+        // memory, device lost), the demo says so and goes on with the CPU.
+        let d = match Detector::new(b, params).and_then(|mut d| d.detect(&cloud)) {
+            Ok(d) => d,
+            Err(e) if b.kernel().is_some() => {
+                println!("| {:<10} | failed: {e}; going on with the CPU backends", b.name());
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let single_ms = runs.first().map_or(d.ms, |s: &Detection| s.ms);
         println!(
             "| {:<10} | {:<17} | {:>7.1} | {:>9} | {:>10.3e} | {:>12.2}× |",
@@ -78,12 +87,15 @@ pub fn run(a: DemoArgs) -> Result<()> {
     Ok(())
 }
 
-/// The vk backends when a GPU is there. Without one, or with only CPU
-/// devices (lavapipe), one line says why and the demo goes on with the CPU.
+/// The vk backends when a GPU is there (or OBSDET_VK_DEVICE names a
+/// device). Without one, or with only CPU devices (lavapipe), one line says
+/// why and the demo goes on with the CPU.
 /// Only the device list is read here: each vk detector opens its own.
 pub fn vulkan_backends() -> Vec<Backend> {
+    // A device named in OBSDET_VK_DEVICE is used even when it is a CPU one.
+    let named = std::env::var_os("OBSDET_VK_DEVICE").is_some();
     match obsdet::vk::devices() {
-        Ok(devices) if devices.iter().any(|d| d.kind != "cpu") => Backend::VULKAN.to_vec(),
+        Ok(devices) if named || devices.iter().any(|d| d.kind != "cpu") => Backend::VULKAN.to_vec(),
         Ok(devices) if !devices.is_empty() => {
             let names: Vec<_> = devices.iter().map(|d| d.name.as_str()).collect();
             println!(

@@ -10,7 +10,7 @@ use clap::Args;
 use obsdet::io;
 use obsdet::render::Rgb;
 use obsdet::{Backend, Detector, Error, Result};
-use record::{Agreement, FrameInfo, Record, Run, Stages};
+use record::{Agreement, Dropped, FrameInfo, Record, Run, Stages};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -66,8 +66,9 @@ fn logs(inputs: &[PathBuf]) -> Result<Vec<Log>> {
 }
 
 impl BenchArgs {
-    /// The backends to time, in the order given.
-    fn backends(&self) -> Result<Vec<Backend>> {
+    /// The backends to time, in the order given, and whether the list was
+    /// chosen here (no --backends: the vk ones only when a device is there).
+    fn backends(&self) -> Result<(Vec<Backend>, bool)> {
         let backends: Vec<Backend> = match &self.backends {
             Some(names) => names.iter().map(|n| n.trim().parse()).collect::<Result<_>>()?,
             None => {
@@ -82,8 +83,15 @@ impl BenchArgs {
         if let Some(dup) = backends.iter().enumerate().find(|(i, b)| backends[..*i].contains(b)) {
             return Err(Error::param("backends", format!("{} is listed twice", dup.1)));
         }
-        Ok(backends)
+        Ok((backends, self.backends.is_none()))
     }
+}
+
+/// Whether a failure of `backend` drops it and the bench goes on: only for
+/// vk backends the bench chose itself; a backend the user listed fails the
+/// bench.
+fn may_drop(backend: Backend, chosen_here: bool) -> bool {
+    chosen_here && backend.kernel().is_some()
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -91,11 +99,23 @@ pub fn run(a: BenchArgs) -> Result<()> {
         return Err(Error::param("repeat", "must be at least 1"));
     }
     let logs = logs(&a.inputs)?;
-    let backends = a.backends()?;
+    let (mut backends, chosen_here) = a.backends()?;
     let reference: Option<Backend> = a.reference.as_deref().map(str::parse).transpose()?;
     // Detectors are built once; vk ones open their device here.
     let defaults = a.method.params(None)?;
-    let mut detectors: Vec<Detector> = backends.iter().map(|&b| Detector::new(b, defaults)).collect::<Result<_>>()?;
+    let mut dropped = vec![];
+    let mut detectors: Vec<Detector> = vec![];
+    for &b in &backends {
+        match Detector::new(b, defaults) {
+            Ok(d) => detectors.push(d),
+            Err(e) if may_drop(b, chosen_here) => {
+                println!("obsdet bench: {b}: {e}; going on without it");
+                dropped.push(Dropped { backend: b.name().into(), error: e.to_string() });
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    backends.retain(|b| detectors.iter().any(|d| d.backend() == *b));
     let mut reference_detector = reference.map(|r| Detector::new(r, defaults)).transpose()?;
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
 
@@ -109,6 +129,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         backends: backends.iter().map(|b| b.name().to_string()).collect(),
         reference: reference.map(|r| r.name().to_string()),
         repeat: a.repeat,
+        dropped,
         ..Record::default()
     };
     let mut agreements: Vec<Agreement> = vec![];
@@ -181,7 +202,19 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     if stop.load(Ordering::SeqCst) {
                         break;
                     }
-                    let d = detector.detect(&frame.cloud)?;
+                    let d = match detector.detect(&frame.cloud) {
+                        Ok(d) => d,
+                        Err(e) if may_drop(detector.backend(), chosen_here) => {
+                            let b = detector.backend();
+                            bar.suspend(|| println!("obsdet bench: {b}: {e}; going on without it"));
+                            record.dropped.push(Dropped { backend: b.name().into(), error: e.to_string() });
+                            // Its runs not made yet are no longer planned.
+                            let done = record.runs.iter().filter(|r| r.backend == b.name()).count();
+                            record.runs_planned -= frames_total - done;
+                            break;
+                        }
+                        Err(e) => return Err(e),
+                    };
                     run.ms.push(d.ms);
                     run.stages.extend(d.stages.map(Stages::from));
                     run.obstacles = d.mask.count();
@@ -210,6 +243,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     break 'logs;
                 }
             }
+            detectors.retain(|d| !record.dropped.iter().any(|x| x.backend == d.backend().name()));
         }
     }
     bar.finish_and_clear();

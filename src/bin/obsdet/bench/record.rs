@@ -20,6 +20,16 @@ pub struct Record {
     pub table_iv: Vec<TimeRow>,
     pub table_ii: Vec<ThroughputRow>,
     pub fidelity: Vec<FidelityRow>,
+    /// vk backends chosen automatically (no --backends) that failed, with
+    /// the error: the bench went on without them.
+    #[serde(default)]
+    pub dropped: Vec<Dropped>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Dropped {
+    pub backend: String,
+    pub error: String,
 }
 
 #[derive(Debug, Default, Serialize, Deserialize)]

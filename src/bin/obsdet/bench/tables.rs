@@ -2,11 +2,15 @@
 use super::record::{Record, BASELINE};
 use std::fmt::Write as _;
 
-/// A leading quote line when the run did not finish.
+/// Leading quote lines when the run did not finish, or went on without a
+/// vk backend that failed.
 fn header(title: &str, r: &Record) -> String {
     let mut s = format!("# {title}\n\n");
     if r.partial {
         writeln!(s, "> partial: {} of {} runs done\n", r.runs_done, r.runs_planned).unwrap();
+    }
+    for d in &r.dropped {
+        writeln!(s, "> dropped: {} ({})\n", d.backend, d.error).unwrap();
     }
     s
 }
