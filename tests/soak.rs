@@ -1,7 +1,8 @@
 //! Resources over time: creating and dropping Vulkan detectors leaks no
 //! object (the validation layer reports leaks at device destruction) and
 //! no memory (process RSS flat); long streams keep RSS flat. The long runs
-//! are ignored tests: `cargo test --release --test soak -- --ignored --nocapture`.
+//! are ignored tests, run alone (RSS is per process):
+//! `cargo test --release --test soak -- --ignored --nocapture --test-threads=1`.
 mod common;
 use obsdet::{Backend, Cloud, Preset};
 
@@ -11,17 +12,21 @@ fn rss() -> u64 {
     statm.split_whitespace().nth(1).and_then(|p| p.parse::<u64>().ok()).unwrap_or(0) * 4096
 }
 
-/// Creates, uses and drops a vk detector `times` times; the RSS growth
-/// after the first few (allocator and driver caches warm up).
-fn create_drop(times: usize) -> Option<(u64, u64)> {
+/// Creates, uses and drops a vk detector `times` times; the RSS after the
+/// first few (allocator and driver caches warm up) and at the end. With
+/// `validate`, every drop must leave no validation message (leaked objects
+/// are reported while the device is destroyed).
+fn create_drop(times: usize, validate: bool) -> Option<(u64, u64)> {
     let cloud = common::scene(64, 48, 3);
+    let options =
+        obsdet::vk::Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate, ..Default::default() };
+    common::vk_detector(Backend::VkFast, Preset::Kinect.params())?;
     let mut base = 0;
     for i in 0..times {
-        let mut d = common::vk_detector(Backend::VkFast, Preset::Kinect.params())?;
+        let mut d = obsdet::Detector::with_vulkan(Backend::VkFast, Preset::Kinect.params(), &options).unwrap();
         d.detect(&cloud).unwrap();
         let messages = d.engine().unwrap().messages();
         drop(d);
-        // Leaked objects are reported while the device is destroyed.
         let m = messages.take();
         assert!(m.is_empty(), "iteration {i}: validation messages:\n{}", m.join("\n"));
         if i == 4 {
@@ -33,24 +38,27 @@ fn create_drop(times: usize) -> Option<(u64, u64)> {
 
 #[test]
 fn creating_and_dropping_detectors_leaks_nothing() {
-    if let Some((base, end)) = create_drop(30) {
+    if let Some((base, end)) = create_drop(30, true) {
         // 25 engines after the warm-up: a leak of one frame's buffers each
         // (≥ 1 MB) would show; allow allocator noise.
         assert!(end < base + (8 << 20), "RSS grew from {} to {} MB", base >> 20, end >> 20);
     }
 }
 
+/// 1000 engines with validation off, RSS flat; then 1000 with it on, no
+/// leaked object. (Apart: the layer keeps state of its own per device,
+/// about 12 KB each here, which would hide a leak of ours. RSS is the
+/// process's, so run it alone: `-- --ignored --test-threads=1`.)
 #[test]
 #[ignore]
 fn create_and_drop_1000_times() {
-    if let Some((base, end)) = create_drop(1000) {
-        println!(
-            "1000 vk-fast detectors created and dropped: RSS {} MB after 5, {} MB after 1000",
-            base >> 20,
-            end >> 20
-        );
-        assert!(end < base + (16 << 20));
-    }
+    let Some((base, end)) = create_drop(1000, false) else { return };
+    println!("1000 vk-fast detectors, validation off: RSS {} KB after 5, {} KB after 1000", base >> 10, end >> 10);
+    // 995 engines: 2 MB is 2 KB each, far below any buffer or pipeline.
+    assert!(end < base + (2 << 20), "RSS grew from {} to {} KB", base >> 10, end >> 10);
+    let (base, end) = create_drop(1000, true).expect("the device is still there");
+    println!("1000 vk-fast detectors, validation on: RSS {} KB after 5, {} KB after 1000", base >> 10, end >> 10);
+    assert!(end < base + (16 << 20));
 }
 
 /// A 640×480 frame whose valid points are one 32×32 patch of a tilted
