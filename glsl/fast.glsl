@@ -52,16 +52,15 @@ Reach reach() {
 // Whether a valid point of tile t may be compatible with the valid point p.
 bool may_match(vec3 p, uint t, Reach k) {
     uint b = tile_base(t);
-    vec3 lo = vec3(uintBitsToFloat(scratch[b]), uintBitsToFloat(scratch[b + 1u]), uintBitsToFloat(scratch[b + 2u]));
-    vec3 hi = vec3(uintBitsToFloat(scratch[b + 3u]), uintBitsToFloat(scratch[b + 4u]), uintBitsToFloat(scratch[b + 5u]));
-    float y_lo = lo.y - p.y - PAD;
-    float y_hi = hi.y - p.y + PAD;
+    // y first: the height band rejects most tiles before x and z are read.
+    float y_lo = uintBitsToFloat(scratch[b + 1u]) - p.y - PAD;
+    float y_hi = uintBitsToFloat(scratch[b + 4u]) - p.y + PAD;
     float dy_min = y_lo >= 0.0 ? y_lo : (y_hi <= 0.0 ? -y_hi : 0.0);
     float dy_max = y_lo >= 0.0 ? y_hi : (y_hi <= 0.0 ? -y_lo : max(-y_lo, y_hi));
     // An empty tile (lo = +inf, hi = -inf) fails here.
     if (!(dy_max > k.ht_lo && dy_min < k.hmax_hi)) return false;
     float r = min(dy_max, k.hmax_hi) * k.cone + PAD;
-    float gx = gap(lo.x, hi.x, p.x);
-    float gz = gap(lo.z, hi.z, p.z);
+    float gx = gap(uintBitsToFloat(scratch[b]), uintBitsToFloat(scratch[b + 3u]), p.x);
+    float gz = gap(uintBitsToFloat(scratch[b + 2u]), uintBitsToFloat(scratch[b + 5u]), p.z);
     return gx * gx + gz * gz <= r * r;
 }
