@@ -3,7 +3,8 @@
 # no Rust toolchain or network there.
 #
 #   scripts/device-check.sh pack DIR   (here) copy the release obsdet binary,
-#                                      the vulkan test binary and the frames
+#                                      the vulkan and fault test binaries and
+#                                      the frames
 #   scripts/device-check.sh run DIR    (there) print the devices, run the
 #                                      vk == cpu tests and a short profile
 set -euo pipefail
@@ -15,11 +16,13 @@ case "$mode" in
 pack)
     cd "$root"
     cargo build --release --quiet
-    test_bin=$(cargo test --release --no-run --test vulkan --message-format=json 2>/dev/null |
-        sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
     mkdir -p "$dir/data/cameras" "$dir/shared/data"
+    for t in vulkan faults; do
+        bin=$(cargo test --release --no-run --test "$t" --message-format=json 2>/dev/null |
+            sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -n 1)
+        cp "$bin" "$dir/$t-tests"
+    done
     cp target/release/obsdet "$dir/"
-    cp "$test_bin" "$dir/vulkan-tests"
     cp data/milk_cartoon_depth_mm.png "$dir/data/"
     cp data/cameras/*.toml "$dir/data/cameras/"
     [ -d ../shared/data ] && cp -r ../shared/data/. "$dir/shared/data/"
@@ -32,6 +35,7 @@ run)
     # The tests look for ../shared/data from their manifest dir; run them
     # where the packed layout matches (data/ and shared/data/ side by side).
     ./vulkan-tests --test-threads 1 2>&1 || echo "vulkan tests FAILED"
+    ./faults-tests --test-threads 1 2>&1 || echo "fault tests FAILED"
     for b in vk-k1 vk-k2 vk-k3 vk-fast cpu-multi cpu; do
         OBSDET_VK_PROFILE=1 ./obsdet detect data/milk_cartoon_depth_mm.png --camera data/cameras/milk_cartoon_depth_mm.toml \
             --backend "$b" --profile
