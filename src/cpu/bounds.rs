@@ -89,14 +89,8 @@ pub fn interval_gap((lo, hi): (f64, f64), (vlo, vhi): (f64, f64)) -> f64 {
 
 /// Distance from `v` to the interval `(lo, hi)`, 0 inside.
 #[inline(always)]
-pub fn gap((lo, hi): (f64, f64), v: f64) -> f64 {
-    if v < lo {
-        lo - v
-    } else if v > hi {
-        v - hi
-    } else {
-        0.0
-    }
+pub fn gap(interval: (f64, f64), v: f64) -> f64 {
+    interval_gap(interval, (v, v))
 }
 
 /// The range of |t| for t in [lo, hi].
