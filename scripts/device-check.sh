@@ -7,6 +7,9 @@
 #                                      the frames
 #   scripts/device-check.sh run DIR    (there) print the devices, run the
 #                                      vk == cpu tests and a short profile
+# The machine needs a Vulkan loader (libvulkan.so.1) and a driver: where
+# `ldconfig -p | grep libvulkan` prints nothing, unpack Debian's libvulkan1
+# there first (dpkg -x libvulkan1_*.deb /; ldconfig).
 set -euo pipefail
 mode=${1:?usage: device-check.sh pack|run DIR}
 dir=${2:?usage: device-check.sh pack|run DIR}
