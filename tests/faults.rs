@@ -12,6 +12,14 @@ fn detector(faults: Faults) -> obsdet::Result<Detector> {
     Detector::with_vulkan(Backend::VkFast, Preset::Kinect.params(), &options)
 }
 
+/// Drops the detector and fails on any validation message it left (leaked
+/// objects are reported while the device is destroyed).
+fn drop_clean(d: Detector, messages: obsdet::vk::Messages, what: &str) {
+    drop(d);
+    let m = messages.take();
+    assert!(m.is_empty(), "{what}: validation messages (leaks among them):\n{}", m.join("\n"));
+}
+
 /// Skips (None) without a device, as the other GPU tests do.
 fn device_present() -> bool {
     common::vk_detector(Backend::VkFast, Preset::Kinect.params()).is_some()
@@ -40,9 +48,7 @@ fn out_of_memory_is_an_error_and_the_detector_recovers() {
         // allocates again and is exact.
         let got = d.detect(&cloud).unwrap();
         assert_eq!(got.mask, want, "allocation {n}: the frame after the failure");
-        drop(d);
-        let m = messages.take();
-        assert!(m.is_empty(), "allocation {n}: validation messages (leaks among them):\n{}", m.join("\n"));
+        drop_clean(d, messages, &format!("allocation {n}"));
     }
 }
 
@@ -64,9 +70,7 @@ fn a_lost_device_is_an_error_and_stays_lost() {
             assert!(text.contains("create a new detector"), "{text}");
         }
     }
-    drop(d);
-    let m = messages.take();
-    assert!(m.is_empty(), "validation messages:\n{}", m.join("\n"));
+    drop_clean(d, messages, "after the loss");
 }
 
 #[test]

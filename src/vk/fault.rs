@@ -55,24 +55,29 @@ impl Injector {
         Injector { faults, ..Injector::default() }
     }
 
-    /// Before each buffer allocation.
-    pub fn allocation(&mut self) -> std::result::Result<(), vk::Result> {
+    /// Before each buffer allocation (`what` names it): the error a failed
+    /// allocation gives, when this one is to fail.
+    pub fn allocation(&mut self, what: &str) -> Result<()> {
         self.allocations += 1;
-        match self.faults.out_of_memory_at == Some(self.allocations) {
-            true => Err(vk::Result::ERROR_OUT_OF_DEVICE_MEMORY),
-            false => Ok(()),
+        if self.faults.out_of_memory_at != Some(self.allocations) {
+            return Ok(());
         }
+        let r = vk::Result::ERROR_OUT_OF_DEVICE_MEMORY;
+        Err(Error::Vulkan(format!("{what}: {r} ({r:?}) {INJECTED}")))
     }
 
-    /// Before each queue submit.
-    pub fn submit(&mut self) -> std::result::Result<(), vk::Result> {
+    /// Before each queue submit: the error vkQueueSubmit gives on a lost
+    /// device (as `vk_err` words it), when this one is to fail.
+    pub fn submit(&mut self) -> Result<()> {
         self.submits += 1;
-        match self.faults.device_lost_at == Some(self.submits) {
-            true => Err(vk::Result::ERROR_DEVICE_LOST),
-            false => Ok(()),
+        if self.faults.device_lost_at != Some(self.submits) {
+            return Ok(());
         }
+        Err(Error::DeviceLost(format!("vkQueueSubmit returned ERROR_DEVICE_LOST {INJECTED}")))
     }
 }
+
+const INJECTED: &str = "(injected by OBSDET_VK_FAULT)";
 
 #[cfg(test)]
 mod tests {
@@ -92,7 +97,7 @@ mod tests {
     #[test]
     fn each_fault_fires_once_at_its_count() {
         let mut i = Injector::new(Faults { out_of_memory_at: Some(2), device_lost_at: Some(3) });
-        let allocs: Vec<bool> = (0..4).map(|_| i.allocation().is_err()).collect();
+        let allocs: Vec<bool> = (0..4).map(|_| i.allocation("a buffer").is_err()).collect();
         let submits: Vec<bool> = (0..4).map(|_| i.submit().is_err()).collect();
         assert_eq!(allocs, [false, true, false, false]);
         assert_eq!(submits, [false, false, true, false]);

@@ -56,9 +56,7 @@ impl Memory {
         usage: vk::BufferUsageFlags,
         location: MemoryLocation,
     ) -> Result<Buffer> {
-        self.faults.allocation().map_err(|r| {
-            Error::Vulkan(format!("cannot allocate {size} bytes for {name}: {r} ({r:?}, injected by OBSDET_VK_FAULT)"))
-        })?;
+        self.faults.allocation(&format!("cannot allocate {size} bytes for {name}"))?;
         let info =
             vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: a plain create call on a live device.

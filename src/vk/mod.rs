@@ -325,10 +325,7 @@ impl Engine {
             d.end_command_buffer(slot.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
             let cmds = [slot.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-            self.faults.submit().map_err(|r| match vk_err("vkQueueSubmit")(r) {
-                Error::DeviceLost(why) => Error::DeviceLost(format!("{why} (injected by OBSDET_VK_FAULT)")),
-                other => other,
-            })?;
+            self.faults.submit()?;
             d.queue_submit(self.device.queue, &submit, slot.fence).map_err(vk_err("vkQueueSubmit"))?;
         }
         slot.busy = true;
@@ -362,10 +359,7 @@ impl Engine {
         let frame = slot.frame.as_mut().expect("a submitted slot has buffers");
         let bytes = frame.readback.mapped()[..(w * h) as usize].to_vec();
         let times = match &slot.profiler {
-            Some(p) => {
-                let names: Vec<&'static str> = ticket.kernel.passes().iter().map(|pass| pass.name).collect();
-                Some(p.read(d, &names)?)
-            }
+            Some(p) => Some(p.read(d, ticket.kernel.passes())?),
             None => None,
         };
         Ok((Mask::new(w, h, bytes), times))

@@ -2,6 +2,7 @@
 //! upload, after it, after each dispatch and after the readback, converted
 //! with timestampPeriod. `OBSDET_VK_PROFILE=1` logs every frame's stages
 //! and dispatches to stderr.
+use super::kernels::Pass;
 use super::vk_err;
 use crate::error::Result;
 use ash::vk;
@@ -88,10 +89,10 @@ impl Profiler {
         Ok(Some(Profiler { pool, period_ns: period_ns as f64, mask }))
     }
 
-    /// Reads the stamps of the finished frame, whose dispatches were the
-    /// passes `names` (at most [`MAX_DISPATCHES`], as recorded).
-    pub fn read(&self, device: &ash::Device, names: &[&'static str]) -> Result<StageTimes> {
-        let n = names.len();
+    /// Reads the stamps of the finished frame, whose dispatches were
+    /// `passes` (at most [`MAX_DISPATCHES`], as recorded).
+    pub fn read(&self, device: &ash::Device, passes: &[Pass]) -> Result<StageTimes> {
+        let n = passes.len();
         assert!(n <= MAX_DISPATCHES, "{n} dispatches recorded, the pool holds stamps for {MAX_DISPATCHES}");
         let mut t = [0u64; STAMPS as usize];
         // SAFETY: the frame's fence was waited on, so the n + 3 stamps it
@@ -113,8 +114,8 @@ impl Profiler {
             dispatch_count: n,
             ..StageTimes::default()
         };
-        for (i, &name) in names.iter().enumerate() {
-            times.dispatch[i] = (name, ns(i + 1, i + 2));
+        for (i, pass) in passes.iter().enumerate() {
+            times.dispatch[i] = (pass.name, ns(i + 1, i + 2));
         }
         if std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1") {
             eprintln!("obsdet vk profile: {times}");
