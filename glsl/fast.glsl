@@ -2,7 +2,8 @@
 // and the conservative tile test. Included after common.glsl.
 //
 // Scratch, in 32-bit words:
-//   [0, 4·W·H)            per pixel: o_lo, o_hi, a, valid (fast_tiles)
+//   [0, 3·W·H)            per pixel: o_lo, o_hi, a (fast_tiles); an
+//                         invalid pixel has o_lo = 1 > o_hi = 0, no window
 //   then 12 per tile      lo.xyz, hi.xyz (float bits), o_lo, o_hi, a, count
 //   then 2 per tile row   the row's largest o_hi and a (fast_rows)
 // Tiles are TILE × TILE pixels, row-major, ceil(W/TILE) across.
@@ -14,13 +15,13 @@ const uint EMPTY_O_LO = 0xffffffffu;
 
 uint tiles_across() { return (pc.width + TILE - 1u) / TILE; }
 uint tiles_down() { return (pc.height + TILE - 1u) / TILE; }
-uint tile_base(uint t) { return 4u * pc.width * pc.height + TILE_WORDS * t; }
+uint tile_base(uint t) { return 3u * pc.width * pc.height + TILE_WORDS * t; }
 uint row_base(uint ty) { return tile_base(tiles_across() * tiles_down()) + 2u * ty; }
 
-// The pixel's window reach (o_lo, o_hi, a) and whether it is valid.
-uvec4 window_of(uint pixel) {
-    uint b = 4u * pixel;
-    return uvec4(scratch[b], scratch[b + 1u], scratch[b + 2u], scratch[b + 3u]);
+// The pixel's window reach (o_lo, o_hi, a); o_lo > o_hi when invalid.
+uvec3 window_of(uint pixel) {
+    uint b = 3u * pixel;
+    return uvec3(scratch[b], scratch[b + 1u], scratch[b + 2u]);
 }
 
 // The point of image pixel (u, v) from the padded planes.

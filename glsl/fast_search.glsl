@@ -17,7 +17,7 @@ bool partner(vec3 p, uint uq, uint vq, bool pivot_first) {
 
 uint upward(uint u, uint v, vec3 p) {
     Reach k = reach();
-    uvec4 r = window_of(v * pc.width + u);
+    uvec3 r = window_of(v * pc.width + u);
     if (v < r.x) return NONE;
     uint v1 = v - r.x;
     uint v0 = v >= r.y ? v - r.y : 0u;
@@ -26,9 +26,17 @@ uint upward(uint u, uint v, vec3 p) {
     for (uint ty = v0 / TILE; ty <= v1 / TILE; ty++) {
         for (uint tx = u0 / TILE; tx <= u1 / TILE; tx++) {
             if (!may_match(p, ty * tiles_across() + tx, k)) continue;
-            for (uint vq = max(ty * TILE, v0); vq <= min(ty * TILE + TILE - 1u, v1); vq++) {
-                for (uint uq = max(tx * TILE, u0); uq <= min(tx * TILE + TILE - 1u, u1); uq++) {
-                    if ((uq != u || vq != v) && partner(p, uq, vq, false)) return vq * pc.width + uq;
+            // One flat loop over the tile's part of the window: CPU devices
+            // run every loop at least once per lane group, so nesting costs.
+            uint ua = max(tx * TILE, u0), ub = min(tx * TILE + TILE - 1u, u1);
+            uint vb = min(ty * TILE + TILE - 1u, v1);
+            for (uint uq = ua, vq = max(ty * TILE, v0); vq <= vb;) {
+                if ((uq != u || vq != v) && partner(p, uq, vq, false)) return vq * pc.width + uq;
+                if (uq == ub) {
+                    uq = ua;
+                    vq++;
+                } else {
+                    uq++;
                 }
             }
         }
@@ -57,15 +65,20 @@ uint downward(uint u, uint v, vec3 p) {
                 bottom < v + scratch[b + 6u] || !may_match(p, t, k)) {
                 continue;
             }
-            for (uint vy = max(top, v); vy <= bottom; vy++) {
-                for (uint uy = left; uy <= right; uy++) {
-                    // The pair first: its height band rejects most candidates
-                    // with one load, before the window's four.
-                    if ((uy == u && vy == v) || !partner(p, uy, vy, true)) continue;
-                    uvec4 r = window_of(vy * pc.width + uy);
+            for (uint uy = left, vy = max(top, v); vy <= bottom;) {
+                // The pair first: its height band rejects most candidates
+                // with one load, before the window's three.
+                if ((uy != u || vy != v) && partner(p, uy, vy, true)) {
+                    uvec3 r = window_of(vy * pc.width + uy);
                     uint dv = vy - v;
                     uint du = uy > u ? uy - u : u - uy;
-                    if (r.w != 0u && dv >= r.x && dv <= r.y && du <= r.z) return vy * pc.width + uy;
+                    if (dv >= r.x && dv <= r.y && du <= r.z) return vy * pc.width + uy;
+                }
+                if (uy == right) {
+                    uy = left;
+                    vy++;
+                } else {
+                    uy++;
                 }
             }
         }

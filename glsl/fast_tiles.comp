@@ -14,14 +14,13 @@ void main() {
     uint o_lo = EMPTY_O_LO, o_hi = 0u, a = 0u, count = 0u;
     for (uint v = ty * TILE; v < min(ty * TILE + TILE, pc.height); v++) {
         for (uint u = tx * TILE; u < min(tx * TILE + TILE, pc.width); u++) {
-            uint b = 4u * (v * pc.width + u);
+            uint b = 3u * (v * pc.width + u);
             vec3 p = load(padded(u, v));
             if (!valid(p)) {
                 // o_lo > o_hi: no row distance lies in this window.
                 scratch[b] = 1u;
                 scratch[b + 1u] = 0u;
                 scratch[b + 2u] = 0u;
-                scratch[b + 3u] = 0u;
                 continue;
             }
             uint w_lo = floor_div(pc.c_lo, p.z);
@@ -30,7 +29,6 @@ void main() {
             scratch[b] = w_lo;
             scratch[b + 1u] = w_hi;
             scratch[b + 2u] = w_a;
-            scratch[b + 3u] = 1u;
             lo = min(lo, p);
             hi = max(hi, p);
             o_lo = min(o_lo, w_lo);

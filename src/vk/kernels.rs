@@ -95,7 +95,7 @@ impl Kernel {
 pub fn scratch_bytes(width: u32, height: u32) -> u64 {
     let (w, h) = (width as u64, height as u64);
     let (across, down) = (w.div_ceil(TILE as u64), h.div_ceil(TILE as u64));
-    4 * (4 * w * h + 12 * across * down + 2 * down)
+    4 * (3 * w * h + 12 * across * down + 2 * down)
 }
 
 /// The buffers one frame size needs.
