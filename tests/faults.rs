@@ -8,7 +8,7 @@ use obsdet::vk::{Faults, Options};
 use obsdet::{Backend, Detector, Error, Preset};
 
 fn detector(faults: Faults) -> obsdet::Result<Detector> {
-    let options = Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate: true, faults };
+    let options = Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate: true, faults, lanes: None };
     Detector::with_vulkan(Backend::VkFast, Preset::Kinect.params(), &options)
 }
 

@@ -70,3 +70,27 @@ fn the_rounding_table_makes_blocks_multiples_of_the_lanes() {
         }
     }
 }
+
+#[test]
+fn a_lane_count_is_a_power_of_two_up_to_128() {
+    use obsdet::vk::pipeline::{check_lanes, parse_lanes};
+    for l in [1u32, 2, 8, 32, 64, 128] {
+        assert_eq!(check_lanes(l).unwrap(), l);
+        assert_eq!(parse_lanes(&format!(" {l} ")).unwrap(), l);
+    }
+    for l in [0u32, 3, 48, 256] {
+        let e = check_lanes(l).unwrap_err().to_string();
+        assert!(e.contains(&l.to_string()) && e.contains("power of two"), "{e}");
+    }
+    // Refused before any Vulkan call, so this needs no device.
+    let options = obsdet::vk::Options { lanes: Some(48), ..Default::default() };
+    let e = obsdet::Detector::with_vulkan(obsdet::Backend::VkK3, obsdet::Preset::Kinect.params(), &options)
+        .err()
+        .expect("48 lanes is refused")
+        .to_string();
+    assert!(e.contains("lanes") && e.contains("48"), "{e}");
+    for text in ["", "thirty-two", "-8", "48", "1024"] {
+        let e = parse_lanes(text).unwrap_err().to_string();
+        assert!(e.contains("OBSDET_VK_LANES") && e.contains(&format!("{text:?}")), "{e}");
+    }
+}

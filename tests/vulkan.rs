@@ -12,11 +12,20 @@ fn cpu(cloud: &Cloud, params: Params, b: Backend) -> Mask {
 /// Each vk backend against its CPU twin on `clouds`; one detector (and
 /// engine) per backend and parameter set, reused across clouds.
 fn check(backends: &[Backend], clouds: &[(String, Cloud, Params)]) {
+    check_laid_out(backends, clouds, None)
+}
+
+/// [`check`] with the kernels laid out for `lanes` lanes.
+fn check_laid_out(backends: &[Backend], clouds: &[(String, Cloud, Params)], lanes: Option<u32>) {
     for &b in backends {
         let mut detectors: Vec<(Params, Detector)> = vec![];
         for (name, cloud, params) in clouds {
             if !detectors.iter().any(|(p, _)| p == params) {
-                let Some(d) = common::vk_detector(b, *params) else { return };
+                let Some(mut d) = common::vk_detector_for(b, *params, lanes) else { return };
+                if let Some(l) = lanes {
+                    let shape = d.engine().expect("a vk detector").shape();
+                    assert_eq!((shape.lanes, shape.workgroup), (l, 4 * l), "{b}: {shape:?}");
+                }
                 detectors.push((*params, d));
             }
             let det = &mut detectors.iter_mut().find(|(p, _)| p == params).unwrap().1;
@@ -75,6 +84,19 @@ fn k3_on_generated_scenes() {
     let mut s = scenes();
     s[0].1 = s[0].1.decimated(2).unwrap(); // 318×239: K3 on lavapipe is slow
     check(&[Backend::VkK3], &s);
+}
+
+/// The layouts of 32- and 64-lane GPUs (NVIDIA, AMD) on this device:
+/// work-groups of 128 and 256 invocations and K3's rounding for L = 32 and
+/// 64. No shader relies on the hardware's subgroups, so every mask must be
+/// the same as its CPU twin's.
+#[test]
+fn every_kernel_laid_out_for_32_and_64_lanes() {
+    let mut s = scenes();
+    s[0].1 = s[0].1.decimated(2).unwrap();
+    for lanes in [32, 64] {
+        check_laid_out(&[Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast], &s, Some(lanes));
+    }
 }
 
 #[test]
@@ -195,6 +217,29 @@ fn the_cli_falls_back_to_the_cpu_without_a_device() {
         "{}",
         String::from_utf8_lossy(&info.stdout)
     );
+}
+
+#[test]
+fn info_shows_the_layout_and_its_lanes_override() {
+    let info = |lanes: Option<&str>| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"));
+        cmd.arg("info");
+        if let Some(l) = lanes {
+            cmd.env("OBSDET_VK_LANES", l);
+        }
+        cmd.output().unwrap()
+    };
+    let bad = info(Some("48"));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("OBSDET_VK_LANES") && err.contains("\"48\""), "{err}");
+    let plain = String::from_utf8_lossy(&info(None).stdout).to_string();
+    if plain.contains("no Vulkan device") {
+        assert!(std::env::var_os("CI").is_none(), "CI needs a Vulkan device: {plain}");
+        return;
+    }
+    assert!(plain.contains("kernels laid out for"), "{plain}");
+    let out = String::from_utf8_lossy(&info(Some("64")).stdout).to_string();
+    assert!(out.contains("kernels laid out for 64 lanes: work-groups of 256"), "{out}");
 }
 
 #[test]

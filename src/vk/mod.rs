@@ -62,17 +62,27 @@ pub struct Options {
     pub validate: bool,
     /// Faults to inject (tests of the error paths; see [`fault`]).
     pub faults: Faults,
+    /// Lay the kernels out for this many lanes instead of the device's
+    /// subgroup size: a power of two from 1 to 128. The masks are the same
+    /// for any value; it lets a CPU device run the layouts of 32- and
+    /// 64-lane GPUs (see [`pipeline::Shape`]).
+    pub lanes: Option<u32>,
 }
 
 impl Options {
     /// Validation when `OBSDET_VK_VALIDATION=1`; the device from
     /// `OBSDET_VK_DEVICE` when set.
-    /// Faults from `OBSDET_VK_FAULT`.
+    /// Faults from `OBSDET_VK_FAULT`, the lane count from `OBSDET_VK_LANES`.
     pub fn from_env() -> Result<Self> {
+        let lanes = match std::env::var("OBSDET_VK_LANES") {
+            Ok(v) => Some(pipeline::parse_lanes(&v)?),
+            Err(_) => None,
+        };
         Ok(Options {
             device: std::env::var("OBSDET_VK_DEVICE").ok(),
             validate: context::validation_requested(),
             faults: Faults::from_env()?,
+            lanes,
         })
     }
 }
@@ -114,6 +124,9 @@ pub fn devices() -> Result<Vec<DeviceInfo>> {
 
 impl Engine {
     pub fn new(options: &Options) -> Result<Self> {
+        if let Some(l) = options.lanes {
+            pipeline::check_lanes(l)?;
+        }
         let instance = Instance::new(options.validate)?;
         let (physical, info) = instance.choose(options.device.as_deref())?;
         let device = Device::new(&instance, physical, info)?;
@@ -127,7 +140,7 @@ impl Engine {
                 return Err(e);
             }
         };
-        let shape = Shape::for_device(&device.info);
+        let shape = Shape::for_device(&device.info, options.lanes);
         let mut engine = Engine {
             memory: ManuallyDrop::new(memory),
             layout,

@@ -70,16 +70,39 @@ pub struct Shape {
 }
 
 impl Shape {
-    /// Four subgroups a work-group, within the device's limits; the lane
+    /// Four subgroups a work-group, within the device's limits. The lane
     /// count is the device's default subgroup size (never one it does not
-    /// list).
-    pub fn for_device(info: &DeviceInfo) -> Shape {
-        let lanes = info.subgroup_size.clamp(1, 128);
+    /// list), or `lanes` when given (checked by [`check_lanes`]): no shader
+    /// relies on the hardware's subgroups, only K3's rounding and the
+    /// work-group size follow the lane count, so any count gives the same
+    /// masks. The pipeline requires it as its subgroup size only when the
+    /// device lists it.
+    pub fn for_device(info: &DeviceInfo, lanes: Option<u32>) -> Shape {
+        let lanes = lanes.unwrap_or(info.subgroup_size).clamp(1, MAX_LANES);
         let cap = info.max_workgroup_invocations.min(info.max_workgroup_size_x).max(1);
         let workgroup = (4 * lanes).min(cap);
         let required = info.subgroup_control && (info.subgroup_min..=info.subgroup_max).contains(&lanes);
         Shape { workgroup, lanes, required }
     }
+}
+
+/// The most lanes the rounding table covers.
+pub const MAX_LANES: u32 = 128;
+
+/// A lane count a layout can be made for: a power of two up to 128.
+pub fn check_lanes(lanes: u32) -> Result<u32> {
+    if lanes.is_power_of_two() && lanes <= MAX_LANES {
+        Ok(lanes)
+    } else {
+        Err(Error::param("lanes", format!("{lanes}: a power of two from 1 to {MAX_LANES}")))
+    }
+}
+
+/// `OBSDET_VK_LANES`: a lane count, as [`check_lanes`] takes it.
+pub fn parse_lanes(text: &str) -> Result<u32> {
+    let bad = || Error::param("OBSDET_VK_LANES", format!("{text:?}: a power of two from 1 to {MAX_LANES}"));
+    let lanes: u32 = text.trim().parse().map_err(|_| bad())?;
+    check_lanes(lanes).map_err(|_| bad())
 }
 
 pub struct Layout {

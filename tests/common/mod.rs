@@ -220,8 +220,17 @@ pub fn raycast(width: u32, height: u32, f: f32, surfaces: &[Surface]) -> Cloud {
 /// A Vulkan detector with validation (synchronization included) on, or
 /// `None` (skipped) when there is no device. With `CI` set, no device fails.
 pub fn vk_detector(backend: obsdet::Backend, params: Params) -> Option<obsdet::Detector> {
-    let options =
-        obsdet::vk::Options { device: std::env::var("OBSDET_VK_DEVICE").ok(), validate: true, ..Default::default() };
+    vk_detector_for(backend, params, None)
+}
+
+/// [`vk_detector`] with the kernels laid out for `lanes` lanes.
+pub fn vk_detector_for(backend: obsdet::Backend, params: Params, lanes: Option<u32>) -> Option<obsdet::Detector> {
+    let options = obsdet::vk::Options {
+        device: std::env::var("OBSDET_VK_DEVICE").ok(),
+        validate: true,
+        lanes,
+        ..Default::default()
+    };
     match obsdet::Detector::with_vulkan(backend, params, &options) {
         Ok(d) => Some(d),
         Err(e) if std::env::var_os("CI").is_some() => panic!("CI needs a Vulkan device (lavapipe): {e}"),

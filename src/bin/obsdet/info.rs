@@ -2,11 +2,13 @@ use clap::Args;
 use obsdet::Result;
 
 /// List every Vulkan device: type, driver, Vulkan version, subgroup size
-/// and range, work-group and push-constant limits, timestamps.
+/// and range, work-group and push-constant limits, timestamps, and how the
+/// kernels are laid out on it (`OBSDET_VK_LANES` overrides the lanes).
 #[derive(Args, Debug)]
 pub struct InfoArgs {}
 
 pub fn run(_: InfoArgs) -> Result<()> {
+    let lanes = obsdet::vk::Options::from_env()?.lanes;
     let devices = match obsdet::vk::devices() {
         Ok(d) => d,
         Err(e) => {
@@ -38,6 +40,13 @@ pub fn run(_: InfoArgs) -> Result<()> {
             "    push constants {} bytes, storage buffers up to {} MiB, timestamps: {ts}",
             d.max_push_constants,
             d.max_storage_buffer_range >> 20
+        );
+        let shape = obsdet::vk::pipeline::Shape::for_device(&d, lanes);
+        println!(
+            "    kernels laid out for {} lanes: work-groups of {}{}",
+            shape.lanes,
+            shape.workgroup,
+            if shape.required { ", subgroup size required" } else { "" }
         );
     }
     Ok(())
