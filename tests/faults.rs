@@ -25,6 +25,12 @@ fn device_present() -> bool {
     common::vk_detector(Backend::VkFast, Preset::Kinect.params()).is_some()
 }
 
+/// A detector whose device is lost at its `submit`th queue submit; None
+/// without a device.
+fn losing_the_device_at(submit: u64) -> Option<Detector> {
+    device_present().then(|| detector(Faults { device_lost_at: Some(submit), ..Faults::default() }).unwrap())
+}
+
 #[test]
 fn out_of_memory_is_an_error_and_the_detector_recovers() {
     if !device_present() {
@@ -54,11 +60,8 @@ fn out_of_memory_is_an_error_and_the_detector_recovers() {
 
 #[test]
 fn a_lost_device_is_an_error_and_stays_lost() {
-    if !device_present() {
-        return;
-    }
+    let Some(mut d) = losing_the_device_at(2) else { return };
     let cloud = common::scene(64, 48, 8);
-    let mut d = detector(Faults { device_lost_at: Some(2), ..Faults::default() }).unwrap();
     let messages = d.engine().unwrap().messages();
     d.detect(&cloud).expect("frame 1 runs");
     for frame in 2..=3 {
@@ -75,11 +78,8 @@ fn a_lost_device_is_an_error_and_stays_lost() {
 
 #[test]
 fn a_device_lost_while_frames_are_in_flight_fails_the_stream() {
-    if !device_present() {
-        return;
-    }
+    let Some(mut d) = losing_the_device_at(3) else { return };
     let cloud = common::scene(64, 48, 9);
-    let mut d = detector(Faults { device_lost_at: Some(3), ..Faults::default() }).unwrap();
     let mut p = d.pipelined(3).unwrap();
     assert!(p.push(&cloud).unwrap().is_none());
     assert!(p.push(&cloud).unwrap().is_none());
