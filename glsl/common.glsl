@@ -29,9 +29,13 @@ layout(push_constant) uniform Push {
     float ht;
     float hmax;
     float s2;
+    uint level;      // 1: planes 0-2 hold level-frame coordinates
+    uint zplane;     // the plane of the depth that sizes windows (2, or 3)
 } pc;
 
-// The cloud: three padded planes; the padding holds a NaN sentinel.
+// The cloud: padded planes x, y, z (level-frame ones in the level frame,
+// NaN where the camera-frame point is invalid) and, in the level frame,
+// the camera-frame z; the padding holds a NaN sentinel.
 layout(std430, set = 0, binding = 0) readonly buffer Cloud { float cloud[]; };
 // One byte a pixel, packed four to a word, set with atomics.
 layout(std430, set = 0, binding = 1) buffer Marks { uint marks[]; };
@@ -42,8 +46,16 @@ bool finite(float v) {
     return (floatBitsToUint(v) & 0x7f800000u) != 0x7f800000u;
 }
 
+// In the level frame the host wrote NaN for every camera-invalid point, and
+// a valid point with a non-finite level coordinate is compatible with
+// nothing (docs/method.md), so finiteness alone decides there.
 bool valid(vec3 p) {
-    return finite(p.x) && finite(p.y) && finite(p.z) && p.z > 0.0;
+    return finite(p.x) && finite(p.y) && finite(p.z) && (pc.level != 0u || p.z > 0.0);
+}
+
+// The camera-frame depth of padded index i, which sizes its windows.
+float window_z(uint i) {
+    return cloud[i + pc.zplane * pc.plane];
 }
 
 vec3 load(uint i) {

@@ -23,9 +23,10 @@ void main() {
                 scratch[b + 2u] = 0u;
                 continue;
             }
-            uint w_lo = floor_div(pc.c_lo, p.z);
-            uint w_hi = ceil_div(pc.c_hi, p.z);
-            uint w_a = ceil_div(pc.c_a, p.z);
+            float z = window_z(padded(u, v));
+            uint w_lo = floor_div(pc.c_lo, z);
+            uint w_hi = ceil_div(pc.c_hi, z);
+            uint w_a = ceil_div(pc.c_a, z);
             scratch[b] = w_lo;
             scratch[b + 1u] = w_hi;
             scratch[b + 2u] = w_a;

@@ -82,6 +82,16 @@ impl Backend {
         }
     }
 
+    /// Whether the backend takes the level frame (docs/method.md): the
+    /// `full` and `proper` engines but the paper's K3 kernel; K1, K2 and
+    /// their CPU twins stay in the camera frame.
+    pub fn takes_level(self) -> bool {
+        match self.kernel() {
+            Some(k) => k.takes_level(),
+            None => matches!(self.policy(), WindowPolicy::Full | WindowPolicy::Proper),
+        }
+    }
+
     /// The CPU backend that computes the same mask bit for bit.
     pub fn cpu_twin(self) -> Backend {
         match self {

@@ -3,6 +3,7 @@ use crate::backend::Backend;
 use crate::cloud::Cloud;
 use crate::cpu;
 use crate::error::{Error, Result};
+use crate::level::{self, floor, Down, Level, Source, Used};
 use crate::method::{Mask, Talukder};
 use crate::params::{Derived, Params};
 use crate::vk::{self, StageTimes};
@@ -17,8 +18,11 @@ pub struct Detection {
     pub valid: usize,
     /// Eq. (7): Σ over valid p of w(p)·h(p).
     pub np: u64,
-    /// Wall time of the detection alone, milliseconds.
+    /// Wall time of the detection, the orientation (`level.ms`) included,
+    /// milliseconds.
     pub ms: f64,
+    /// The frame the heights were measured in, and how it was found.
+    pub level: Used,
     /// GPU time of each stage (Vulkan backends with timestamps).
     pub stages: Option<StageTimes>,
 }
@@ -40,6 +44,12 @@ pub struct Detector {
     derived: Derived,
     /// The device of a vk backend, opened once.
     engine: Option<vk::Engine>,
+    /// The orientation of `detect` calls.
+    level: Level,
+    /// The last floor estimate, for frames of `Level::Auto` without one.
+    last_auto: Option<Down>,
+    /// The level-frame coordinates of the current frame, reused.
+    leveled: Cloud,
 }
 
 impl Detector {
@@ -56,7 +66,67 @@ impl Detector {
             Some(_) => Some(vk::Engine::new(options)?),
             None => None,
         };
-        Ok(Detector { backend, params, derived: params.derived(), engine })
+        let leveled = Cloud::new(1, 1, vec![f32::NAN], vec![f32::NAN], vec![f32::NAN])?;
+        Ok(Detector {
+            backend,
+            params,
+            derived: params.derived(),
+            engine,
+            level: Level::Camera,
+            last_auto: None,
+            leveled,
+        })
+    }
+
+    /// The orientation of the next `detect` calls (default: the camera
+    /// frame). A backend that does not [take the level
+    /// frame](Backend::takes_level) refuses anything but `Level::Camera`.
+    pub fn set_level(&mut self, level: Level) -> Result<()> {
+        self.check_level(level)?;
+        self.level = level;
+        Ok(())
+    }
+
+    pub fn level(&self) -> Level {
+        self.level
+    }
+
+    fn check_level(&self, level: Level) -> Result<()> {
+        if level != Level::Camera && !self.backend.takes_level() {
+            return Err(Error::Unsupported(format!(
+                "backend {} runs in the camera frame only (the paper's windows of K1/K2/K3); \
+                 use --level camera, or a backend that takes the level frame (cpu-full, cpu, cpu-multi, vk-fast)",
+                self.backend
+            )));
+        }
+        Ok(())
+    }
+
+    /// Resolves `level` for this frame and rotates the cloud into
+    /// `self.leveled` when it is not the camera frame.
+    fn orient(&mut self, cloud: &Cloud, level: Level) -> Result<Used> {
+        self.check_level(level)?;
+        let start = Instant::now();
+        let given = |source, down: Down, plane, note| Used { source, down, rotation: down.rotation(), plane, note, ms: 0.0 };
+        let mut used = match level {
+            Level::Camera => Used::camera(),
+            Level::Given(down) => given(Source::Given, down, None, None),
+            Level::Auto => match floor::estimate(cloud) {
+                Ok(plane) => {
+                    self.last_auto = Some(plane.down());
+                    given(Source::Auto, plane.down(), Some(plane), None)
+                }
+                Err(why) => match self.last_auto {
+                    Some(down) => given(Source::Auto, down, None, Some(format!("{why}; the last estimate is kept"))),
+                    None => Used { note: Some(format!("{why}; the camera frame is used")), ..Used::camera() },
+                },
+            },
+        };
+        if !used.is_camera() {
+            level::rotate_into(cloud, &used.rotation, &mut self.leveled)?;
+        }
+        used.ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(used)
     }
 
     pub fn backend(&self) -> Backend {
@@ -80,7 +150,13 @@ impl Detector {
         self.engine.as_mut()
     }
 
+    /// Detects in the orientation set by [`Detector::set_level`].
     pub fn detect(&mut self, cloud: &Cloud) -> Result<Detection> {
+        self.detect_with(cloud, self.level)
+    }
+
+    /// Detects with the orientation of this call.
+    pub fn detect_with(&mut self, cloud: &Cloud, level: Level) -> Result<Detection> {
         let policy = self.backend.policy();
         if policy.is_projected() && !cloud.is_organized() {
             return Err(Error::Unsupported(format!(
@@ -89,18 +165,21 @@ impl Detector {
                 self.backend
             )));
         }
+        let start = Instant::now();
+        let used = self.orient(cloud, level)?;
         let rule = Talukder(self.derived.predicate);
         let consts = &self.derived.window;
-        let start = Instant::now();
+        let leveled = (!used.is_camera()).then_some(&self.leveled);
+        let pts = leveled.unwrap_or(cloud);
         let (mask, stages) = match (self.backend, &mut self.engine) {
-            (Backend::Cpu, _) => (cpu::fast::detect(cloud, consts, &self.derived.predicate), None),
-            (Backend::CpuFull, _) => (cpu::full::detect(cloud, &self.derived.predicate), None),
-            (Backend::CpuSingle, _) => (cpu::single::detect(cloud, policy, consts, &rule), None),
+            (Backend::Cpu, _) => (cpu::fast::detect(cloud, pts, consts, &self.derived.predicate), None),
+            (Backend::CpuFull, _) => (cpu::full::detect(cloud, pts, &self.derived.predicate), None),
+            (Backend::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
             (Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2, _) => {
-                (cpu::multi::detect(cloud, policy, consts, &rule), None)
+                (cpu::multi::detect(cloud, pts, policy, consts, &rule), None)
             }
             (b, engine) => match (b.kernel(), engine) {
-                (Some(kernel), Some(engine)) => engine.run(kernel, cloud, &self.derived)?,
+                (Some(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,
                 // Detector::new opens the engine of every vk backend.
                 _ => return Err(Error::Backend(format!("{b} has no Vulkan engine"))),
             },
@@ -113,6 +192,7 @@ impl Detector {
             np: np(cloud, &self.derived),
             ms,
             stages,
+            level: used,
         })
     }
 }
@@ -120,6 +200,7 @@ impl Detector {
 /// A frame submitted by [`Pipelined::push`] and not yet returned.
 struct Pending {
     ticket: vk::Ticket,
+    level: Used,
     valid: usize,
     np: u64,
     start: Instant,
@@ -149,16 +230,32 @@ impl Detector {
 }
 
 impl Pipelined<'_> {
-    /// Submits `cloud`; returns the oldest frame's detection once `depth`
-    /// frames are in flight (its `ms` is the latency from its push).
+    /// Submits `cloud` in the detector's orientation; returns the oldest
+    /// frame's detection once `depth` frames are in flight (its `ms` is the
+    /// latency from its push).
     pub fn push(&mut self, cloud: &Cloud) -> Result<Option<Detection>> {
+        let level = self.detector.level;
+        self.push_with(cloud, level)
+    }
+
+    /// [`Pipelined::push`] with the orientation of this frame.
+    pub fn push_with(&mut self, cloud: &Cloud, level: Level) -> Result<Option<Detection>> {
         let d = &mut *self.detector;
-        let (Some(kernel), Some(engine)) = (d.backend.kernel(), d.engine.as_mut()) else {
-            return d.detect(cloud).map(Some);
+        let Some(kernel) = d.backend.kernel().filter(|_| d.engine.is_some()) else {
+            return d.detect_with(cloud, level).map(Some);
         };
         let start = Instant::now();
-        let ticket = engine.submit(kernel, cloud, &d.derived)?;
-        self.pending.push_back(Pending { ticket, valid: cloud.valid_count(), np: np(cloud, &d.derived), start });
+        let used = d.orient(cloud, level)?;
+        let engine = d.engine.as_mut().ok_or_else(|| Error::Backend(format!("{} has no Vulkan engine", d.backend)))?;
+        let leveled = (!used.is_camera()).then_some(&d.leveled);
+        let ticket = engine.submit(kernel, cloud, leveled, &d.derived)?;
+        self.pending.push_back(Pending {
+            ticket,
+            level: used,
+            valid: cloud.valid_count(),
+            np: np(cloud, &d.derived),
+            start,
+        });
         if self.pending.len() >= self.depth {
             return self.pop().map(Some);
         }
@@ -186,6 +283,7 @@ impl Pipelined<'_> {
             np: p.np,
             ms: p.start.elapsed().as_secs_f64() * 1e3,
             stages,
+            level: p.level,
         })
     }
 }

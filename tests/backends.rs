@@ -82,8 +82,8 @@ fn full_grid_equals_all_pairs() {
         ] {
             let d = params.derived().predicate;
             assert_same(
-                &full::detect(&cloud, &d),
-                &full::brute_force(&cloud, &d),
+                &full::detect(&cloud, &cloud, &d),
+                &full::brute_force(&cloud, &cloud, &d),
                 &format!("seed {seed} θ {}", params.theta_deg),
             );
         }
@@ -95,9 +95,9 @@ fn full_grid_equals_all_pairs() {
     let (x, y, z) = (pick(), pick(), pick());
     let cloud = Cloud::new(n as u32, 1, x, y, z.iter().map(|v| v + 0.5).collect()).unwrap().into_unorganized();
     let d = kinect.derived().predicate;
-    let m = full::detect(&cloud, &d);
+    let m = full::detect(&cloud, &cloud, &d);
     assert!(m.count() > 100);
-    assert_same(&m, &full::brute_force(&cloud, &d), "random cube");
+    assert_same(&m, &full::brute_force(&cloud, &cloud, &d), "random cube");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! vk-k1 == cpu-k1, vk-k2 == cpu-k2, vk-k3 == cpu-multi, vk-fast == cpu
 //! (== cpu-multi), bit for bit.
 mod common;
-use obsdet::vk::upload::{PaddedLayout, SENTINEL};
+use obsdet::vk::upload::{PaddedLayout, PLANES, SENTINEL};
 use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
 
 fn cpu(cloud: &Cloud, params: Params, b: Backend) -> Mask {
@@ -165,7 +165,7 @@ fn region_copy_upload_keeps_the_sentinel_padding() {
         let layout = engine.layout().unwrap();
         assert_eq!(layout, PaddedLayout::new(w, h));
         let device = engine.download_cloud().unwrap();
-        assert_eq!(device.len() as u64, 3 * layout.plane);
+        assert_eq!(device.len() as u64, PLANES as u64 * layout.plane);
         let planes = [&cloud.x, &cloud.y, &cloud.z];
         let mut interior = 0;
         for (i, &v) in device.iter().enumerate() {
@@ -174,7 +174,9 @@ fn region_copy_upload_keeps_the_sentinel_padding() {
                 (rest / layout.pitch as u64) as i64 - layout.pad_top as i64,
                 (rest % layout.pitch as u64) as i64 - layout.pad_x as i64,
             );
-            if row >= 0 && col >= 0 && col < w as i64 {
+            // Plane 3 (the level frame's window depth) is never written
+            // in the camera frame.
+            if k < 3 && row >= 0 && col >= 0 && col < w as i64 {
                 let host = planes[k as usize][(row as u32 * w + col as u32) as usize];
                 assert!(v.to_bits() == host.to_bits(), "{w}×{h} plane {k} ({col}, {row}): {v} vs {host}");
                 interior += 1;

@@ -64,7 +64,9 @@ struct TileInfo {
 }
 
 struct Frame<'a> {
-    cloud: &'a Cloud,
+    /// The coordinates the predicate sees: the cloud, or its level-frame
+    /// rotation (validity and windows come from the camera-frame cloud).
+    pts: &'a Cloud,
     c: &'a PredicateConsts,
     reach: Reach,
     w: usize,
@@ -81,7 +83,7 @@ struct Frame<'a> {
 }
 
 impl<'a> Frame<'a> {
-    fn new(cloud: &'a Cloud, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
+    fn new(cloud: &Cloud, pts: &'a Cloud, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
         let (w, h) = (cloud.width() as usize, cloud.height() as usize);
         let k = w.max(h) as u32;
         let n = w * h;
@@ -104,7 +106,7 @@ impl<'a> Frame<'a> {
                     let i = v * w + u;
                     if cloud.is_valid(i) {
                         let z = cloud.z[i];
-                        yv[u] = cloud.y[i];
+                        yv[u] = pts.y[i];
                         let bits = z.to_bits();
                         let slot = &mut seen[(bits ^ bits >> 8 ^ bits >> 16) as usize & 255];
                         if slot.0 != bits {
@@ -128,7 +130,7 @@ impl<'a> Frame<'a> {
                         continue; // invalid
                     }
                     let t = &mut row[u / TILE];
-                    for (axis, value) in cloud.point(i).into_iter().enumerate() {
+                    for (axis, value) in pts.point(i).into_iter().enumerate() {
                         t.lo[axis] = t.lo[axis].min(value);
                         t.hi[axis] = t.hi[axis].max(value);
                     }
@@ -138,7 +140,7 @@ impl<'a> Frame<'a> {
         });
         let row_reach =
             tiles.chunks(across).map(|row| row.iter().fold((0, 0), |(o, a), t| (o.max(t.o_hi), a.max(t.a)))).collect();
-        Frame { cloud, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
+        Frame { pts, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
     }
 
     /// Bit i set when candidate `start + i` is compatible with `p` (and
@@ -148,7 +150,7 @@ impl<'a> Frame<'a> {
         fn lane(v: &[f32], start: usize) -> &lanes::Row {
             v[start..start + LANES].try_into().expect("eight values")
         }
-        let (x, y, z) = (lane(&self.cloud.x, start), lane(&self.y_valid, start), lane(&self.cloud.z, start));
+        let (x, y, z) = (lane(&self.pts.x, start), lane(&self.y_valid, start), lane(&self.pts.z, start));
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: `AVX2` is true only in searches that run after the CPU
@@ -159,7 +161,7 @@ impl<'a> Frame<'a> {
     }
 
     fn q(&self, i: usize) -> [f32; 3] {
-        [self.cloud.x[i], self.y_valid[i], self.cloud.z[i]]
+        [self.pts.x[i], self.y_valid[i], self.pts.z[i]]
     }
 
     /// Whether a valid point of tile `t` may be compatible with `p`.
@@ -178,7 +180,7 @@ impl<'a> Frame<'a> {
         let (u0, u1) = (u.saturating_sub(a), (u + a).min(self.w - 1));
         let v1 = v.checked_sub(o_lo)?;
         let v0 = v.saturating_sub(o_hi);
-        let (p, pf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
+        let (p, pf) = (self.pts.point(x), self.pts.point(x).map(|c| c as f64));
         for ty in v0 / TILE..=v1 / TILE {
             for tx in u0 / TILE..=u1 / TILE {
                 let t = ty * self.across + tx;
@@ -216,7 +218,7 @@ impl<'a> Frame<'a> {
     #[inline(always)]
     fn downward<const AVX2: bool>(&self, x: usize, pairs: &mut TilePairs) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
-        let (xp, xf) = (self.cloud.point(x), self.cloud.point(x).map(|c| c as f64));
+        let (xp, xf) = (self.pts.point(x), self.pts.point(x).map(|c| c as f64));
         for ty in v / TILE..self.h.div_ceil(TILE) {
             let (row_hi, row_a) = self.row_reach[ty];
             let top = ty * TILE;
@@ -360,8 +362,10 @@ fn searcher<'f>(f: &'f Frame<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> O
     }
 }
 
-pub fn detect(cloud: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
-    let f = Frame::new(cloud, consts, c);
+/// The proper mask of `cloud` with the predicate on `pts` (the cloud
+/// itself, or its level-frame rotation with NaN where invalid).
+pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
+    let f = Frame::new(cloud, pts, consts, c);
     let (w, h) = (f.w, f.h);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,

@@ -19,9 +19,14 @@ use rayon::prelude::*;
 /// Upper bound on grid cells, so memory stays small for spread-out clouds.
 const MAX_CELLS: f64 = (1u64 << 22) as f64;
 
-pub fn detect(cloud: &Cloud, c: &PredicateConsts) -> Mask {
-    let grid = Grid::new(cloud, c.hmax as f64 / 3.0);
-    let found: Vec<bool> = grid.order.par_iter().map(|&p| grid.has_partner(cloud, c, p as usize)).collect();
+/// The full mask of `cloud` (validity) with the predicate on `pts`: the
+/// cloud itself in the camera frame, its rotation in the level frame
+/// (NaN where invalid). A valid point whose `pts` coordinates are not all
+/// finite (an f32 overflow of the rotation) is compatible with nothing:
+/// every comparison with an infinite or NaN difference is false.
+pub fn detect(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+    let grid = Grid::new(cloud, pts, c.hmax as f64 / 3.0);
+    let found: Vec<bool> = grid.order.par_iter().map(|&p| grid.has_partner(pts, c, p as usize)).collect();
     let mut data = vec![0u8; cloud.len()];
     for (&p, f) in grid.order.iter().zip(found) {
         data[p as usize] = f as u8;
@@ -30,12 +35,12 @@ pub fn detect(cloud: &Cloud, c: &PredicateConsts) -> Mask {
 }
 
 /// The definition itself, every pair: O(N²), for tests on small clouds.
-pub fn brute_force(cloud: &Cloud, c: &PredicateConsts) -> Mask {
+pub fn brute_force(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
     let n = cloud.len();
     let data = (0..n)
         .map(|p| {
             let hit = cloud.is_valid(p)
-                && (0..n).any(|q| q != p && cloud.is_valid(q) && compatible(c, cloud.point(p), cloud.point(q)));
+                && (0..n).any(|q| q != p && cloud.is_valid(q) && compatible(c, pts.point(p), pts.point(q)));
             hit as u8
         })
         .collect();
@@ -53,11 +58,14 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(cloud: &Cloud, wanted_cell: f64) -> Grid {
-        let valid: Vec<u32> = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| i as u32).collect();
+    fn new(cloud: &Cloud, pts: &Cloud, wanted_cell: f64) -> Grid {
+        let valid: Vec<u32> = (0..cloud.len())
+            .filter(|&i| cloud.is_valid(i) && pts.point(i).iter().all(|v| v.is_finite()))
+            .map(|i| i as u32)
+            .collect();
         let (mut min, mut max) = ([f64::MAX; 3], [f64::MIN; 3]);
         for &i in &valid {
-            let p = cloud.point(i as usize);
+            let p = pts.point(i as usize);
             for a in 0..3 {
                 min[a] = min[a].min(p[a] as f64);
                 max[a] = max[a].max(p[a] as f64);
@@ -74,7 +82,7 @@ impl Grid {
         let dims = extent(cell).map(|n| n as usize);
         let mut grid = Grid { min, cell, dims, start: vec![0; dims.iter().product::<usize>() + 1], order: vec![] };
         // Counting sort of the valid points by cell.
-        let keys: Vec<usize> = valid.iter().map(|&i| grid.key_of(cloud.point(i as usize))).collect();
+        let keys: Vec<usize> = valid.iter().map(|&i| grid.key_of(pts.point(i as usize))).collect();
         for &k in &keys {
             grid.start[k + 1] += 1;
         }
@@ -107,8 +115,8 @@ impl Grid {
         (lo - pad, lo + self.cell + pad)
     }
 
-    fn has_partner(&self, cloud: &Cloud, c: &PredicateConsts, p: usize) -> bool {
-        let pp = cloud.point(p);
+    fn has_partner(&self, pts: &Cloud, c: &PredicateConsts, p: usize) -> bool {
+        let pp = pts.point(p);
         let [xp, yp, zp] = pp.map(|v| v as f64);
         let reach = Reach::new(c, self.cell * SLACK);
         for cy in self.coord(1, yp - reach.max_dy())..=self.coord(1, yp + reach.max_dy()) {
@@ -127,7 +135,7 @@ impl Grid {
                     }
                     let k = (cz * self.dims[1] + cy) * self.dims[0] + cx;
                     let cell = &self.order[self.start[k] as usize..self.start[k + 1] as usize];
-                    if cell.iter().any(|&q| q as usize != p && compatible(c, pp, cloud.point(q as usize))) {
+                    if cell.iter().any(|&q| q as usize != p && compatible(c, pp, pts.point(q as usize))) {
                         return true;
                     }
                 }

@@ -15,10 +15,14 @@ use crate::window::{WindowConsts, WindowPolicy};
 
 /// The inner two loops of the paper: every valid candidate `q` in the
 /// window of the valid pivot `p`; `mark` gets both ends of each pair that
-/// the rule accepts.
+/// the rule accepts. Validity and windows come from the camera-frame
+/// `cloud`; the rule sees `pts`, the coordinates of the chosen frame (the
+/// cloud itself, or its level-frame rotation: docs/method.md).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn walk_window(
     cloud: &Cloud,
+    pts: &Cloud,
     policy: WindowPolicy,
     consts: &WindowConsts,
     rule: &impl PairRule,
@@ -30,7 +34,7 @@ pub(crate) fn walk_window(
     for vq in r.v0..=r.v1 {
         for uq in r.u0..=r.u1 {
             let q = vq as usize * w + uq as usize;
-            if q != p && cloud.is_valid(q) && rule.holds(cloud, p, q) {
+            if q != p && cloud.is_valid(q) && rule.holds(pts, p, q) {
                 mark(p, q);
             }
         }

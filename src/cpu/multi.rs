@@ -9,13 +9,14 @@ use crate::window::{WindowConsts, WindowPolicy};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 
-pub fn detect(cloud: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
+/// `pts`: the coordinates the predicate sees (see `walk_window`).
+pub fn detect(cloud: &Cloud, pts: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
     let (w, h) = (cloud.width() as usize, cloud.height() as usize);
     let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
     (0..h).into_par_iter().with_max_len(1).for_each(|v| {
         for p in v * w..(v + 1) * w {
             if cloud.is_valid(p) {
-                super::walk_window(cloud, policy, consts, rule, p, |p, q| {
+                super::walk_window(cloud, pts, policy, consts, rule, p, |p, q| {
                     marks[p].store(1, Relaxed);
                     marks[q].store(1, Relaxed);
                 });

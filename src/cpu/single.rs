@@ -5,14 +5,15 @@ use crate::cloud::Cloud;
 use crate::method::{Mask, PairRule};
 use crate::window::{WindowConsts, WindowPolicy};
 
-pub fn detect(cloud: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
+/// `pts`: the coordinates the predicate sees (see `walk_window`).
+pub fn detect(cloud: &Cloud, pts: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
     let (w, h) = (cloud.width() as usize, cloud.height() as usize);
     let mut marks = vec![0u8; w * h];
     for v in 0..h {
         for u in 0..w {
             let p = v * w + u;
             if cloud.is_valid(p) {
-                super::walk_window(cloud, policy, consts, rule, p, |p, q| {
+                super::walk_window(cloud, pts, policy, consts, rule, p, |p, q| {
                     marks[p] = 1;
                     marks[q] = 1;
                 });

@@ -4,7 +4,6 @@ use super::memory::Buffer;
 use super::pipeline::Push;
 use super::profile::Profiler;
 use super::upload::{PaddedLayout, SENTINEL};
-use crate::window::{WindowPolicy, FIXED_SIZE};
 use ash::vk;
 
 /// K1, K2, K3 of the paper and vk-fast, each the twin of a CPU backend.
@@ -81,12 +80,10 @@ impl Kernel {
         }
     }
 
-    pub fn policy(self) -> WindowPolicy {
-        match self {
-            Kernel::K1 => WindowPolicy::Fixed(FIXED_SIZE),
-            Kernel::K2 => WindowPolicy::Classes,
-            Kernel::K3 | Kernel::Fast => WindowPolicy::Proper,
-        }
+    /// Whether the kernel takes level-frame coordinates (vk-fast); the
+    /// paper's K1–K3 stay in the camera frame.
+    pub fn takes_level(self) -> bool {
+        self == Kernel::Fast
     }
 }
 
@@ -139,6 +136,7 @@ pub fn record(
     pipeline_layout: vk::PipelineLayout,
     set: vk::DescriptorSet,
     push: &Push,
+    planes: u32,
     profiler: Option<&Profiler>,
 ) {
     let compute =
@@ -157,7 +155,7 @@ pub fn record(
             barrier(device, cmd, transfer, transfer);
             frame.needs_sentinel = false;
         }
-        device.cmd_copy_buffer(cmd, frame.staging.raw, frame.cloud.raw, &l.regions());
+        device.cmd_copy_buffer(cmd, frame.staging.raw, frame.cloud.raw, &l.regions(planes));
         device.cmd_fill_buffer(cmd, frame.marks.raw, 0, vk::WHOLE_SIZE, 0);
         barrier(device, cmd, transfer, compute);
         if let Some(p) = profiler {

@@ -242,8 +242,16 @@ impl Engine {
     }
 
     /// Runs `kernel` on `cloud`: the mask and the GPU time of each stage.
-    pub fn run(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<(Mask, Option<StageTimes>)> {
-        let ticket = self.submit(kernel, cloud, derived)?;
+    /// `level`: the cloud's level-frame rotation (NaN where invalid), for a
+    /// kernel that [takes it](Kernel::takes_level); `None`: the camera frame.
+    pub fn run(
+        &mut self,
+        kernel: Kernel,
+        cloud: &Cloud,
+        level: Option<&Cloud>,
+        derived: &Derived,
+    ) -> Result<(Mask, Option<StageTimes>)> {
+        let ticket = self.submit(kernel, cloud, level, derived)?;
         self.wait(ticket)
     }
 
@@ -251,13 +259,22 @@ impl Engine {
     /// waiting; the host may stage the next frame while the device works.
     /// Fails when that slot still holds a frame not waited on (more than
     /// [`Engine::slots`] frames in flight).
-    pub fn submit(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<Ticket> {
+    pub fn submit(&mut self, kernel: Kernel, cloud: &Cloud, level: Option<&Cloud>, derived: &Derived) -> Result<Ticket> {
         if let Some(why) = &self.lost {
             return Err(Error::DeviceLost(format!(
                 "{why} on an earlier frame; this engine cannot run again: create a new detector"
             )));
         }
-        let submitted = self.submit_frame(kernel, cloud, derived);
+        if level.is_some() && !kernel.takes_level() {
+            return Err(Error::Unsupported(format!("{kernel:?} runs in the camera frame only")));
+        }
+        if let Some(l) = level.filter(|l| (l.width(), l.height()) != (cloud.width(), cloud.height())) {
+            return Err(Error::format(
+                "level cloud",
+                format!("{}×{} for a {}×{} frame", l.width(), l.height(), cloud.width(), cloud.height()),
+            ));
+        }
+        let submitted = self.submit_frame(kernel, cloud, level, derived);
         self.note_loss(submitted)
     }
 
@@ -269,7 +286,7 @@ impl Engine {
         result
     }
 
-    fn submit_frame(&mut self, kernel: Kernel, cloud: &Cloud, derived: &Derived) -> Result<Ticket> {
+    fn submit_frame(&mut self, kernel: Kernel, cloud: &Cloud, level: Option<&Cloud>, derived: &Derived) -> Result<Ticket> {
         let (w, h) = (cloud.width(), cloud.height());
         let limits = self.device.info.max_workgroup_count;
         let stages = &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;
@@ -292,7 +309,7 @@ impl Engine {
         let slot = &mut self.slots[index];
         slot.frame_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h)?;
         let frame = slot.frame.as_mut().expect("allocated above");
-        upload::stage(cloud, frame.staging.mapped());
+        let planes = upload::stage(cloud, level, frame.staging.mapped());
         let l = frame.layout;
         let c = derived.window;
         let p = derived.predicate;
@@ -314,6 +331,8 @@ impl Engine {
             ht: p.ht,
             hmax: p.hmax,
             s2: p.s2,
+            level: level.is_some() as u32,
+            zplane: if level.is_some() { 3 } else { 2 },
         };
         let d = &self.device.raw;
         // SAFETY: the slot is idle (not busy: its last submit was waited
@@ -333,6 +352,7 @@ impl Engine {
                 self.layout.pipeline_layout,
                 slot.set,
                 &push,
+                planes,
                 slot.profiler.as_ref(),
             );
             d.end_command_buffer(slot.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
@@ -378,8 +398,8 @@ impl Engine {
         Ok((Mask::new(w, h, bytes), times))
     }
 
-    /// The device's copy of the last frame's cloud (all three padded
-    /// planes), for tests of the upload.
+    /// The device's copy of the last frame's cloud (all padded planes),
+    /// for tests of the upload.
     pub fn download_cloud(&mut self) -> Result<Vec<f32>> {
         let index = self.last.ok_or_else(|| Error::Vulkan("no frame uploaded yet".into()))?;
         let slot = &self.slots[index];

@@ -26,6 +26,11 @@ pub struct Push {
     pub ht: f32,
     pub hmax: f32,
     pub s2: f32,
+    /// 1 in the level frame: planes 0–2 hold level coordinates (NaN where
+    /// invalid) and plane `zplane` the camera-frame z of the windows.
+    pub level: u32,
+    /// The plane whose values size the windows: 2 (z) or 3.
+    pub zplane: u32,
 }
 
 /// Bindings of set 0, as in `glsl/common.glsl`.

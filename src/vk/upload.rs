@@ -1,4 +1,6 @@
-//! The cloud on the device: three structure-of-arrays planes (x, y, z),
+//! The cloud on the device: structure-of-arrays planes (x, y, z as the
+//! predicate sees them, then, in the level frame, the camera-frame z that
+//! sizes the windows),
 //! each padded by the largest window reach on every side (none below: no
 //! window reaches under its pivot's row), the padding filled once with a
 //! NaN sentinel that is never valid. A frame copies only the image rows
@@ -10,6 +12,10 @@ use ash::vk;
 
 /// The NaN written into the padding.
 pub const SENTINEL: u32 = 0x7fc0_0000;
+
+/// Planes of the device buffer: x, y, z, and the window depth of the level
+/// frame (unused, all sentinel, in the camera frame, where z sizes windows).
+pub const PLANES: u32 = 4;
 
 /// Where each pixel of each plane lives in the padded device buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,14 +44,14 @@ impl PaddedLayout {
         PaddedLayout { width, height, pad_x, pad_top, pitch, plane: pitch as u64 * (height + pad_top) as u64 }
     }
 
-    /// Bytes of the device buffer holding the three planes.
+    /// Bytes of the device buffer holding the planes.
     pub fn device_bytes(&self) -> u64 {
-        3 * self.plane * 4
+        PLANES as u64 * self.plane * 4
     }
 
-    /// Bytes of the staging buffer: the three unpadded planes.
+    /// Bytes of the staging buffer: the unpadded planes.
     pub fn staging_bytes(&self) -> u64 {
-        3 * self.width as u64 * self.height as u64 * 4
+        PLANES as u64 * self.width as u64 * self.height as u64 * 4
     }
 
     /// Float index of pixel (u, v) of plane `k` in the device buffer.
@@ -53,11 +59,12 @@ impl PaddedLayout {
         k as u64 * self.plane + (v + self.pad_top) as u64 * self.pitch as u64 + (u + self.pad_x) as u64
     }
 
-    /// One region per image row of each plane: staging → padded interior.
-    pub fn regions(&self) -> Vec<vk::BufferCopy> {
+    /// One region per image row of each of the first `planes` planes:
+    /// staging → padded interior.
+    pub fn regions(&self, planes: u32) -> Vec<vk::BufferCopy> {
         let row = self.width as u64 * 4;
         let (w, h) = (self.width as u64, self.height as u64);
-        (0..3u32)
+        (0..planes.min(PLANES))
             .flat_map(|k| {
                 (0..self.height).map(move |v| vk::BufferCopy {
                     src_offset: (k as u64 * w * h + v as u64 * w) * 4,
@@ -69,10 +76,17 @@ impl PaddedLayout {
     }
 }
 
-/// Writes the cloud's planes into the mapped staging memory.
-pub fn stage(cloud: &Cloud, staging: &mut [u8]) {
+/// Writes the planes into the mapped staging memory: the cloud's x, y, z
+/// in the camera frame; with `level` (its rotation, NaN where invalid), the
+/// level x, y, z and then the cloud's z. Returns the planes written.
+pub fn stage(cloud: &Cloud, level: Option<&Cloud>, staging: &mut [u8]) -> u32 {
     let n = cloud.len() * 4;
-    for (k, plane) in [&cloud.x, &cloud.y, &cloud.z].into_iter().enumerate() {
+    let planes = match level {
+        None => vec![&cloud.x, &cloud.y, &cloud.z],
+        Some(l) => vec![&l.x, &l.y, &l.z, &cloud.z],
+    };
+    for (k, plane) in planes.iter().enumerate() {
         staging[k * n..(k + 1) * n].copy_from_slice(bytemuck::cast_slice(plane));
     }
+    planes.len() as u32
 }

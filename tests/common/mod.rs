@@ -246,3 +246,190 @@ pub fn assert_no_validation_messages(d: &mut obsdet::Detector) {
     let messages = d.engine().expect("a vk detector").messages().take();
     assert!(messages.is_empty(), "validation messages:\n{}", messages.join("\n"));
 }
+
+/// What a pixel of a [`level_scene`] shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hit {
+    None,
+    Floor,
+    /// `objects[i]`, on its top or a side.
+    Object(usize),
+    /// The sloped face of `objects[i]` (a ramp).
+    Slope(usize),
+}
+
+/// A box or a ramp standing on the floor, in the level frame (x right,
+/// z forward; heights up from the floor).
+#[derive(Clone, Copy, Debug)]
+pub struct Object {
+    pub x: [f64; 2],
+    pub z: [f64; 2],
+    pub height: f64,
+    /// A ramp rising along +z at this angle (degrees) from z[0] to
+    /// `height`, then flat to z[1]; `None`: a box.
+    pub ramp_deg: Option<f64>,
+}
+
+/// A generated scene seen through a tilted camera: the floor and its
+/// objects, the camera `height` m above the floor, pitched nose-down by
+/// `pitch_deg` and rolled by `roll_deg`.
+pub struct LevelScene {
+    pub cloud: Cloud,
+    pub hits: Vec<Hit>,
+    pub objects: Vec<Object>,
+    pub height: f64,
+    /// Gravity in the camera frame (METHOD-SPEC's pitch/roll formula).
+    pub down: [f64; 3],
+    /// camera → level rotation used to render (f64), for ground truth.
+    pub to_level: [[f64; 3]; 3],
+}
+
+/// The steps and ramps of the level-frame tests, for the kinect preset
+/// (H_T 0.07, H_max 0.20, θ_T 45°): steps at H_T ± 1 cm and H_max ± 1 cm,
+/// ramps at θ_T ± 2°, 0.8 m wide with 0.6 m of flat top.
+pub fn level_objects() -> Vec<Object> {
+    let step = |x0: f64, x1: f64, h: f64| Object { x: [x0, x1], z: [1.9, 2.3], height: h, ramp_deg: None };
+    let ramp = |x0: f64, x1: f64, deg: f64| {
+        let run = 0.25 / f64::tan(deg.to_radians());
+        Object { x: [x0, x1], z: [3.2, 3.2 + run + 0.6], height: 0.25, ramp_deg: Some(deg) }
+    };
+    vec![
+        step(-1.0, -0.62, 0.06),
+        step(-0.4, -0.02, 0.08),
+        step(0.2, 0.52, 0.19),
+        step(0.72, 1.05, 0.21),
+        ramp(-1.3, -0.5, 43.0),
+        ramp(0.3, 1.1, 47.0),
+    ]
+}
+
+/// Renders `objects` on a floor through a `width × height` pinhole camera
+/// (focal `f`, principal point at the centre); `noise`: Kinect-like depth
+/// noise σ(z) = 1.2 mm + 1.9 mm·(z − 0.4)² with this seed.
+pub fn level_scene(
+    width: u32,
+    height: u32,
+    f: f64,
+    pitch_deg: f64,
+    roll_deg: f64,
+    objects: &[Object],
+    noise: Option<u64>,
+) -> LevelScene {
+    let (a, b) = (pitch_deg.to_radians(), roll_deg.to_radians());
+    // Camera axes in the level frame: R = Rx(−α)·Rz(β), built here
+    // independently of the library's shortest-arc rotation.
+    let rz = [[b.cos(), -b.sin(), 0.0], [b.sin(), b.cos(), 0.0], [0.0, 0.0, 1.0]];
+    let rx = [[1.0, 0.0, 0.0], [0.0, a.cos(), a.sin()], [0.0, -a.sin(), a.cos()]];
+    let r: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| rx[i][k] * rz[k][j]).sum()));
+    // The camera's height: the optical axis meets the floor 2.5 m ahead
+    // (0.8 m for a level camera), so the objects are in view at any pitch.
+    let cam_h = if pitch_deg > 1.0 { 2.5 * a.tan() } else { 0.8 };
+    let n = (width * height) as usize;
+    let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
+    let mut hits = vec![Hit::None; n];
+    let mut rng = Rng(0x5eed ^ noise.unwrap_or(1) | 1);
+    let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+    for v in 0..height {
+        for u in 0..width {
+            let dc = [(u as f64 - cx) / f, (v as f64 - cy) / f, 1.0];
+            let d: [f64; 3] = std::array::from_fn(|i| (0..3).map(|k| r[i][k] * dc[k]).sum());
+            // Level frame: y down, floor at y = cam_h; heights are cam_h − y.
+            let mut best = (f64::INFINITY, Hit::None);
+            if d[1] > 1e-9 {
+                best = (cam_h / d[1], Hit::Floor);
+            }
+            for (i, o) in objects.iter().enumerate() {
+                if let Some((t, slope)) = hit_object(o, cam_h, d) {
+                    if t < best.0 {
+                        best = (t, if slope { Hit::Slope(i) } else { Hit::Object(i) });
+                    }
+                }
+            }
+            if best.0.is_finite() && best.0 < 40.0 {
+                let i = (v * width + u) as usize;
+                let mut t = best.0; // camera z = t, since dc.z = 1
+                if noise.is_some() {
+                    let sigma = 0.0012 + 0.0019 * (t - 0.4).powi(2);
+                    t += sigma * gaussian(&mut rng);
+                }
+                (x[i], y[i], z[i]) = ((dc[0] * t) as f32, (dc[1] * t) as f32, t as f32);
+                hits[i] = best.1;
+            }
+        }
+    }
+    let down = [b.sin() * a.cos(), b.cos() * a.cos(), a.sin()];
+    LevelScene {
+        cloud: Cloud::new(width, height, x, y, z).unwrap(),
+        hits,
+        objects: objects.to_vec(),
+        height: cam_h,
+        down,
+        to_level: r,
+    }
+}
+
+/// The nearest hit of the ray `t·d` (level frame, camera at the origin,
+/// floor at y = cam_h) with an object: (t, on the ramp's slope).
+fn hit_object(o: &Object, cam_h: f64, d: [f64; 3]) -> Option<(f64, bool)> {
+    let inside = |p: [f64; 3], eps: f64| {
+        p[0] >= o.x[0] - eps && p[0] <= o.x[1] + eps && p[2] >= o.z[0] - eps && p[2] <= o.z[1] + eps
+    };
+    // The surface height above the floor at z (0 outside the footprint).
+    let top = |zz: f64| match o.ramp_deg {
+        None => o.height,
+        Some(deg) => ((zz - o.z[0]) * deg.to_radians().tan()).clamp(0.0, o.height),
+    };
+    let mut best: Option<(f64, bool)> = None;
+    let mut take = |t: f64, slope: bool| {
+        if t > 1e-9 && best.is_none_or(|(b, _)| t < b) {
+            best = Some((t, slope));
+        }
+    };
+    // Top (flat part): y = cam_h − height.
+    if d[1] > 1e-12 {
+        let t = (cam_h - o.height) / d[1];
+        let p = d.map(|c| c * t);
+        let flat_from = o.ramp_deg.map_or(o.z[0], |deg| o.z[0] + o.height / deg.to_radians().tan());
+        if inside(p, 1e-12) && p[2] >= flat_from {
+            take(t, false);
+        }
+    }
+    // The slope: y = cam_h − (z − z0)·tan θ.
+    if let Some(deg) = o.ramp_deg {
+        let k = deg.to_radians().tan();
+        let denom = d[1] + d[2] * k;
+        if denom.abs() > 1e-12 {
+            let t = (cam_h + o.z[0] * k) / denom;
+            let p = d.map(|c| c * t);
+            if inside(p, 1e-12) && p[2] <= o.z[0] + o.height / k {
+                take(t, true);
+            }
+        }
+    }
+    // Vertical sides x = x0, x1 and z = z0 (boxes), z1 (both).
+    for (axis, value) in [(0, o.x[0]), (0, o.x[1]), (2, o.z[0]), (2, o.z[1])] {
+        if d[axis].abs() < 1e-12 || (axis == 2 && value == o.z[0] && o.ramp_deg.is_some()) {
+            continue;
+        }
+        let t = value / d[axis];
+        let p = d.map(|c| c * t);
+        let h = cam_h - p[1];
+        if inside(p, 1e-9) && h >= 0.0 && h <= top(p[2]) {
+            take(t, false);
+        }
+    }
+    best
+}
+
+/// A standard normal deviate (Box–Muller).
+fn gaussian(rng: &mut Rng) -> f64 {
+    let u1 = (rng.next_f32() as f64).max(1e-7);
+    let u2 = rng.next_f32() as f64;
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Horizontal distance (level x, z) from a point to an object's footprint.
+pub fn footprint_distance(o: &Object, x: f64, z: f64) -> f64 {
+    let gap = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    gap(x, o.x[0], o.x[1]).hypot(gap(z, o.z[0], o.z[1]))
+}

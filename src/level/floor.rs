@@ -1,0 +1,168 @@
+//! The floor estimate of `Level::Auto`: the dominant plane below the camera.
+//!
+//! Deterministic (a fixed-seed RANSAC over a fixed subsample, then a
+//! least-squares refinement), so the same frame always gives the same
+//! plane and hence the same mask. The plane must face the camera from below
+//! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
+//! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
+use crate::cloud::Cloud;
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+/// The largest angle between the floor's upward normal and the camera's up.
+pub const MAX_TILT_DEG: f64 = 60.0;
+/// The smallest share of the valid points the floor must hold.
+pub const MIN_SHARE: f64 = 0.05;
+/// Points RANSAC draws its hypotheses from, and refines on.
+const RANSAC_POINTS: usize = 4096;
+const REFINE_POINTS: usize = 65536;
+const HYPOTHESES: usize = 256;
+const SEED: u64 = 0x0b5d_e7f1_00a5_eed5;
+
+/// A plane `normal · p + height_m = 0` in the camera frame, `normal` of
+/// unit length pointing up (from the plane towards the camera), so
+/// `height_m` is the camera's height above it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub normal: [f64; 3],
+    pub height_m: f64,
+    /// Valid points of the frame within [`tolerance`] of the plane.
+    pub inliers: usize,
+}
+
+/// How far from the plane a point at depth `z` may lie and still be on
+/// it: 1 cm plus a depth-squared term for the noise of triangulating
+/// sensors (Kinect, stereo), 0.6 cm at 1 m and 5.4 cm at 3 m.
+pub fn tolerance(z: f64) -> f64 {
+    0.01 + 0.006 * z * z
+}
+
+impl Plane {
+    /// Signed height of a camera-frame point above the plane.
+    pub fn height_of(&self, p: [f32; 3]) -> f64 {
+        let n = self.normal;
+        n[0] * p[0] as f64 + n[1] * p[1] as f64 + n[2] * p[2] as f64 + self.height_m
+    }
+
+    /// Whether the point lies on the plane, within [`tolerance`].
+    pub fn holds(&self, p: [f32; 3]) -> bool {
+        self.height_of(p).abs() <= tolerance(p[2].abs() as f64)
+    }
+
+    /// Gravity's direction if the plane is level: minus its normal.
+    pub fn down(&self) -> super::Down {
+        let n = self.normal;
+        super::Down::new(-n[0], -n[1], -n[2]).expect("a unit normal")
+    }
+
+    /// The angle of the plane's normal from the camera's up axis.
+    pub fn tilt_deg(&self) -> f64 {
+        (-self.normal[1]).clamp(-1.0, 1.0).acos().to_degrees()
+    }
+}
+
+/// The floor plane of a frame, or one line saying why there is none.
+pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
+    let valid: Vec<u32> = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| i as u32).collect();
+    if valid.len() < 3 {
+        return Err(format!("no floor plane: {} valid points", valid.len()));
+    }
+    let point = |i: u32| {
+        let p = cloud.point(i as usize);
+        Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+    };
+    let sample = |n: usize| -> Vec<Vector3<f64>> {
+        let step = valid.len().div_ceil(n).max(1);
+        valid.iter().step_by(step).map(|&i| point(i)).collect()
+    };
+    let hyp = sample(RANSAC_POINTS);
+    let min_cos = MAX_TILT_DEG.to_radians().cos();
+    let mut rng = SplitMix(SEED);
+    let mut best: Option<(usize, Vector3<f64>, f64)> = None;
+    for _ in 0..HYPOTHESES {
+        let [a, b, c] = [0; 3].map(|_| hyp[rng.below(hyp.len())]);
+        let Some((n, d)) = oriented(&(b - a).cross(&(c - a)), &a) else { continue };
+        if -n.y < min_cos {
+            continue; // not below the camera, or too steep
+        }
+        let count = hyp.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance(p.z.abs())).count();
+        if best.is_none_or(|(c, _, _)| count > c) {
+            best = Some((count, n, d));
+        }
+    }
+    let Some((_, mut n, mut d)) = best else {
+        return Err(format!("no floor plane: no plane within {MAX_TILT_DEG}° of the camera's up axis"));
+    };
+    // Least squares on the inliers of a larger subsample, twice: the
+    // normal is the covariance's smallest eigenvector.
+    let refine = sample(REFINE_POINTS);
+    for _ in 0..3 {
+        let inliers: Vec<&Vector3<f64>> =
+            refine.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance(p.z.abs())).collect();
+        if inliers.len() < 3 {
+            break;
+        }
+        let Some((m, e)) = fit(&inliers) else { break };
+        if -m.y < min_cos {
+            break;
+        }
+        (n, d) = (m, e);
+    }
+    let plane = Plane { normal: [n.x, n.y, n.z], height_m: d, inliers: 0 };
+    let inliers = valid.iter().filter(|&&i| plane.holds(cloud.point(i as usize))).count();
+    let share = inliers as f64 / valid.len() as f64;
+    if share < MIN_SHARE {
+        return Err(format!(
+            "no floor plane: the best one holds {:.1} % of the valid points (at least {:.0} % needed)",
+            share * 100.0,
+            MIN_SHARE * 100.0
+        ));
+    }
+    Ok(Plane { inliers, ..plane })
+}
+
+/// The unit normal `n` and offset `d` of the plane through `p` with normal
+/// direction `m`, oriented so the camera (the origin) lies on its positive
+/// side (`d > 0`): `n` then points up, from the plane to the camera.
+fn oriented(m: &Vector3<f64>, p: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
+    let len = m.norm();
+    if !(len.is_finite() && len > 1e-12) {
+        return None;
+    }
+    let n = m / len;
+    let d = -n.dot(p);
+    match d {
+        d if d > 0.0 => Some((n, d)),
+        d if d < 0.0 => Some((-n, -d)),
+        _ => None, // through the camera
+    }
+}
+
+/// The least-squares plane through points: centroid and smallest
+/// eigenvector of the covariance.
+fn fit(points: &[&Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
+    let c = points.iter().fold(Vector3::zeros(), |s, p| s + **p) / points.len() as f64;
+    let cov = points.iter().fold(Matrix3::zeros(), |s, p| {
+        let q = **p - c;
+        s + q * q.transpose()
+    });
+    let eig = SymmetricEigen::new(cov);
+    let i = eig.eigenvalues.imin();
+    oriented(&eig.eigenvectors.column(i).into_owned(), &c)
+}
+
+/// SplitMix64: a tiny fixed-seed generator, the same on every machine.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
