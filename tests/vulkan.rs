@@ -281,3 +281,46 @@ fn pipelined_stream_equals_one_shot_calls_and_survives_size_changes() {
     let mut s = cpu_d.pipelined(1).unwrap();
     assert!(s.push(&frames[0]).unwrap().unwrap().mask == want[0]);
 }
+
+/// vk-fast in the level frame equals `cpu` there, on every shared frame
+/// (its floor estimate's orientation), tilted scenes and the adversarial
+/// scenes under a tilt, laid out for the device's lanes and for 32 and 64.
+#[test]
+fn fast_in_the_level_frame_equals_cpu() {
+    use obsdet::level::{floor, Down, Level};
+    let k = Preset::Kinect.params();
+    let tilt = Level::Given(Down::from_pitch_roll(35.0, -10.0).unwrap());
+    let mut cases: Vec<(String, Cloud, Params, Level)> = vec![];
+    for (pitch, roll) in [(46.0, 0.0), (20.0, 25.0)] {
+        let s = common::level_scene(320, 240, 262.5, pitch, roll, &common::level_objects(), Some(9));
+        let down = Down::new(s.down[0], s.down[1], s.down[2]).unwrap();
+        cases.push((format!("scene {pitch}/{roll}"), s.cloud, Params { focal: 262.5, ..k }, Level::Given(down)));
+    }
+    for (name, cloud) in common::adversarial_scenes() {
+        cases.push((format!("{name} tilted"), cloud, k, tilt));
+    }
+    for (name, cloud, params) in real(true) {
+        let level = floor::estimate(&cloud).map_or(tilt, |p| Level::Given(p.down()));
+        cases.push((name, cloud, params, level));
+    }
+    for lanes in [None, Some(32), Some(64)] {
+        let mut detectors: Vec<(Params, Detector)> = vec![];
+        for (i, (name, cloud, params, level)) in cases.iter().enumerate() {
+            if lanes.is_some() && i >= 2 + common::adversarial_scenes().len() {
+                break; // the shared frames once, at the device's own layout
+            }
+            if !detectors.iter().any(|(p, _)| p == params) {
+                let Some(d) = common::vk_detector_for(Backend::VkFast, *params, lanes) else { return };
+                detectors.push((*params, d));
+            }
+            let det = &mut detectors.iter_mut().find(|(p, _)| p == params).unwrap().1;
+            let got = det.detect_with(cloud, *level).unwrap().mask;
+            let want = Detector::new(Backend::Cpu, *params).unwrap().detect_with(cloud, *level).unwrap().mask;
+            assert!(got == want, "{name} ({lanes:?} lanes): differ at {:?}", got.first_differences(&want, 5));
+            // The camera frame right after a level frame: the planes switch back.
+            let camera = det.detect_with(cloud, Level::Camera).unwrap().mask;
+            assert!(camera == cpu(cloud, *params, Backend::Cpu), "{name}: camera frame after the level frame");
+            common::assert_no_validation_messages(det);
+        }
+    }
+}

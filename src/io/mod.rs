@@ -1,8 +1,10 @@
 //! Readers and writers, one file per format, and `load` which turns any
 //! supported input file into a [`Frame`].
+pub mod atomic;
 pub mod camera;
 pub mod depth;
 pub mod lzf;
+pub mod orientations;
 pub mod pcd;
 pub mod png;
 pub mod report;

@@ -267,10 +267,36 @@ fn read_compressed(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result
 
 /// Writes x, y, z as a PCD 0.7 file (`HEIGHT 1` when `height` is 1).
 pub fn write(path: &Path, width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -> Result<()> {
-    std::fs::write(path, to_bytes(width, height, xyz, encoding)).map_err(|e| Error::io(path, e))
+    write_viewpoint(path, width, height, xyz, encoding, &IDENTITY_VIEWPOINT)
+}
+
+/// `VIEWPOINT tx ty tz qw qx qy qz` of points in the sensor's own frame.
+pub const IDENTITY_VIEWPOINT: [f64; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+
+/// [`write`] with the sensor's pose in the points' frame (the rotation of
+/// level-frame points, say) recorded as the PCD `VIEWPOINT`.
+pub fn write_viewpoint(
+    path: &Path,
+    width: u32,
+    height: u32,
+    xyz: [&[f32]; 3],
+    encoding: Encoding,
+    viewpoint: &[f64; 7],
+) -> Result<()> {
+    super::atomic::write(path, &to_bytes_viewpoint(width, height, xyz, encoding, viewpoint))
 }
 
 pub fn to_bytes(width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -> Vec<u8> {
+    to_bytes_viewpoint(width, height, xyz, encoding, &IDENTITY_VIEWPOINT)
+}
+
+pub fn to_bytes_viewpoint(
+    width: u32,
+    height: u32,
+    xyz: [&[f32]; 3],
+    encoding: Encoding,
+    viewpoint: &[f64; 7],
+) -> Vec<u8> {
     let n = xyz[0].len();
     let data = match encoding {
         Encoding::Ascii => "ascii",
@@ -279,7 +305,8 @@ pub fn to_bytes(width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -
     };
     let mut out = format!(
         "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n\
-         WIDTH {width}\nHEIGHT {height}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {data}\n"
+         WIDTH {width}\nHEIGHT {height}\nVIEWPOINT {}\nPOINTS {n}\nDATA {data}\n",
+        viewpoint.map(|v| v.to_string()).join(" ")
     )
     .into_bytes();
     match encoding {

@@ -91,14 +91,18 @@ fn write_depth(
     depth: png::BitDepth,
     data: &[u8],
 ) -> Result<()> {
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
-    encoder.set_color(color);
-    encoder.set_depth(depth);
-    let failed = |e: png::EncodingError| Error::io(path, std::io::Error::other(e));
-    let mut writer = encoder.write_header().map_err(failed)?;
-    writer.write_image_data(data).map_err(failed)?;
-    writer.finish().map_err(failed)
+    super::atomic::write_with(path, |out| {
+        let mut encoder = png::Encoder::new(out, width, height);
+        encoder.set_color(color);
+        encoder.set_depth(depth);
+        let failed = |e: png::EncodingError| match e {
+            png::EncodingError::IoError(e) => e,
+            e => std::io::Error::other(e),
+        };
+        let mut writer = encoder.write_header().map_err(failed)?;
+        writer.write_image_data(data).map_err(failed)?;
+        writer.finish().map_err(failed)
+    })
 }
 
 /// 8-bit grayscale: 255 = obstacle, 0 = anything else.

@@ -1,6 +1,6 @@
 //! The JSON summary of one detection (`--json`).
 use crate::detector::Detection;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::params::Params;
 use std::path::Path;
 
@@ -13,8 +13,13 @@ pub struct Report {
     pub valid: usize,
     pub obstacles: usize,
     pub np: u64,
-    /// The detection alone, without file I/O.
+    /// The detection alone, without file I/O, the orientation included.
     pub ms: f64,
+    /// The floor estimate and rotation's share of `ms`.
+    pub level_ms: f64,
+    /// `{"source": "auto"|"given"|"camera", "down": [x, y, z], "pitch_deg",
+    /// "roll_deg", "plane": {"inliers", "height_m"} or null, "note"}`.
+    pub level: serde_json::Value,
     pub points_per_ms: f64,
     pub ht: f64,
     pub hmax: f64,
@@ -33,6 +38,8 @@ impl Report {
             obstacles: d.mask.count(),
             np: d.np,
             ms: d.ms,
+            level_ms: d.level.ms,
+            level: d.level.json(),
             points_per_ms: d.points_per_ms(),
             ht: params.ht,
             hmax: params.hmax,
@@ -43,6 +50,6 @@ impl Report {
 
     pub fn write(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).expect("a report always serializes");
-        std::fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
+        super::atomic::write(path, (text + "\n").as_bytes())
     }
 }

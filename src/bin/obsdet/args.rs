@@ -194,3 +194,145 @@ impl MethodArgs {
         )
     }
 }
+
+/// `--level`: where heights are measured along.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LevelMode {
+    /// Estimate the floor plane and measure heights along its normal.
+    Auto,
+    /// No rotation: heights along the camera's y axis (the paper's option 1).
+    Camera,
+}
+
+/// The orientation flags: the frame heights are measured in.
+#[derive(Args, Debug, Clone, Default)]
+pub struct LevelArgs {
+    /// auto: estimate the floor plane (default for backends that take the
+    /// level frame); camera: no rotation, the paper's results.
+    #[arg(long, value_enum)]
+    pub level: Option<LevelMode>,
+    /// Gravity's direction in the camera frame (x right, y down, z forward).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub down: Option<[f64; 3]>,
+    /// A fixed mount's nose-down pitch in degrees (with --roll, default 0).
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub pitch: Option<f64>,
+    /// A fixed mount's roll in degrees, right side lower when positive.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub roll: Option<f64>,
+    /// An accelerometer's reading at rest in the camera frame (m/s², any
+    /// scale): gravity is its opposite.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub accel: Option<[f64; 3]>,
+    /// A per-frame orientation file (docs/method.md: frame stem or time
+    /// stamp, then a down vector or a quaternion); a frame it lacks keeps
+    /// the last orientation it gave, else follows --level.
+    #[arg(long, value_name = "FILE")]
+    pub orientations: Option<PathBuf>,
+}
+
+fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|f| f.trim().parse::<f64>().map_err(|_| format!("{f:?} is not a number")))
+        .collect::<std::result::Result<_, _>>()?;
+    v.try_into().map_err(|v: Vec<f64>| format!("{} values: give three, X,Y,Z", v.len()))
+}
+
+/// The orientation of each frame of a run, from [`LevelArgs`].
+pub struct LevelPlan {
+    given: Option<obsdet::Down>,
+    file: Option<io::orientations::Orientations>,
+    /// The last orientation the file gave.
+    last: Option<obsdet::Down>,
+    fallback: obsdet::Level,
+}
+
+impl LevelArgs {
+    /// The plan for `backend`: refuses flags that contradict each other.
+    pub fn plan(&self, backend: obsdet::Backend) -> Result<LevelPlan> {
+        use obsdet::{Down, Level};
+        let sources = [
+            ("--down", self.down.is_some()),
+            ("--pitch/--roll", self.pitch.is_some() || self.roll.is_some()),
+            ("--accel", self.accel.is_some()),
+            ("--orientations", self.orientations.is_some()),
+        ];
+        let named: Vec<&str> = sources.iter().filter(|s| s.1).map(|s| s.0).collect();
+        if named.len() > 1 {
+            return Err(Error::param("level", format!("{} each give the orientation: give one", named.join(" and "))));
+        }
+        if let (Some(LevelMode::Camera), Some(flag)) = (self.level, named.first()) {
+            return Err(Error::param("level", format!("--level camera means no rotation, but {flag} gives one")));
+        }
+        let given = if let Some([x, y, z]) = self.down {
+            Some(Down::new(x, y, z)?)
+        } else if self.pitch.is_some() || self.roll.is_some() {
+            Some(Down::from_pitch_roll(self.pitch.unwrap_or(0.0), self.roll.unwrap_or(0.0))?)
+        } else if let Some([x, y, z]) = self.accel {
+            Some(Down::from_accel(x, y, z)?)
+        } else {
+            None
+        };
+        let file = self.orientations.as_deref().map(io::orientations::Orientations::read).transpose()?;
+        let fallback = match self.level {
+            Some(LevelMode::Camera) => Level::Camera,
+            Some(LevelMode::Auto) => Level::Auto,
+            None if backend.takes_level() => Level::Auto,
+            None => Level::Camera,
+        };
+        let explicit = given.is_some() || file.is_some() || self.level == Some(LevelMode::Auto);
+        if explicit && !backend.takes_level() {
+            return Err(Error::Unsupported(format!(
+                "backend {backend} runs in the camera frame only (the paper's K1/K2/K3 windows); \
+                 use --level camera, or cpu-full, cpu, cpu-multi or vk-fast"
+            )));
+        }
+        Ok(LevelPlan { given, file, last: None, fallback })
+    }
+}
+
+impl LevelPlan {
+    /// The orientation of the frame `path`.
+    pub fn for_frame(&mut self, path: &Path) -> obsdet::Level {
+        if let Some(d) = self.given {
+            return obsdet::Level::Given(d);
+        }
+        if let Some(file) = &self.file {
+            let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+            if let Some(d) = file.lookup(&stem) {
+                self.last = Some(d);
+            }
+            if let Some(d) = self.last {
+                return obsdet::Level::Given(d);
+            }
+        }
+        self.fallback
+    }
+}
+
+/// One line about the orientation a detection used.
+pub fn describe_level(level: &obsdet::level::Used) -> String {
+    use obsdet::level::Source;
+    let what = match level.source {
+        Source::Camera => "camera frame".to_string(),
+        s => {
+            let d = &level.down;
+            let mut t = format!(
+                "level frame ({}): tilt {:.1}° (pitch {:.1}°, roll {:.1}°)",
+                if s == Source::Auto { "floor estimate" } else { "given" },
+                d.tilt_deg(),
+                d.pitch_deg(),
+                d.roll_deg()
+            );
+            if let Some(p) = &level.plane {
+                t += &format!(", camera {:.2} m above the floor ({} points)", p.height_m, p.inliers);
+            }
+            t
+        }
+    };
+    match &level.note {
+        Some(note) => format!("{what}; {note}"),
+        None => what,
+    }
+}

@@ -1,4 +1,4 @@
-use crate::args::{CameraArgs, MethodArgs};
+use crate::args::{CameraArgs, LevelArgs, MethodArgs};
 use clap::Args;
 use obsdet::io::{self, report::Report};
 use obsdet::render::Rgb;
@@ -15,11 +15,18 @@ pub struct DetectArgs {
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
     /// Backend: cpu, cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2,
-    /// vk-k3, vk-fast. Default: cpu (exact, the fastest without a GPU).
+    /// vk-k3, vk-fast. Default: cpu-full (the definition itself). The
+    /// paper's configuration: --level camera --backend cpu-multi.
     #[arg(long, value_name = "NAME")]
     pub backend: Option<String>,
     #[command(flatten)]
     pub method: MethodArgs,
+    #[command(flatten)]
+    pub level: LevelArgs,
+    /// The frame of the --points cloud: camera (default) or level (the
+    /// rotation recorded in the PCD VIEWPOINT).
+    #[arg(long, value_enum, default_value = "camera")]
+    pub points_frame: PointsFrame,
     #[command(flatten)]
     pub camera: CameraArgs,
     /// An RGB image (PNG or TIFF) to draw the overlay on.
@@ -44,9 +51,17 @@ pub struct DetectArgs {
     pub profile: bool,
 }
 
+/// `--points-frame`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointsFrame {
+    Camera,
+    Level,
+}
+
 pub fn run(a: DetectArgs) -> Result<()> {
     let backend = crate::backend(a.backend.as_deref())?;
     a.camera.camera()?; // flag errors before any file is looked at
+    let mut plan = a.level.plan(backend)?;
     let mut frames = vec![];
     for input in &a.inputs {
         frames.extend(crate::args::frames_in(input)?);
@@ -82,11 +97,11 @@ pub fn run(a: DetectArgs) -> Result<()> {
             }
             None => detector.insert(Detector::new(backend, params)?),
         };
-        let d = detector.detect(&frame.cloud)?;
+        let d = detector.detect_with(&frame.cloud, plan.for_frame(path))?;
         // suspend, not println: a hidden bar (one frame, no terminal) drops println.
         bar.suspend(|| {
             println!(
-                "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms)",
+                "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms); {}",
                 path.display(),
                 d.mask.width,
                 d.mask.height,
@@ -94,7 +109,8 @@ pub fn run(a: DetectArgs) -> Result<()> {
                 d.mask.count(),
                 d.backend,
                 d.ms,
-                d.points_per_ms()
+                d.points_per_ms(),
+                crate::args::describe_level(&d.level)
             )
         });
         if let Some(stages) = d.stages.filter(|_| a.profile) {
@@ -143,9 +159,22 @@ fn write_outputs(a: &DetectArgs, input: &Path, frame: &io::Frame, d: &Detection,
     if let Some(path) = &a.points {
         let c = &frame.cloud;
         let keep: Vec<usize> = (0..c.len()).filter(|&i| d.mask.data[i] != 0).collect();
-        let pick = |v: &[f32]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
-        let (x, y, z) = (pick(&c.x), pick(&c.y), pick(&c.z));
-        io::pcd::write(&output(path, input)?, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary)?;
+        let r = &d.level.rotation;
+        let level = a.points_frame == PointsFrame::Level;
+        let points: Vec<[f32; 3]> =
+            keep.iter().map(|&i| if level { r.apply(c.point(i)) } else { c.point(i) }).collect();
+        let pick = |a: usize| points.iter().map(|p| p[a]).collect::<Vec<_>>();
+        let (x, y, z) = (pick(0), pick(1), pick(2));
+        // The sensor's pose in the points' frame: the rotation for level points.
+        let viewpoint = match level {
+            true => {
+                let [w, qx, qy, qz] = r.quaternion();
+                [0.0, 0.0, 0.0, w, qx, qy, qz]
+            }
+            false => io::pcd::IDENTITY_VIEWPOINT,
+        };
+        let out = output(path, input)?;
+        io::pcd::write_viewpoint(&out, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary, &viewpoint)?;
     }
     if let Some(path) = &a.json {
         Report::new(&input.display().to_string(), d, params).write(&output(path, input)?)?;

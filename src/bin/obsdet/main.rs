@@ -47,7 +47,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// The backend named on the command line, or the best one available.
+/// The backend named on the command line, or the definition itself
+/// (cpu-full), which also takes the level frame.
 fn backend(name: Option<&str>) -> obsdet::Result<obsdet::Backend> {
-    name.map_or(Ok(obsdet::Backend::best_available()), str::parse)
+    name.map_or(Ok(obsdet::Backend::CpuFull), str::parse)
 }

@@ -284,11 +284,7 @@ fn plots_written(r: &Record) -> &'static str {
 fn write_outputs(out: &Path, record: &mut Record, agreements: &[Agreement]) -> Result<()> {
     record.tabulate(agreements);
     // Written aside and renamed, so a reader never sees half a file.
-    let write = |name: &str, text: String| {
-        let (path, part) = (out.join(name), out.join(format!(".{name}.part")));
-        std::fs::write(&part, text).map_err(|e| Error::io(&part, e))?;
-        std::fs::rename(&part, &path).map_err(|e| Error::io(&path, e))
-    };
+    let write = |name: &str, text: String| io::atomic::write(&out.join(name), text.as_bytes());
     write("table-iv.md", tables::table_iv(record))?;
     write("table-ii.md", tables::table_ii(record))?;
     if record.reference.is_some() {
