@@ -17,6 +17,13 @@ pub const BOTH: [u8; 3] = [0, 64, 255];
 pub const ONLY_REFERENCE: [u8; 3] = [255, 0, 0];
 /// Never expected for projected policies against `full` (mask ⊆ full).
 pub const ONLY_CANDIDATE: [u8; 3] = [255, 255, 0];
+/// Camera frame against level frame ([`Rgb::frames`]).
+pub const IN_BOTH_FRAMES: [u8; 3] = [200, 0, 200];
+pub const CAMERA_FRAME_ONLY: [u8; 3] = [255, 150, 0];
+pub const LEVEL_FRAME_ONLY: [u8; 3] = [0, 200, 255];
+/// Share of a mark's colour in a marked pixel; the rest is the picture
+/// underneath, so its shapes stay visible.
+const MARK_ALPHA: u16 = 70;
 
 impl Rgb {
     /// Depth as gray: near is bright, invalid is black.
@@ -49,7 +56,11 @@ impl Rgb {
         let mut out = self.clone();
         for (i, px) in out.data.chunks_exact_mut(3).enumerate() {
             match color(i) {
-                Some(c) => px.copy_from_slice(&c),
+                Some(c) => {
+                    for (v, c) in px.iter_mut().zip(c) {
+                        *v = ((c as u16 * MARK_ALPHA + *v as u16 * (100 - MARK_ALPHA)) / 100) as u8;
+                    }
+                }
                 // Dimmed, so that the marks stand out.
                 None => px.iter_mut().for_each(|v| *v = (*v as u16 * 3 / 5) as u8),
             }
@@ -57,7 +68,7 @@ impl Rgb {
         out
     }
 
-    /// Obstacles in red over this image.
+    /// Obstacles in red over this image, translucent.
     pub fn overlay(&self, mask: &Mask) -> Result<Rgb> {
         self.check_size(mask)?;
         Ok(self.paint(|i| (mask.data[i] != 0).then_some(OBSTACLE)))
@@ -71,6 +82,20 @@ impl Rgb {
             (true, true) => Some(BOTH),
             (false, true) => Some(ONLY_REFERENCE),
             (true, false) => Some(ONLY_CANDIDATE),
+            (false, false) => None,
+        }))
+    }
+
+    /// The camera-frame mask against the level-frame one: obstacles in both
+    /// frames, in the camera frame only (what the tilt wrongly marked), in
+    /// the level frame only.
+    pub fn frames(&self, camera: &Mask, level: &Mask) -> Result<Rgb> {
+        self.check_size(camera)?;
+        self.check_size(level)?;
+        Ok(self.paint(|i| match (camera.data[i] != 0, level.data[i] != 0) {
+            (true, true) => Some(IN_BOTH_FRAMES),
+            (true, false) => Some(CAMERA_FRAME_ONLY),
+            (false, true) => Some(LEVEL_FRAME_ONLY),
             (false, false) => None,
         }))
     }

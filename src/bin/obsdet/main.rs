@@ -5,6 +5,7 @@ mod compare;
 mod demo;
 mod detect;
 mod info;
+mod legend;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -1,6 +1,6 @@
 //! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
 //! over logs of frames, written as Markdown, PNG and JSON.
-mod plots;
+pub(crate) mod plots;
 mod record;
 mod system;
 mod tables;
