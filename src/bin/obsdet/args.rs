@@ -145,10 +145,6 @@ impl CameraArgs {
         Ok(camera)
     }
 
-    pub fn image_options(&self) -> Result<ImageOptions> {
-        Ok(ImageOptions { camera: self.camera()?, disparity: self.disparity })
-    }
-
     /// The camera of the frame `path`: --camera/flags, else --cameras DIR,
     /// else a camera file beside the frame.
     pub fn camera_for(&self, path: &Path) -> Result<Option<CameraFile>> {

@@ -1,18 +1,21 @@
-use crate::args::{CameraArgs, MethodArgs};
+use crate::args::{CameraArgs, LevelArgs, MethodArgs};
+use crate::legend::with_legend;
 use clap::Args;
-use obsdet::io;
-use obsdet::render::Rgb;
+use obsdet::render::{self, Rgb};
+use obsdet::{io, Error, Level};
 use obsdet::{Backend, Detector, Result};
 use std::path::PathBuf;
 
-/// Compare a backend's mask with a reference's (the paper's Fig. 10/11):
-/// blue = found by both, red = found only by the reference.
+/// Compare a backend's mask with a reference's (the paper's Fig. 10/11:
+/// blue = found by both, red = found only by the reference); or, with an
+/// orientation (--level, --down, --pitch/--roll, --accel), one backend's
+/// camera-frame mask with its level-frame mask.
 #[derive(Args, Debug)]
 pub struct CompareArgs {
     pub input: PathBuf,
-    /// The backend to evaluate.
+    /// The backend to evaluate (default with an orientation: cpu-full).
     #[arg(long, value_name = "NAME")]
-    pub backend: String,
+    pub backend: Option<String>,
     /// The reference backend (usually cpu-full).
     #[arg(long, value_name = "NAME", default_value = "cpu-full")]
     pub reference: String,
@@ -23,22 +26,66 @@ pub struct CompareArgs {
     pub method: MethodArgs,
     #[command(flatten)]
     pub camera: CameraArgs,
+    #[command(flatten)]
+    pub level: LevelArgs,
     /// An RGB image to draw on instead of the depth.
     #[arg(long, value_name = "FILE")]
     pub rgb: Option<PathBuf>,
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {
-    let (backend, reference): (Backend, Backend) = (a.backend.parse()?, a.reference.parse()?);
-    let frame = io::load(&a.input, &a.camera.image_options()?)?;
+    let l = &a.level;
+    let frames_mode = l.level.is_some() || l.down.is_some() || l.pitch.is_some() || l.roll.is_some() || l.accel.is_some();
+    if l.orientations.is_some() {
+        return Err(Error::param("orientations", "compare takes one frame: give --down, --pitch/--roll or --accel"));
+    }
+    let frame = a.camera.load(&a.input)?;
     let params = a.method.params(frame.camera.as_ref())?;
-    let d = Detector::new(backend, params)?.detect(&frame.cloud)?;
-    let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
     let base = match &a.rgb {
         Some(path) => crate::detect::read_rgb(path)?,
         None => Rgb::from_depth(&frame.cloud),
     };
-    io::png::write_rgb(&a.image, &base.compare(&d.mask, &r.mask)?)?;
+    if frames_mode {
+        let backend: Backend = a.backend.as_deref().map_or(Ok(Backend::CpuFull), str::parse)?;
+        let mut plan = l.plan(backend)?;
+        let mut d = Detector::new(backend, params)?;
+        let level = d.detect_with(&frame.cloud, plan.for_frame(&a.input))?;
+        let camera = d.detect_with(&frame.cloud, Level::Camera)?;
+        let (picture, _) = with_legend(
+            &base.frames(&camera.mask, &level.mask)?,
+            &[
+                (render::IN_BOTH_FRAMES, "both frames"),
+                (render::CAMERA_FRAME_ONLY, "camera frame only"),
+                (render::LEVEL_FRAME_ONLY, "level frame only"),
+            ],
+        );
+        io::png::write_rgb(&a.image, &picture)?;
+        println!("{}", crate::args::describe_level(&level.level));
+        println!(
+            "{backend}: {} obstacles in the camera frame, {} in the level frame; camera frame only: {}, level frame only: {}",
+            camera.mask.count(),
+            level.mask.count(),
+            camera.mask.count_not_in(&level.mask),
+            level.mask.count_not_in(&camera.mask)
+        );
+        println!("wrote {}", a.image.display());
+        return Ok(());
+    }
+    let name = a.backend.as_deref().ok_or_else(|| {
+        Error::param("backend", "compare needs --backend NAME (or an orientation, for camera against level frame)")
+    })?;
+    let (backend, reference): (Backend, Backend) = (name.parse()?, a.reference.parse()?);
+    let d = Detector::new(backend, params)?.detect(&frame.cloud)?;
+    let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
+    let (picture, _) = with_legend(
+        &base.compare(&d.mask, &r.mask)?,
+        &[
+            (render::BOTH, "both"),
+            (render::ONLY_REFERENCE, "reference only"),
+            (render::ONLY_CANDIDATE, "candidate only"),
+        ],
+    );
+    io::png::write_rgb(&a.image, &picture)?;
     let both = d.mask.count_common(&r.mask);
     let only_ref = r.mask.count_not_in(&d.mask);
     let only_backend = d.mask.count_not_in(&r.mask);

@@ -1,5 +1,6 @@
 //! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
 //! over logs of frames, written as Markdown, PNG and JSON.
+mod options;
 pub(crate) mod plots;
 mod record;
 mod system;
@@ -187,6 +188,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 }
                 None => None,
             };
+            bar.set_message(format!("{}: the paper's options on {}", log.name, file_name(path)));
+            record.options.extend(options::run(index, &frame.cloud, params, a.repeat)?);
             for detector in &mut detectors {
                 detector.set_params(params)?;
                 bar.set_message(format!("{}: {} on {}", log.name, detector.backend(), file_name(path)));
@@ -256,7 +259,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         println!();
         print!("{}", tables::fidelity(&record));
     }
-    println!("\nwrote table-iv.md, table-ii.md, {}report.json to {}/", plots_written(&record), a.out.display());
+    println!();
+    print!("{}", options::table(&record));
+    println!(
+        "\nwrote table-iv.md, table-ii.md, options.md, {}report.json to {}/",
+        plots_written(&record),
+        a.out.display()
+    );
     if record.partial {
         eprintln!(
             "obsdet bench: stopped; the report is partial ({} of {} runs)",
@@ -287,6 +296,7 @@ fn write_outputs(out: &Path, record: &mut Record, agreements: &[Agreement]) -> R
     let write = |name: &str, text: String| io::atomic::write(&out.join(name), text.as_bytes());
     write("table-iv.md", tables::table_iv(record))?;
     write("table-ii.md", tables::table_ii(record))?;
+    write("options.md", options::table(record))?;
     if record.reference.is_some() {
         write("fidelity.md", tables::fidelity(record))?;
     }

@@ -24,6 +24,24 @@ pub struct Record {
     /// the error: the bench went on without them.
     #[serde(default)]
     pub dropped: Vec<Dropped>,
+    /// The paper's options per frame (camera/level frame, proper/full).
+    #[serde(default)]
+    pub options: Vec<OptionRun>,
+}
+
+/// One frame under one of the paper's options (`options.md`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct OptionRun {
+    pub frame: usize,
+    pub option: String,
+    pub backend: String,
+    /// "level", or "camera" (also for a level option on a frame without a
+    /// floor estimate).
+    pub frame_of_heights: String,
+    pub obstacles: usize,
+    /// Share of the estimated floor plane's points marked; none without one.
+    pub floor_marked: Option<f64>,
+    pub mean_ms: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
