@@ -8,7 +8,10 @@
  *
  * DEPTH.raw: WIDTH·HEIGHT little-endian uint16 values, SCALE per metre
  * (1000 = millimetres), 0 = no reading. BACKEND: cpu, vk-fast, … or
- * "default". It also shows how bad calls are reported (status + message).
+ * "default". It also shows how bad calls are reported (status + message),
+ * and measures heights along gravity (the level frame: a floor estimate,
+ * then a down vector as an IMU would give it), writing that mask to
+ * MASK.out.level.
  */
 #include "obsdet.h"
 
@@ -73,7 +76,32 @@ int main(int argc, char **argv) {
     printf("obsdet %s: %llu obstacles, %llu valid points, %.2f ms\n", obsdet_version(),
            (unsigned long long)result.obstacles, (unsigned long long)result.valid, result.ms);
 
+    /* The level frame: heights along gravity, here from the floor estimate;
+     * a robot with an IMU would call obsdet_detector_set_down per frame. */
+    uint8_t *level_mask = malloc(n);
+    if (!level_mask) return 1;
+    if (obsdet_detector_set_level(detector, OBSDET_LEVEL_AUTO) != OBSDET_STATUS_OK) return fail("set_level");
+    if (obsdet_detect_depth_u16(detector, depth, n, scale, level_mask, n, &result) != OBSDET_STATUS_OK)
+        return fail("obsdet_detect_depth_u16 (level frame)");
+    printf("level frame: %llu obstacles, down (%.4f, %.4f, %.4f), camera %.3f m above the floor\n",
+           (unsigned long long)result.obstacles, result.down[0], result.down[1], result.down[2],
+           result.floor_height_m);
+    ObsdetResult given;
+    if (obsdet_detector_set_down(detector, result.down[0], result.down[1], result.down[2]) != OBSDET_STATUS_OK ||
+        obsdet_detect_depth_u16(detector, depth, n, scale, mask + 0, n, &given) != OBSDET_STATUS_OK)
+        return fail("obsdet_detector_set_down");
+    if (given.level != OBSDET_LEVEL_GIVEN || given.obstacles != result.obstacles) {
+        fprintf(stderr, "detect_depth: the given down vector gave %llu obstacles, the estimate %llu\n",
+                (unsigned long long)given.obstacles, (unsigned long long)result.obstacles);
+        return 1;
+    }
+    if (obsdet_detector_set_level(detector, OBSDET_LEVEL_CAMERA) != OBSDET_STATUS_OK) return fail("set_level");
+    if (obsdet_detect_depth_u16(detector, depth, n, scale, mask, n, &result) != OBSDET_STATUS_OK)
+        return fail("obsdet_detect_depth_u16 (camera frame)");
+
     int bad = 0;
+    bad |= expect(obsdet_detector_set_down(detector, 0.0, 0.0, 0.0), OBSDET_STATUS_INVALID_ARGUMENT,
+                  "a zero down vector");
     bad |= expect(obsdet_detect_depth_u16(NULL, depth, n, scale, mask, n, NULL), OBSDET_STATUS_NULL_POINTER,
                   "a NULL detector");
     bad |= expect(obsdet_detect_depth_u16(detector, NULL, n, scale, mask, n, NULL), OBSDET_STATUS_NULL_POINTER,
@@ -97,6 +125,14 @@ int main(int argc, char **argv) {
         fprintf(stderr, "detect_depth: cannot write %s\n", argv[10]);
         return 1;
     }
+    char level_path[4096];
+    snprintf(level_path, sizeof level_path, "%s.level", argv[10]);
+    out = fopen(level_path, "wb");
+    if (!out || fwrite(level_mask, 1, n, out) != n || fclose(out) != 0) {
+        fprintf(stderr, "detect_depth: cannot write %s\n", level_path);
+        return 1;
+    }
+    free(level_mask);
     obsdet_detector_free(detector);
     free(depth);
     free(mask);

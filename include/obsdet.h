@@ -66,6 +66,24 @@ typedef enum {
   OBSDET_STATUS_DEVICE_LOST = 9,
 } ObsdetStatus;
 
+/**
+ * Where heights are measured along (docs/method.md, "The level frame").
+ */
+typedef enum {
+  /**
+   * The camera's y axis: no rotation (the paper's results).
+   */
+  OBSDET_LEVEL_CAMERA = 0,
+  /**
+   * Gravity, from a floor-plane estimate of each frame.
+   */
+  OBSDET_LEVEL_AUTO = 1,
+  /**
+   * Gravity, from the down vector given with `obsdet_detector_set_down`.
+   */
+  OBSDET_LEVEL_GIVEN = 2,
+} ObsdetLevel;
+
 typedef struct Backend Backend;
 
 /**
@@ -79,6 +97,11 @@ typedef struct Kernel Kernel;
  * `obsdet_detector_free`. Not thread-safe: one thread at a time.
  */
 typedef struct ObsdetDetector ObsdetDetector;
+
+/**
+ * The camera → level rotation as every backend applies it: nine f32.
+ */
+typedef struct Rotation Rotation;
 
 /**
  * The method's parameters (the paper's Table I).
@@ -139,6 +162,26 @@ typedef struct {
   double upload_ms;
   double compute_ms;
   double readback_ms;
+  /**
+   * The frame heights were measured in: `OBSDET_LEVEL_CAMERA`, or
+   * `OBSDET_LEVEL_AUTO` (the floor estimate, or the last one kept) or
+   * `OBSDET_LEVEL_GIVEN` (`obsdet_detector_set_down`).
+   */
+  ObsdetLevel level;
+  /**
+   * Gravity's direction in the camera frame that was used ((0, 1, 0)
+   * in the camera frame).
+   */
+  double down[3];
+  /**
+   * The camera's height above the floor estimate, metres; NaN when this
+   * frame had no estimate.
+   */
+  double floor_height_m;
+  /**
+   * The floor estimate and rotation's share of `ms`.
+   */
+  double level_ms;
 } ObsdetResult;
 
 #ifdef __cplusplus
@@ -189,6 +232,29 @@ ObsdetStatus obsdet_detector_new(const char *backend,
  * `detector` comes from `obsdet_detector_new` and is not used afterwards.
  */
 void obsdet_detector_free(ObsdetDetector *detector);
+
+/**
+ * Measures heights of the next frames in the camera frame
+ * (`OBSDET_LEVEL_CAMERA`, the default) or along the floor estimate's
+ * normal (`OBSDET_LEVEL_AUTO`). For `OBSDET_LEVEL_GIVEN` use
+ * `obsdet_detector_set_down`. The paper's K1/K2/K3 backends refuse
+ * anything but the camera frame (`OBSDET_STATUS_UNSUPPORTED`).
+ *
+ * # Safety
+ * `detector` comes from `obsdet_detector_new`.
+ */
+ObsdetStatus obsdet_detector_set_level(ObsdetDetector *detector, ObsdetLevel level);
+
+/**
+ * Measures heights of the next frames along gravity `(x, y, z)`, given in
+ * the camera frame (x right, y down, z forward; any finite non-zero
+ * length). An accelerometer at rest reads the opposite. Call it before
+ * each frame for a moving camera.
+ *
+ * # Safety
+ * `detector` comes from `obsdet_detector_new`.
+ */
+ObsdetStatus obsdet_detector_set_down(ObsdetDetector *detector, double x, double y, double z);
 
 /**
  * Detects obstacles in a 16-bit depth image of `len` = width·height

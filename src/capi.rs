@@ -11,6 +11,7 @@
 use crate::backend::Backend;
 use crate::cloud::Pinhole;
 use crate::detector::Detection;
+use crate::level::{Down, Level, Source};
 use crate::error::Error;
 use crate::params::{Params, Preset};
 use crate::sensor::{Points, Sensor};
@@ -86,6 +87,31 @@ pub struct ObsdetResult {
     pub upload_ms: f64,
     pub compute_ms: f64,
     pub readback_ms: f64,
+    /// The frame heights were measured in: `OBSDET_LEVEL_CAMERA`, or
+    /// `OBSDET_LEVEL_AUTO` (the floor estimate, or the last one kept) or
+    /// `OBSDET_LEVEL_GIVEN` (`obsdet_detector_set_down`).
+    pub level: ObsdetLevel,
+    /// Gravity's direction in the camera frame that was used ((0, 1, 0)
+    /// in the camera frame).
+    pub down: [f64; 3],
+    /// The camera's height above the floor estimate, metres; NaN when this
+    /// frame had no estimate.
+    pub floor_height_m: f64,
+    /// The floor estimate and rotation's share of `ms`.
+    pub level_ms: f64,
+}
+
+/// Where heights are measured along (docs/method.md, "The level frame").
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ObsdetLevel {
+    /// The camera's y axis: no rotation (the paper's results).
+    #[default]
+    Camera = 0,
+    /// Gravity, from a floor-plane estimate of each frame.
+    Auto = 1,
+    /// Gravity, from the down vector given with `obsdet_detector_set_down`.
+    Given = 2,
 }
 
 /// A detector for one backend, parameter set, camera and image size.
@@ -254,6 +280,49 @@ pub unsafe extern "C" fn obsdet_detector_free(detector: *mut ObsdetDetector) {
     }
 }
 
+/// Measures heights of the next frames in the camera frame
+/// (`OBSDET_LEVEL_CAMERA`, the default) or along the floor estimate's
+/// normal (`OBSDET_LEVEL_AUTO`). For `OBSDET_LEVEL_GIVEN` use
+/// `obsdet_detector_set_down`. The paper's K1/K2/K3 backends refuse
+/// anything but the camera frame (`OBSDET_STATUS_UNSUPPORTED`).
+///
+/// # Safety
+/// `detector` comes from `obsdet_detector_new`.
+#[no_mangle]
+pub unsafe extern "C" fn obsdet_detector_set_level(detector: *mut ObsdetDetector, level: ObsdetLevel) -> ObsdetStatus {
+    guard(|| {
+        let d = detector.as_mut().ok_or_else(|| null("detector"))?;
+        let level = match level {
+            ObsdetLevel::Camera => Level::Camera,
+            ObsdetLevel::Auto => Level::Auto,
+            ObsdetLevel::Given => {
+                return Err(Fail(ObsdetStatus::InvalidArgument, "give the down vector with obsdet_detector_set_down".into()))
+            }
+        };
+        Ok(d.sensor.set_level(level)?)
+    })
+}
+
+/// Measures heights of the next frames along gravity `(x, y, z)`, given in
+/// the camera frame (x right, y down, z forward; any finite non-zero
+/// length). An accelerometer at rest reads the opposite. Call it before
+/// each frame for a moving camera.
+///
+/// # Safety
+/// `detector` comes from `obsdet_detector_new`.
+#[no_mangle]
+pub unsafe extern "C" fn obsdet_detector_set_down(
+    detector: *mut ObsdetDetector,
+    x: f64,
+    y: f64,
+    z: f64,
+) -> ObsdetStatus {
+    guard(|| {
+        let d = detector.as_mut().ok_or_else(|| null("detector"))?;
+        Ok(d.sensor.set_level(Level::Given(Down::new(x, y, z)?))?)
+    })
+}
+
 /// Runs `detect` on the detector and writes the mask and the result.
 unsafe fn run(
     detector: *mut ObsdetDetector,
@@ -278,6 +347,7 @@ unsafe fn run(
         std::slice::from_raw_parts_mut(mask, n).copy_from_slice(&detection.mask.data);
         if let Some(r) = result.as_mut() {
             let stage = |f: fn(&crate::vk::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);
+            let used = &detection.level;
             *r = ObsdetResult {
                 obstacles: detection.mask.count() as u64,
                 valid: detection.valid as u64,
@@ -286,6 +356,14 @@ unsafe fn run(
                 upload_ms: stage(|s| s.upload_ns),
                 compute_ms: stage(|s| s.compute_ns),
                 readback_ms: stage(|s| s.readback_ns),
+                level: match used.source {
+                    Source::Camera => ObsdetLevel::Camera,
+                    Source::Auto => ObsdetLevel::Auto,
+                    Source::Given => ObsdetLevel::Given,
+                },
+                down: used.down.vector(),
+                floor_height_m: used.plane.map_or(f64::NAN, |p| p.height_m),
+                level_ms: used.ms,
             };
         }
         Ok(())

@@ -46,6 +46,12 @@ impl Sensor {
         &mut self.detector
     }
 
+    /// The orientation of the next frames ([`Detector::set_level`]): set
+    /// it before each frame for a moving robot (an IMU's down vector).
+    pub fn set_level(&mut self, level: crate::level::Level) -> Result<()> {
+        self.detector.set_level(level)
+    }
+
     fn check(&self, what: &str, len: usize) -> Result<()> {
         let n = self.cloud.len();
         if len == n {

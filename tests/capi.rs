@@ -83,7 +83,7 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
         .unwrap();
     assert!(run.status.success(), "{}", common::text(&run));
     let text = common::text(&run);
-    assert_eq!(text.matches("rejected").count(), 7, "every bad call is reported: {text}");
+    assert_eq!(text.matches("rejected").count(), 8, "every bad call is reported: {text}");
     assert!(text.contains("is NULL") && text.contains("needs"), "{text}");
 
     // The same frame through the Rust API: io::load and a Detector.
@@ -98,6 +98,14 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     assert!(want.count() > 1000);
     assert!(got == want.data, "C mask differs from the Rust API's");
     assert!(text.contains(&format!("{} obstacles", want.count())), "{text}");
+    // The level frame through C equals the Rust API's floor estimate.
+    let mut level = Detector::new(Backend::Cpu, params).unwrap();
+    let want = level.detect_with(&frame.cloud, obsdet::Level::Auto).unwrap();
+    let got = std::fs::read(out.with_extension("bin.level")).unwrap();
+    assert!(got == want.mask.data, "C level-frame mask differs from the Rust API's");
+    let floor_h: f64 = want.level.plane.map(|p| p.height_m).unwrap();
+    assert!(text.contains(&format!("level frame: {} obstacles", want.mask.count())), "{text}");
+    assert!(text.contains(&format!("camera {floor_h:.3} m above the floor")), "{text}");
 
     // A lost GPU (injected) reaches C as OBSDET_STATUS_DEVICE_LOST.
     if common::vk_detector(Backend::VkFast, params).is_some() {
