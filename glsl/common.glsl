@@ -1,6 +1,6 @@
 // Shared by every kernel: the push-constant block, the exact division by
 // depth, validity, the compatibility predicate (the GLSL twin of
-// src/method.rs), the mask marks and the window scan. METHOD-SPEC.md is
+// src/method.rs), the mask marks and the window scan. docs/method.md is
 // normative; every float operation that decides a result is `precise`
 // (no contraction into fused multiply-adds).
 #extension GL_EXT_control_flow_attributes : enable
@@ -80,7 +80,7 @@ uint floor_div(float c, float z) {
     return k;
 }
 
-// METHOD-SPEC.md, Compatibility: one rounding per operation, this order.
+// docs/method.md, compatibility: one rounding per operation, this order.
 bool compatible(vec3 p, vec3 q) {
     precise float dx = q.x - p.x;
     precise float dy = q.y - p.y;

@@ -15,7 +15,7 @@ pub struct Cloud {
     pub z: Vec<f32>,
 }
 
-/// Valid iff x, y, z are finite and z > 0 (METHOD-SPEC.md, Input).
+/// Valid iff x, y, z are finite and z > 0 (docs/method.md, input).
 #[inline(always)]
 pub fn is_valid_point(x: f32, y: f32, z: f32) -> bool {
     x.is_finite() && y.is_finite() && z.is_finite() && z > 0.0

@@ -1,5 +1,5 @@
 //! Method parameters (H_T, H_max, θ_T, f), the paper's Table I presets and
-//! the f32 constants every backend derives from them (METHOD-SPEC.md).
+//! the f32 constants every backend derives from them (docs/method.md).
 use crate::error::{Error, Result};
 use crate::window::WindowConsts;
 
@@ -60,7 +60,7 @@ pub struct Derived {
 }
 
 impl Params {
-    /// Parameters checked against the domain of METHOD-SPEC.md.
+    /// Parameters checked against the domain of docs/method.md.
     pub fn new(ht: f64, hmax: f64, theta_deg: f64, focal: f64) -> Result<Self> {
         let p = Params { ht, hmax, theta_deg, focal };
         p.validate()?;
@@ -105,7 +105,7 @@ impl Params {
         Ok(())
     }
 
-    /// The derived constants of METHOD-SPEC.md ("Parameters").
+    /// The derived constants of docs/method.md ("Parameters").
     pub fn derived(&self) -> Derived {
         let f = self.focal;
         let theta = self.theta_deg.to_radians();

@@ -1,4 +1,4 @@
-//! Exact ceil/floor division by depth (METHOD-SPEC.md): boundaries where
+//! Exact ceil/floor division by depth (docs/method.md): boundaries where
 //! k·z == c exactly, tiny and huge z, and the cap.
 use obsdet::window::{ceil_div, floor_div};
 

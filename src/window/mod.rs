@@ -7,7 +7,7 @@ mod policy;
 pub use division::{ceil_div, floor_div};
 pub use policy::{Rect, WindowPolicy, CLASS_SIZES, FIXED_SIZE};
 
-/// The f32 numerators that size windows (METHOD-SPEC.md, derived constants).
+/// The f32 numerators that size windows (docs/method.md, derived constants).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WindowConsts {
     /// f·H_T: rows above the pivot where the band starts (floor).

@@ -1,5 +1,5 @@
 //! Window policies: which pixels a pivot is compared with. One policy per
-//! kernel of the paper, each with a CPU twin (METHOD-SPEC.md, last table).
+//! kernel of the paper, each with a CPU twin (docs/method.md, window policies).
 use super::{PivotSizes, WindowConsts};
 use crate::error::{Error, Result};
 
@@ -93,7 +93,7 @@ impl WindowPolicy {
         rect.clipped(width, height)
     }
 
-    /// Rejects policies other than the four of METHOD-SPEC.md.
+    /// Rejects policies other than the four of docs/method.md.
     pub fn check(self) -> Result<Self> {
         match self {
             WindowPolicy::Fixed(s) if s == 0 || s % 2 != 0 => {

@@ -278,7 +278,7 @@ pub struct LevelScene {
     pub hits: Vec<Hit>,
     pub objects: Vec<Object>,
     pub height: f64,
-    /// Gravity in the camera frame (METHOD-SPEC's pitch/roll formula).
+    /// Gravity in the camera frame (docs/method.md's pitch/roll formula).
     pub down: [f64; 3],
     /// camera → level rotation used to render (f64), for ground truth.
     pub to_level: [[f64; 3]; 3],
