@@ -12,17 +12,17 @@ pub struct MethodArgs {
     #[arg(long, value_parser = parse_preset)]
     pub preset: Option<Preset>,
     /// Minimum obstacle height H_T in metres (overrides the preset).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub ht: Option<f64>,
     /// Maximum height difference H_max in metres (overrides the preset).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub hmax: Option<f64>,
     /// Minimum slope θ_T in degrees (overrides the preset).
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub theta: Option<f64>,
     /// Focal length f of the method in pixels. Default: the preset's when
     /// --preset is given, else the camera's fy, else the kinect preset's.
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
     pub focal: Option<f64>,
 }
 
@@ -32,22 +32,22 @@ pub struct CameraArgs {
     /// baseline], or a PCL grabber intrinsics XML. Flags below override it.
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
     pub fx: Option<f64>,
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
     pub fy: Option<f64>,
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
     pub cx: Option<f64>,
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
     pub cy: Option<f64>,
     /// Raw depth values per metre: 1000 for millimetres (default), 5000 for TUM.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub depth_scale: Option<f64>,
     /// Read the 16-bit image as disparity (value / 256 px, KITTI), depth = fx·B/d.
     #[arg(long)]
     pub disparity: bool,
     /// Stereo baseline B in metres, for --disparity.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub baseline: Option<f64>,
     /// A folder of camera files named after the frames (STEM.toml, .json or
     /// .xml). Without it or --camera, a depth image uses STEM.toml/.json or
@@ -146,30 +146,84 @@ impl CameraArgs {
     }
 
     /// The camera of the frame `path`: --camera/flags, else --cameras DIR,
-    /// else a camera file beside the frame.
+    /// else a camera file beside the frame (taken only when it parses as
+    /// one: a JSON summary beside a frame is not a camera). A PCD holds its
+    /// points and looks up no camera.
     pub fn camera_for(&self, path: &Path) -> Result<Option<CameraFile>> {
+        Ok(self.camera_file_for(path)?.map(|(_, c)| c))
+    }
+
+    /// [`CameraArgs::camera_for`] with the file it came from (None for flags).
+    pub fn camera_file_for(&self, path: &Path) -> Result<Option<(Option<PathBuf>, CameraFile)>> {
+        if io::extension_of(path) == "pcd" {
+            return Ok(None);
+        }
         if let Some(camera) = self.camera()? {
-            return Ok(Some(camera));
+            return Ok(Some((self.camera.clone(), camera)));
         }
         let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
         let dir = path.parent().unwrap_or(Path::new("."));
-        let candidates: Vec<PathBuf> = match &self.cameras {
-            Some(cameras) => ["toml", "json", "xml"].iter().map(|e| cameras.join(format!("{stem}.{e}"))).collect(),
+        let found = match &self.cameras {
+            Some(cameras) => {
+                let candidates = ["toml", "json", "xml"].map(|e| cameras.join(format!("{stem}.{e}")));
+                match candidates.into_iter().find(|p| p.is_file()) {
+                    Some(p) => Some((CameraFile::read(&p)?, p)),
+                    None => None,
+                }
+            }
             None => [&stem as &str, "camera"]
                 .iter()
                 .flat_map(|s| ["toml", "json"].map(|e| dir.join(format!("{s}.{e}"))))
-                .collect(),
+                .filter(|p| p.is_file())
+                .find_map(|p| CameraFile::read(&p).ok().map(|c| (c, p))),
         };
-        let mut camera = candidates.iter().find(|p| p.is_file()).map(|p| CameraFile::read(p)).transpose()?;
-        if let (Some(c), Some(s)) = (&mut camera, self.depth_scale) {
-            c.depth_scale = s;
-        }
-        Ok(camera)
+        Ok(found.map(|(mut c, p)| {
+            if let Some(s) = self.depth_scale {
+                c.depth_scale = s;
+            }
+            if self.baseline.is_some() {
+                c.baseline = self.baseline;
+            }
+            (Some(p), c)
+        }))
+    }
+
+    /// The flags that describe a depth image, given: they mean nothing for
+    /// a PCD, which holds its points.
+    pub fn image_flags(&self) -> Vec<&'static str> {
+        let given = [
+            ("--camera", self.camera.is_some()),
+            ("--fx", self.fx.is_some()),
+            ("--fy", self.fy.is_some()),
+            ("--cx", self.cx.is_some()),
+            ("--cy", self.cy.is_some()),
+            ("--depth-scale", self.depth_scale.is_some()),
+            ("--disparity", self.disparity),
+            ("--baseline", self.baseline.is_some()),
+            ("--cameras", self.cameras.is_some()),
+        ];
+        given.into_iter().filter(|g| g.1).map(|g| g.0).collect()
     }
 
     /// Reads the frame `path` with its camera.
     pub fn load(&self, path: &Path) -> Result<io::Frame> {
         io::load(path, &ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity })
+    }
+
+    /// Refuses image flags when every input is a PCD; warns once when
+    /// some are (a sequence may mix both).
+    pub fn check_applies(&self, frames: &[PathBuf]) -> Result<()> {
+        let flags = self.image_flags();
+        let pcds = frames.iter().filter(|f| io::extension_of(f) == "pcd").count();
+        if flags.is_empty() || pcds == 0 {
+            return Ok(());
+        }
+        let what = format!("{} describe a depth image, but a PCD holds its points", flags.join(", "));
+        if pcds == frames.len() {
+            return Err(Error::param("camera", format!("{what}: drop them")));
+        }
+        eprintln!("obsdet: warning: {what}; they apply to the depth images only");
+        Ok(())
     }
 }
 

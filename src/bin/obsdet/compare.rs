@@ -39,6 +39,17 @@ pub fn run(a: CompareArgs) -> Result<()> {
     if l.orientations.is_some() {
         return Err(Error::param("orientations", "compare takes one frame: give --down, --pitch/--roll or --accel"));
     }
+    let mut files = crate::paths::Run::default();
+    files.input(&a.input);
+    if let Some((Some(camera), _)) = a.camera.camera_file_for(&a.input)? {
+        files.input(&camera);
+    }
+    if let Some(rgb) = &a.rgb {
+        files.input(rgb);
+    }
+    files.output("--image", &a.image);
+    files.check()?;
+    a.camera.check_applies(std::slice::from_ref(&a.input))?;
     let frame = a.camera.load(&a.input)?;
     let params = a.method.params(frame.camera.as_ref())?;
     let base = match &a.rgb {

@@ -81,6 +81,29 @@ pub fn run(a: DetectArgs) -> Result<()> {
     if several && a.rgb.is_some() {
         return Err(obsdet::Error::param("rgb", "--rgb names one picture; it takes a single input frame"));
     }
+    a.camera.check_applies(&frames)?;
+    // Nothing is written over an input or another output: checked first.
+    let mut files = crate::paths::Run::default();
+    for path in &frames {
+        files.input(path);
+        if let Some((Some(camera), _)) = a.camera.camera_file_for(path)? {
+            files.input(&camera);
+        }
+    }
+    for path in [&a.rgb, &a.level.orientations].into_iter().flatten() {
+        files.input(path);
+    }
+    for path in &frames {
+        for (flag, template) in
+            [("--mask", &a.mask), ("--overlay", &a.overlay), ("--points", &a.points), ("--json", &a.json)]
+        {
+            if let Some(t) = template {
+                files.output(flag, &output(t, path));
+            }
+        }
+    }
+    files.check()?;
+    let rgb = a.rgb.as_deref().map(read_rgb).transpose()?;
     let bar = crate::args::progress(frames.len(), !several);
     let mut detector: Option<Detector> = None;
     let mut times = vec![];
@@ -88,6 +111,20 @@ pub fn run(a: DetectArgs) -> Result<()> {
     for path in &frames {
         bar.set_message(path.display().to_string());
         let frame = a.camera.load(path)?;
+        if let Some(rgb) = &rgb {
+            if (rgb.width, rgb.height) != (frame.cloud.width(), frame.cloud.height()) {
+                return Err(obsdet::Error::format(
+                    "--rgb",
+                    format!(
+                        "the picture is {}×{}, the frame {}×{}",
+                        rgb.width,
+                        rgb.height,
+                        frame.cloud.width(),
+                        frame.cloud.height()
+                    ),
+                ));
+            }
+        }
         let params = a.method.params(frame.camera.as_ref())?;
         // One detector for the sequence: a vk device is opened once.
         let detector = match &mut detector {
@@ -116,7 +153,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         if let Some(stages) = d.stages.filter(|_| a.profile) {
             bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
         }
-        write_outputs(&a, path, &frame, &d, &params)?;
+        write_outputs(&a, path, &frame, &d, &params, rgb.as_ref())?;
         times.push(d.ms);
         bar.inc(1);
     }
@@ -135,26 +172,30 @@ pub fn run(a: DetectArgs) -> Result<()> {
     Ok(())
 }
 
-/// `{stem}` in an output path becomes the frame's file stem.
-fn output(template: &Path, frame: &Path) -> Result<PathBuf> {
+/// `{stem}` in an output path becomes the frame's file stem (its folder
+/// is made by the path check before any work).
+fn output(template: &Path, frame: &Path) -> PathBuf {
     let stem = frame.file_stem().map_or(String::new(), |s| s.to_string_lossy().to_string());
-    let path = PathBuf::from(template.to_string_lossy().replace("{stem}", &stem));
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| obsdet::Error::io(dir, e))?;
-    }
-    Ok(path)
+    PathBuf::from(template.to_string_lossy().replace("{stem}", &stem))
 }
 
-fn write_outputs(a: &DetectArgs, input: &Path, frame: &io::Frame, d: &Detection, params: &Params) -> Result<()> {
+fn write_outputs(
+    a: &DetectArgs,
+    input: &Path,
+    frame: &io::Frame,
+    d: &Detection,
+    params: &Params,
+    rgb: Option<&Rgb>,
+) -> Result<()> {
     if let Some(path) = &a.mask {
-        io::png::write_mask(&output(path, input)?, &d.mask)?;
+        io::png::write_mask(&output(path, input), &d.mask)?;
     }
     if let Some(path) = &a.overlay {
-        let base = match &a.rgb {
-            Some(rgb) => read_rgb(rgb)?,
+        let base = match rgb {
+            Some(rgb) => rgb.clone(),
             None => Rgb::from_depth(&frame.cloud),
         };
-        io::png::write_rgb(&output(path, input)?, &base.overlay(&d.mask)?)?;
+        io::png::write_rgb(&output(path, input), &base.overlay(&d.mask)?)?;
     }
     if let Some(path) = &a.points {
         let c = &frame.cloud;
@@ -173,11 +214,11 @@ fn write_outputs(a: &DetectArgs, input: &Path, frame: &io::Frame, d: &Detection,
             }
             false => io::pcd::IDENTITY_VIEWPOINT,
         };
-        let out = output(path, input)?;
+        let out = output(path, input);
         io::pcd::write_viewpoint(&out, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary, &viewpoint)?;
     }
     if let Some(path) = &a.json {
-        Report::new(&input.display().to_string(), d, params).write(&output(path, input)?)?;
+        Report::new(&input.display().to_string(), d, params).write(&output(path, input))?;
     }
     Ok(())
 }

@@ -6,6 +6,7 @@ mod demo;
 mod detect;
 mod info;
 mod legend;
+mod paths;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

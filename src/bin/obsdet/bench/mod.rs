@@ -100,6 +100,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
         return Err(Error::param("repeat", "must be at least 1"));
     }
     let logs = logs(&a.inputs)?;
+    // The report's files never overwrite a frame or a camera file.
+    let mut files = crate::paths::Run::default();
+    let all: Vec<PathBuf> = logs.iter().flat_map(|l| l.frames.clone()).collect();
+    for path in &all {
+        files.input(path);
+        if let Some((Some(camera), _)) = a.camera.camera_file_for(path)? {
+            files.input(&camera);
+        }
+    }
+    for name in ["table-iv.md", "table-ii.md", "options.md", "fidelity.md", "report.json", "times.png", "points.png"] {
+        files.output("--out", &a.out.join(name));
+    }
+    files.check()?;
+    a.camera.check_applies(&all)?;
     let (mut backends, chosen_here) = a.backends()?;
     let reference: Option<Backend> = a.reference.as_deref().map(str::parse).transpose()?;
     // Detectors are built once; vk ones open their device here.
