@@ -64,6 +64,11 @@ typedef enum {
    * (or use a CPU backend).
    */
   OBSDET_STATUS_DEVICE_LOST = 9,
+  /**
+   * Another thread is using this detector right now; nothing was done.
+   * A detector serves one thread at a time: give each thread its own.
+   */
+  OBSDET_STATUS_BUSY = 10,
 } ObsdetStatus;
 
 /**
@@ -94,7 +99,8 @@ typedef struct Kernel Kernel;
 /**
  * A detector for one backend, parameter set, camera and image size.
  * Opaque; create with `obsdet_detector_new`, free with
- * `obsdet_detector_free`. Not thread-safe: one thread at a time.
+ * `obsdet_detector_free`. One thread at a time: a call while another
+ * thread's call on the same detector runs returns `OBSDET_STATUS_BUSY`.
  */
 typedef struct ObsdetDetector ObsdetDetector;
 

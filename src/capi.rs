@@ -11,8 +11,8 @@
 use crate::backend::Backend;
 use crate::cloud::Pinhole;
 use crate::detector::Detection;
-use crate::level::{Down, Level, Source};
 use crate::error::Error;
+use crate::level::{Down, Level, Source};
 use crate::params::{Params, Preset};
 use crate::sensor::{Points, Sensor};
 use std::cell::RefCell;
@@ -44,6 +44,9 @@ pub enum ObsdetStatus {
     /// The Vulkan device was lost: free this detector and create another
     /// (or use a CPU backend).
     DeviceLost = 9,
+    /// Another thread is using this detector right now; nothing was done.
+    /// A detector serves one thread at a time: give each thread its own.
+    Busy = 10,
 }
 
 /// The method's parameters (the paper's Table I).
@@ -116,9 +119,26 @@ pub enum ObsdetLevel {
 
 /// A detector for one backend, parameter set, camera and image size.
 /// Opaque; create with `obsdet_detector_new`, free with
-/// `obsdet_detector_free`. Not thread-safe: one thread at a time.
+/// `obsdet_detector_free`. One thread at a time: a call while another
+/// thread's call on the same detector runs returns `OBSDET_STATUS_BUSY`.
 pub struct ObsdetDetector {
-    sensor: Sensor,
+    sensor: std::sync::Mutex<Sensor>,
+}
+
+impl ObsdetDetector {
+    /// The sensor, or BUSY when another thread holds it. A panic inside an
+    /// earlier call poisons nothing worth refusing: the sensor's state is
+    /// rebuilt by every frame.
+    fn lock(&self) -> Result<std::sync::MutexGuard<'_, Sensor>, Fail> {
+        match self.sensor.try_lock() {
+            Ok(g) => Ok(g),
+            Err(std::sync::TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => Err(Fail(
+                ObsdetStatus::Busy,
+                "this detector is in use by another thread; give each thread its own detector".into(),
+            )),
+        }
+    }
 }
 
 thread_local! {
@@ -264,7 +284,7 @@ pub unsafe extern "C" fn obsdet_detector_new(
             None => None,
         };
         let sensor = Sensor::new(backend, params, camera, width, height)?;
-        out.write(Box::into_raw(Box::new(ObsdetDetector { sensor })));
+        out.write(Box::into_raw(Box::new(ObsdetDetector { sensor: std::sync::Mutex::new(sensor) })));
         Ok(())
     })
 }
@@ -291,15 +311,18 @@ pub unsafe extern "C" fn obsdet_detector_free(detector: *mut ObsdetDetector) {
 #[no_mangle]
 pub unsafe extern "C" fn obsdet_detector_set_level(detector: *mut ObsdetDetector, level: ObsdetLevel) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_mut().ok_or_else(|| null("detector"))?;
+        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
         let level = match level {
             ObsdetLevel::Camera => Level::Camera,
             ObsdetLevel::Auto => Level::Auto,
             ObsdetLevel::Given => {
-                return Err(Fail(ObsdetStatus::InvalidArgument, "give the down vector with obsdet_detector_set_down".into()))
+                return Err(Fail(
+                    ObsdetStatus::InvalidArgument,
+                    "give the down vector with obsdet_detector_set_down".into(),
+                ))
             }
         };
-        Ok(d.sensor.set_level(level)?)
+        Ok(d.lock()?.set_level(level)?)
     })
 }
 
@@ -318,8 +341,8 @@ pub unsafe extern "C" fn obsdet_detector_set_down(
     z: f64,
 ) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_mut().ok_or_else(|| null("detector"))?;
-        Ok(d.sensor.set_level(Level::Given(Down::new(x, y, z)?))?)
+        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        Ok(d.lock()?.set_level(Level::Given(Down::new(x, y, z)?))?)
     })
 }
 
@@ -332,18 +355,19 @@ unsafe fn run(
     detect: impl FnOnce(&mut Sensor) -> Result<Detection, Fail>,
 ) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_mut().ok_or_else(|| null("detector"))?;
+        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        let mut sensor = d.lock()?;
         if mask.is_null() {
             return Err(null("mask"));
         }
-        let n = d.sensor.width() as usize * d.sensor.height() as usize;
+        let n = sensor.width() as usize * sensor.height() as usize;
         if mask_len != n {
             return Err(Fail(
                 ObsdetStatus::BadInput,
-                format!("mask has {mask_len} bytes, a {}×{} frame needs {n}", d.sensor.width(), d.sensor.height()),
+                format!("mask has {mask_len} bytes, a {}×{} frame needs {n}", sensor.width(), sensor.height()),
             ));
         }
-        let detection = detect(&mut d.sensor)?;
+        let detection = detect(&mut sensor)?;
         std::slice::from_raw_parts_mut(mask, n).copy_from_slice(&detection.mask.data);
         if let Some(r) = result.as_mut() {
             let stage = |f: fn(&crate::vk::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);

@@ -36,6 +36,16 @@ impl Cloud {
         Ok(Cloud { width, height, organized: true, x, y, z })
     }
 
+    /// No points: what an empty, unorganized PCD holds (its `WIDTH 0`).
+    pub fn empty() -> Self {
+        Cloud { width: 0, height: 1, organized: false, x: vec![], y: vec![], z: vec![] }
+    }
+
+    /// A cloud of the same size as one already checked.
+    pub(crate) fn new_unchecked(width: u32, height: u32, x: Vec<f32>, y: Vec<f32>, z: Vec<f32>) -> Self {
+        Cloud { width, height, organized: true, x, y, z }
+    }
+
     /// The same points, marked as unorganized (no image neighbourhoods).
     pub fn into_unorganized(mut self) -> Self {
         self.organized = false;
@@ -94,7 +104,8 @@ impl Cloud {
     /// invalid) through a pinhole camera.
     pub fn from_depth(width: u32, height: u32, depth_m: &[f32], camera: &Pinhole) -> Result<Self> {
         let n = pixel_count(width, height)?;
-        let mut cloud = Cloud::new(width, height, vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n])?;
+        let nan = || try_filled(n, f32::NAN, "cloud");
+        let mut cloud = Cloud::new(width, height, nan()?, nan()?, nan()?)?;
         cloud.fill_from_depth(depth_m, camera)?;
         Ok(cloud)
     }
@@ -119,14 +130,33 @@ impl Cloud {
     }
 }
 
-/// `width × height`, refusing empty and overflowing sizes.
+/// The largest frame obsdet takes, in points (8192 × 8192; its cloud
+/// alone is 768 MiB): readers, the Rust API and the C API refuse larger
+/// sizes before allocating anything.
+pub const MAX_PIXELS: usize = 1 << 26;
+
+/// `width × height`, refusing empty sizes and sizes beyond [`MAX_PIXELS`].
 pub fn pixel_count(width: u32, height: u32) -> Result<usize> {
     if width == 0 || height == 0 {
         return Err(Error::format("image", format!("size {width}×{height} is empty")));
     }
-    (width as usize)
-        .checked_mul(height as usize)
-        .ok_or_else(|| Error::format("image", format!("size {width}×{height} overflows")))
+    let n = width as usize * height as usize; // u32 × u32 fits in a 64-bit usize
+    if n > MAX_PIXELS {
+        return Err(Error::format(
+            "image",
+            format!("size {width}×{height} = {n} points is more than obsdet takes ({MAX_PIXELS})"),
+        ));
+    }
+    Ok(n)
+}
+
+/// `n` copies of `value`, or an error instead of aborting when memory is
+/// short (sizes that come from input).
+pub fn try_filled<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| Error::format(what, format!("cannot allocate {n} values: out of memory")))?;
+    v.resize(n, value);
+    Ok(v)
 }
 
 /// The pinhole camera: intrinsic matrix K = [fx 0 cx; 0 fy cy; 0 0 1].

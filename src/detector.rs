@@ -107,7 +107,8 @@ impl Detector {
     fn orient(&mut self, cloud: &Cloud, level: Level) -> Result<Used> {
         self.check_level(level)?;
         let start = Instant::now();
-        let given = |source, down: Down, plane, note| Used { source, down, rotation: down.rotation(), plane, note, ms: 0.0 };
+        let given =
+            |source, down: Down, plane, note| Used { source, down, rotation: down.rotation(), plane, note, ms: 0.0 };
         let mut used = match level {
             Level::Camera => Used::camera(),
             Level::Given(down) => given(Source::Given, down, None, None),

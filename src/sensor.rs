@@ -2,7 +2,7 @@
 //! robot code receives them (a depth image, or x/y/z arrays), reusing its
 //! buffers from frame to frame. The C API is a thin layer over it.
 use crate::backend::Backend;
-use crate::cloud::{pixel_count, Cloud, Pinhole};
+use crate::cloud::{pixel_count, try_filled, Cloud, Pinhole};
 use crate::detector::{Detection, Detector};
 use crate::error::{Error, Result};
 use crate::io::depth;
@@ -31,9 +31,11 @@ impl Sensor {
     /// A detector for `width × height` frames; depth input needs `camera`.
     pub fn new(backend: Backend, params: Params, camera: Option<Pinhole>, width: u32, height: u32) -> Result<Self> {
         let n = pixel_count(width, height)?;
+        let nan = || try_filled(n, f32::NAN, "sensor buffers");
+        let cloud = Cloud::new(width, height, nan()?, nan()?, nan()?)?;
+        let depth_m = try_filled(n, 0.0, "sensor buffers")?;
         let detector = Detector::new(backend, params)?;
-        let cloud = Cloud::new(width, height, vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n])?;
-        Ok(Sensor { detector, camera, width, height, depth_m: vec![0.0; n], cloud })
+        Ok(Sensor { detector, camera, width, height, depth_m, cloud })
     }
 
     pub fn width(&self) -> u32 {

@@ -324,3 +324,69 @@ fn the_sensor_stream_equals_one_shot_calls_and_survives_size_changes() {
     }
     common::assert_no_validation_messages(&mut vk);
 }
+
+#[test]
+fn a_detector_in_use_by_another_thread_answers_busy() {
+    let params = ObsdetParams { ht: 0.07, hmax: 0.2, theta_deg: 45.0, focal: 300.0 };
+    let (w, h) = (640u32, 480u32);
+    let mut det: *mut ObsdetDetector = std::ptr::null_mut();
+    // SAFETY: valid pointers for the call.
+    let status = unsafe { obsdet_detector_new(c"cpu-multi".as_ptr(), &params, std::ptr::null(), w, h, &mut det) };
+    assert_eq!(status, ObsdetStatus::Ok);
+    let scene = common::scene(w, h, 11);
+    let n = (w * h) as usize;
+    struct Shared(*mut ObsdetDetector);
+    // SAFETY: the detector is built to be called from any thread, one at a time.
+    unsafe impl Sync for Shared {}
+    let shared = Shared(det);
+    let start = std::sync::Barrier::new(4);
+    let statuses: Vec<ObsdetStatus> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..4)
+            .map(|_| {
+                let (shared, scene, start) = (&shared, &scene, &start);
+                s.spawn(move || {
+                    let mut mask = vec![0u8; n];
+                    start.wait(); // all four at once: a detection takes far longer than a call's start
+                                  // SAFETY: the arrays hold n values each; the mask n bytes.
+                    let st = unsafe {
+                        obsdet_detect_xyz(
+                            shared.0,
+                            scene.x.as_ptr(),
+                            scene.y.as_ptr(),
+                            scene.z.as_ptr(),
+                            n,
+                            mask.as_mut_ptr(),
+                            n,
+                            std::ptr::null_mut(),
+                        )
+                    };
+                    (st, mask)
+                })
+            })
+            .collect();
+        let want = Detector::new(Backend::CpuMulti, obsdet::Params { focal: 300.0, ..Preset::Kinect.params() })
+            .unwrap()
+            .detect(&scene)
+            .unwrap()
+            .mask;
+        runs.into_iter()
+            .map(|r| {
+                let (st, mask) = r.join().unwrap();
+                if st == ObsdetStatus::Ok {
+                    assert!(mask == want.data, "a detection that says OK is exact");
+                }
+                st
+            })
+            .collect()
+    });
+    assert!(statuses.contains(&ObsdetStatus::Ok) && statuses.contains(&ObsdetStatus::Busy), "{statuses:?}");
+    assert!(statuses.iter().all(|s| matches!(s, ObsdetStatus::Ok | ObsdetStatus::Busy)), "{statuses:?}");
+    // The C API refuses sizes beyond the frame cap before allocating.
+    let mut none: *mut ObsdetDetector = std::ptr::null_mut();
+    // SAFETY: valid pointers for the call.
+    let st = unsafe { obsdet_detector_new(c"cpu".as_ptr(), &params, std::ptr::null(), 65535, 65535, &mut none) };
+    assert_eq!(st, ObsdetStatus::BadInput);
+    assert!(none.is_null());
+    // SAFETY: from obsdet_detector_new, not used afterwards.
+    unsafe { obsdet_detector_free(det) };
+}

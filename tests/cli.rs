@@ -246,7 +246,11 @@ fn detect_runs_a_sequence_with_per_frame_outputs_and_a_summary() {
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("4 frames: mean") && t.contains("frames/s"), "{t}");
-    assert_eq!(String::from_utf8_lossy(&o.stdout).matches(" obstacles, cpu-full in ").count(), 4, "a line per frame: {t}");
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).matches(" obstacles, cpu-full in ").count(),
+        4,
+        "a line per frame: {t}"
+    );
     for stem in ["f0", "f1", "f2", "extra"] {
         assert!(dir.join(format!("out/{stem}-mask.png")).is_file(), "{stem} mask missing");
         let r: serde_json::Value =

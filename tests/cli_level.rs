@@ -95,8 +95,11 @@ fn an_orientation_file_gives_each_frame_its_own_and_carries_the_last() {
     let d = Down::from_pitch_roll(30.0, 0.0).unwrap().vector();
     // c: a quaternion; the level optical frame (RPY −90°, 0, −90°) turned.
     let file = dir.join("orientations.txt");
-    std::fs::write(&file, format!("# stem down or quaternion\na {} {} {}\nc, -0.5, 0.5, -0.5, 0.5\n", d[0], d[1], d[2]))
-        .unwrap();
+    std::fs::write(
+        &file,
+        format!("# stem down or quaternion\na {} {} {}\nc, -0.5, 0.5, -0.5, 0.5\n", d[0], d[1], d[2]),
+    )
+    .unwrap();
     let json_out = dir.join("out/{stem}.json");
     run_ok(&[
         "detect",
@@ -155,7 +158,10 @@ fn level_points_carry_their_rotation() {
     assert_eq!(viewpoint(&cam), "VIEWPOINT 0 0 0 1 0 0 0");
     let q: Vec<f64> = viewpoint(&lvl).split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect();
     // A 40° pitch about x: qw = cos 20°, qx = ±sin 20°.
-    assert!((q[3] - 20f64.to_radians().cos()).abs() < 1e-6 && (q[4].abs() - 20f64.to_radians().sin()).abs() < 1e-6, "{q:?}");
+    assert!(
+        (q[3] - 20f64.to_radians().cos()).abs() < 1e-6 && (q[4].abs() - 20f64.to_radians().sin()).abs() < 1e-6,
+        "{q:?}"
+    );
     let (c, l) = (pcd::read(&cam).unwrap(), pcd::read(&lvl).unwrap());
     assert_eq!(c.len(), json(&report)["obstacles"].as_u64().unwrap() as usize);
     assert_eq!(c.len(), l.len());

@@ -100,3 +100,56 @@ fn a_huge_image_works_or_is_refused_before_allocating() {
         common::assert_no_validation_messages(&mut d);
     }
 }
+
+/// Files whose headers claim far more than they hold, each read by the
+/// obsdet binary in a child process limited to 1 GiB of address space:
+/// a clean error (exit 1), never an abort (`memory allocation failed`,
+/// exit 134) or a signal.
+#[test]
+fn hostile_files_never_abort_under_a_memory_limit() {
+    let dir = common::out_dir("hostile-rlimit");
+    let header = |w: u32, h: u32, data: &str| {
+        format!(
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {w}\nHEIGHT {h}\nPOINTS {}\nDATA {data}\n",
+            w as u64 * h as u64
+        )
+        .into_bytes()
+    };
+    let compressed = |w: u32, h: u32| {
+        let mut b = header(w, h, "binary_compressed");
+        b.extend_from_slice(&16u32.to_le_bytes());
+        b.extend_from_slice(&(w.wrapping_mul(h).wrapping_mul(12)).to_le_bytes());
+        b.extend_from_slice(&[0u8; 16]);
+        b
+    };
+    let files: Vec<(&str, Vec<u8>)> = vec![
+        ("16384sq-compressed.pcd", compressed(16384, 16384)),
+        ("8192sq-compressed.pcd", compressed(8192, 8192)),
+        ("8192sq-binary.pcd", [header(8192, 8192, "binary"), vec![0u8; 64]].concat()),
+        ("8192sq-ascii.pcd", [header(8192, 8192, "ascii"), b"1 2 3\n".to_vec()].concat()),
+        (
+            "huge-height.png",
+            std::fs::read(
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions/png16-huge-height.png"),
+            )
+            .unwrap(),
+        ),
+    ];
+    for (name, bytes) in files {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let o = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 1048576 && exec '{}' detect '{}' {}",
+                env!("CARGO_BIN_EXE_obsdet"),
+                path.display(),
+                if name.ends_with(".png") { "--fx 500 --fy 500 --cx 1 --cy 1" } else { "" }
+            ))
+            .output()
+            .unwrap();
+        let t = common::text(&o);
+        assert_eq!(o.status.code(), Some(1), "{name}: {:?} {t}", o.status);
+        assert!(t.contains("obsdet: error:") && !t.contains("memory allocation"), "{name}: {t}");
+    }
+}

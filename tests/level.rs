@@ -126,7 +126,11 @@ fn full_equals_all_pairs_in_the_level_frame() {
         obsdet::level::rotate_into(&s.cloud, &r, &mut pts).unwrap();
         let what = format!("pitch {pitch}, roll {roll}");
         same(&cpu::full::detect(&s.cloud, &pts, &d), &cpu::full::brute_force(&s.cloud, &pts, &d), &what);
-        same(&detect(Backend::CpuFull, kinect(65.6), &s.cloud, Level::Given(down(&s))), &cpu::full::brute_force(&s.cloud, &pts, &d), &what);
+        same(
+            &detect(Backend::CpuFull, kinect(65.6), &s.cloud, Level::Given(down(&s))),
+            &cpu::full::brute_force(&s.cloud, &pts, &d),
+            &what,
+        );
     }
 }
 
@@ -175,9 +179,10 @@ fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 #[test]
 fn the_floor_estimate_is_within_half_a_degree_and_2_cm_on_noisy_scenes() {
-    for (i, (pitch, roll)) in [(0.0, 0.0), (10.0, 0.0), (30.0, 0.0), (46.0, 0.0), (60.0, 0.0), (30.0, 30.0), (30.0, -30.0), (50.0, 20.0)]
-        .into_iter()
-        .enumerate()
+    for (i, (pitch, roll)) in
+        [(0.0, 0.0), (10.0, 0.0), (30.0, 0.0), (46.0, 0.0), (60.0, 0.0), (30.0, 30.0), (30.0, -30.0), (50.0, 20.0)]
+            .into_iter()
+            .enumerate()
     {
         let s = level_scene(640, 480, 525.0, pitch, roll, &level_objects(), Some(100 + i as u64));
         let plane = floor::estimate(&s.cloud).unwrap_or_else(|e| panic!("pitch {pitch} roll {roll}: {e}"));

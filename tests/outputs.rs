@@ -194,3 +194,59 @@ fn negative_values_reach_the_parameter_checks() {
     let o = obsdet(&["detect", s(&p), "--pitch", "-10", "--roll", "-3"]);
     assert!(o.status.success(), "{}", text(&o));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
+    /// Any spelling of an input's path as any output is refused: `./`,
+    /// `sub/../`, doubled slashes, an absolute or relative path, through a
+    /// symlink or a hard link.
+    #[test]
+    fn every_spelling_of_an_input_as_an_output_is_refused(
+        flag in 0usize..4,
+        dots in 0usize..3,
+        absolute in proptest::bool::ANY,
+        link in 0usize..3,
+    ) {
+        let dir = out_dir(&format!("outputs-prop-{flag}-{dots}-{absolute}-{link}"));
+        let p = pcd_frame(&dir, "p");
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        let target = match link {
+            #[cfg(unix)]
+            1 => { let l = dir.join("sym.pcd"); std::os::unix::fs::symlink(&p, &l).unwrap(); l }
+            2 => { let l = dir.join("hard.pcd"); std::fs::hard_link(&p, &l).unwrap(); l }
+            _ => p.clone(),
+        };
+        let name = target.file_name().unwrap().to_string_lossy().to_string();
+        let prefix = ["", "./", "sub/../"][dots];
+        let spelled = if absolute {
+            format!("{}//{prefix}{name}", dir.display())
+        } else {
+            format!("{prefix}{name}")
+        };
+        let before = std::fs::read(&p).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_obsdet"))
+            .current_dir(&dir)
+            .args(["detect", "p.pcd", ["--mask", "--overlay", "--points", "--json"][flag], &spelled])
+            .output()
+            .unwrap();
+        proptest::prop_assert!(!o.status.success() && text(&o).contains("would overwrite the input"), "{}: {}", spelled, text(&o));
+        proptest::prop_assert_eq!(std::fs::read(&p).unwrap(), before);
+    }
+}
+
+#[test]
+fn the_baseline_flag_is_honoured_with_a_cameras_folder() {
+    let dir = out_dir("outputs-baseline");
+    let cameras = dir.join("cameras");
+    std::fs::create_dir_all(&cameras).unwrap();
+    std::fs::write(cameras.join("d.toml"), "fx = 700\nfy = 700\ncx = 32\ncy = 24\n").unwrap();
+    // Disparity 20 px everywhere (×256 as KITTI stores it).
+    let data = vec![20 * 256u16; 64 * 48];
+    let d = dir.join("d.png");
+    obsdet::io::png::write_u16(&d, &obsdet::io::depth::Image16 { width: 64, height: 48, data }).unwrap();
+    let base = ["detect", s(&d), "--disparity", "--cameras", s(&cameras), "--level", "camera"];
+    refused(&base, "needs --baseline");
+    let o = obsdet(&[&base[..], &["--baseline", "0.5"]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("3072 valid"), "{}", text(&o));
+}

@@ -108,7 +108,7 @@ fn malformed_pcd_files() {
         (b"FIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2\n".to_vec(), "x, y and z"),
         (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F I\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3\n".to_vec(), "must be a float"),
         (b"FIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3\n".to_vec(), "3 FIELDS but 2 SIZE"),
-        (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nHEIGHT 1\nDATA ascii\n".to_vec(), "empty"),
+        (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nHEIGHT 3\nDATA ascii\n".to_vec(), "empty"),
         (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 99999999\nHEIGHT 99999999\nDATA binary\n".to_vec(), "larger than"),
         (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n".to_vec(), "POINTS 3"),
         (b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nDATA ascii\n1 2 3\n".to_vec(), "has 1 points"),
@@ -242,4 +242,65 @@ fn fuzz_regressions() {
     let png = std::fs::read(dir.join("png16-huge-height.png")).unwrap();
     format_error(io::png::decode_u16("huge.png", &png), "more than obsdet decodes");
     format_error(io::png::read_rgb(&dir.join("png16-huge-height.png")), "more than obsdet decodes");
+}
+
+#[test]
+fn the_grabber_xml_is_read_as_xml() {
+    let xml = tmp("commented.xml");
+    std::fs::write(
+        &xml,
+        "<?xml version=\"1.0\"?>\n<intrinsics>\n<!-- <principal_point_y>999</principal_point_y> -->\n<depth>\
+         <focal_length_x>525</focal_length_x><focal_length_y> 526 </focal_length_y>\
+         <principal_point_x>319.5</principal_point_x><principal_point_y>239.5</principal_point_y>\
+         </depth></intrinsics>\n",
+    )
+    .unwrap();
+    let c = CameraFile::read(&xml).unwrap();
+    assert_eq!((c.fx, c.fy, c.cx, c.cy), (525.0, 526.0, 319.5, 239.5), "a commented-out element is not a value");
+    std::fs::write(&xml, "<depth><focal_length_x>525</focal_length_x>").unwrap();
+    format_error(CameraFile::read(&xml), "not well-formed XML");
+}
+
+#[test]
+fn pcd_data_after_the_last_point_is_an_error() {
+    let c = common::scene(6, 4, 1);
+    // (binary_compressed files may end with padding, as PCL writes them.)
+    for encoding in [pcd::Encoding::Ascii, pcd::Encoding::Binary] {
+        let mut bytes = pcd::to_bytes(6, 4, [&c.x, &c.y, &c.z], encoding);
+        assert!(pcd::parse(&bytes).is_ok());
+        bytes.extend_from_slice(if encoding == pcd::Encoding::Ascii { b"1 2 3\n" } else { b"\x01\x02\x03\x04" });
+        let e = pcd::parse(&bytes).unwrap_err().to_string();
+        assert!(e.contains("after") || e.contains("more than"), "{encoding:?}: {e}");
+    }
+}
+
+#[test]
+fn an_empty_obstacle_pcd_reads_back() {
+    let path = tmp("empty.pcd");
+    pcd::write(&path, 0, 1, [&[], &[], &[]], pcd::Encoding::Binary).unwrap();
+    let c = pcd::read(&path).unwrap();
+    assert!(c.is_empty() && !c.is_organized());
+    // cpu-full takes it (no obstacles); projected policies refuse it as unorganized.
+    let mut d = obsdet::Detector::new(obsdet::Backend::CpuFull, obsdet::Preset::Kinect.params()).unwrap();
+    assert_eq!(d.detect(&c).unwrap().mask.count(), 0);
+}
+
+#[test]
+fn sizes_beyond_the_frame_cap_are_refused_before_allocation() {
+    use obsdet::cloud::{pixel_count, MAX_PIXELS};
+    assert!(pixel_count(8192, 8192).is_ok());
+    format_error(pixel_count(8193, 8192), "more than obsdet takes");
+    format_error(pixel_count(65535, 65535), "more than obsdet takes");
+    assert_eq!(MAX_PIXELS, 8192 * 8192);
+    // A binary_compressed PCD claiming 8192² points from 16 bytes: more than
+    // LZF can expand, refused before any allocation.
+    let mut bytes = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 8192\nHEIGHT 8192\n\
+                      POINTS 67108864\nDATA binary_compressed\n"
+        .to_vec();
+    bytes.extend_from_slice(&16u32.to_le_bytes());
+    bytes.extend_from_slice(&(8192u32 * 8192 * 12).to_le_bytes());
+    bytes.extend_from_slice(&[0u8; 16]);
+    format_error(pcd::parse(&bytes), "LZF");
+    let too_big = String::from_utf8(bytes[..bytes.len() - 24].to_vec()).unwrap().replace("8192\n", "16384\n");
+    format_error(pcd::parse(too_big.as_bytes()), "larger than");
 }

@@ -63,38 +63,40 @@ impl CameraFile {
     }
 }
 
-/// The `<depth>` section of a PCL grabber intrinsics file (the first one
-/// holding focal lengths when there is no `<depth>`).
+/// The `<depth>` section of a PCL grabber intrinsics file (the whole
+/// document when there is no `<depth>`), read with a real XML parser:
+/// comments, CDATA and attributes are XML's, not text to search. PCL writes
+/// `<rgb>` and `<depth>` side by side with no root element around them, so
+/// the elements after the declaration are parsed inside one.
 pub fn parse_grabber_xml(text: &str) -> std::result::Result<CameraFile, String> {
-    let section = between(text, "depth").unwrap_or(text);
-    let value = |tag: &str| -> std::result::Result<f64, String> {
-        let raw = between(section, tag).ok_or_else(|| format!("no <{tag}> element"))?;
-        raw.trim().parse::<f64>().map_err(|_| format!("<{tag}> {:?} is not a number", raw.trim()))
+    let body = text.trim_start_matches('\u{feff}').trim_start();
+    let body = match body.strip_prefix("<?xml") {
+        Some(rest) => rest.split_once("?>").map(|(_, r)| r).ok_or("unterminated XML declaration")?,
+        None => body,
     };
-    let depth_scale = match between(section, "z_multiplication_factor") {
-        Some(_) => {
-            let m = value("z_multiplication_factor")?;
-            if !(m.is_finite() && m > 0.0) {
-                return Err(format!("z_multiplication_factor {m} must be > 0"));
-            }
-            1.0 / m
-        }
+    let wrapped = format!("<obsdet-grabber>{body}</obsdet-grabber>");
+    let doc = roxmltree::Document::parse(&wrapped).map_err(|e| format!("not well-formed XML: {e}"))?;
+    let root = doc.root_element();
+    let section = root.descendants().find(|n| n.has_tag_name("depth")).unwrap_or(root);
+    let value = |tag: &str| -> std::result::Result<Option<f64>, String> {
+        let Some(node) = section.descendants().find(|n| n.is_element() && n.has_tag_name(tag)) else {
+            return Ok(None);
+        };
+        let raw: String = node.descendants().filter(|n| n.is_text()).filter_map(|n| n.text()).collect();
+        raw.trim().parse::<f64>().map(Some).map_err(|_| format!("<{tag}> {:?} is not a number", raw.trim()))
+    };
+    let need = |tag: &str| value(tag)?.ok_or_else(|| format!("no <{tag}> element"));
+    let depth_scale = match value("z_multiplication_factor")? {
+        Some(m) if !(m.is_finite() && m > 0.0) => return Err(format!("z_multiplication_factor {m} must be > 0")),
+        Some(m) => 1.0 / m,
         None => DEFAULT_DEPTH_SCALE,
     };
     Ok(CameraFile {
-        fx: value("focal_length_x")?,
-        fy: value("focal_length_y")?,
-        cx: value("principal_point_x")?,
-        cy: value("principal_point_y")?,
+        fx: need("focal_length_x")?,
+        fy: need("focal_length_y")?,
+        cx: need("principal_point_x")?,
+        cy: need("principal_point_y")?,
         depth_scale,
         baseline: None,
     })
-}
-
-/// The text inside the first `<tag>…</tag>`.
-fn between<'a>(text: &'a str, tag: &str) -> Option<&'a str> {
-    let open = format!("<{tag}>");
-    let start = text.find(&open)? + open.len();
-    let end = text[start..].find(&format!("</{tag}>"))? + start;
-    Some(&text[start..end])
 }

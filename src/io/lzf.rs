@@ -3,10 +3,23 @@
 //! input gives an error, never a panic or an overrun.
 use crate::error::{Error, Result};
 
-/// Decompresses `input` into exactly `expected` bytes.
+/// The most bytes one input byte can become: a three-byte back-reference
+/// copies at most 264 bytes.
+pub const MAX_RATIO: usize = 88;
+
+/// Decompresses `input` into exactly `expected` bytes. A claim beyond what
+/// `input` can hold ([`MAX_RATIO`]) is refused before anything is
+/// allocated, and the allocation itself fails with an error, not an abort.
 pub fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>> {
     let bad = |m: String| Error::format("LZF", m);
-    let mut out = Vec::with_capacity(expected);
+    if expected > input.len().saturating_mul(MAX_RATIO) {
+        return Err(bad(format!(
+            "{expected} bytes announced from {} compressed bytes: more than LZF's {MAX_RATIO}:1",
+            input.len()
+        )));
+    }
+    let mut out = Vec::new();
+    out.try_reserve_exact(expected).map_err(|_| bad(format!("cannot allocate {expected} bytes: out of memory")))?;
     let mut i = 0;
     while i < input.len() {
         let ctrl = input[i] as usize;

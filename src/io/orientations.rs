@@ -42,7 +42,8 @@ impl Orientations {
                 continue;
             }
             let bad = |m: String| Error::format(format!("{what}:{}", n + 1), m);
-            let fields: Vec<&str> = line.split(|c: char| c.is_whitespace() || c == ',').filter(|f| !f.is_empty()).collect();
+            let fields: Vec<&str> =
+                line.split(|c: char| c.is_whitespace() || c == ',').filter(|f| !f.is_empty()).collect();
             let key = fields[0].to_string();
             let values = fields[1..]
                 .iter()

@@ -7,8 +7,8 @@ use crate::cloud::Cloud;
 use crate::error::{Error, Result};
 use std::path::Path;
 
-/// Beyond this, a header is refused rather than trusted (8192² points × 4).
-const MAX_POINTS: usize = 1 << 28;
+/// Beyond this, a header is refused rather than trusted.
+const MAX_POINTS: usize = crate::cloud::MAX_PIXELS;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Encoding {
@@ -65,6 +65,9 @@ pub fn parse(bytes: &[u8]) -> Result<Cloud> {
         Encoding::Binary => read_binary(&header, body, n, [ix, iy, iz])?,
         Encoding::BinaryCompressed => read_compressed(&header, body, n, [ix, iy, iz])?,
     };
+    if n == 0 {
+        return Ok(Cloud::empty());
+    }
     let cloud = Cloud::new(header.width as u32, header.height as u32, x, y, z)?;
     Ok(if header.height == 1 { cloud.into_unorganized() } else { cloud })
 }
@@ -150,7 +153,9 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
                 }
                 let width = width.ok_or_else(|| bad("no WIDTH line"))?;
                 let height = height.ok_or_else(|| bad("no HEIGHT line"))?;
-                let n = width.checked_mul(height).filter(|&n| n > 0 && n <= MAX_POINTS);
+                // WIDTH 0 HEIGHT 1: an empty, unorganized cloud (no obstacles).
+                let empty = width == 0 && height <= 1;
+                let n = width.checked_mul(height).filter(|&n| (n > 0 || empty) && n <= MAX_POINTS);
                 let Some(n) = n else {
                     return Err(bad(format!(
                         "WIDTH {width} × HEIGHT {height} is empty or larger than {MAX_POINTS} points"
@@ -201,6 +206,10 @@ fn read_ascii(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz>
         v.reserve(n.min(body.len() / 2 + 1));
     }
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let check_rest = |rest: &mut dyn Iterator<Item = &str>| match rest.next() {
+        Some(_) => Err(bad(format!("ascii data has more than the {n} points the header announces"))),
+        None => Ok(()),
+    };
     for i in 0..n {
         let line = lines.next().ok_or_else(|| bad(format!("ascii data has {i} points, the header announces {n}")))?;
         let values: Vec<&str> = line.split_whitespace().collect();
@@ -213,6 +222,7 @@ fn read_ascii(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz>
             xyz[axis].push(v);
         }
     }
+    check_rest(&mut lines)?;
     Ok(xyz)
 }
 
@@ -230,8 +240,12 @@ fn offsets(h: &Header) -> Vec<usize> {
 fn read_binary(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result<Xyz> {
     let step = point_step(&h.fields);
     let need = n.checked_mul(step).ok_or_else(|| bad("data size overflows"))?;
-    if body.len() < need {
-        return Err(bad(format!("binary data has {} bytes, {n} points of {step} bytes need {need}", body.len())));
+    if body.len() != need {
+        return Err(bad(format!(
+            "binary data has {} bytes, {n} points of {step} bytes are {need}{}",
+            body.len(),
+            if body.len() > need { ": data after the last point" } else { "" }
+        )));
     }
     let off = offsets(h);
     Ok(idx.map(|f| {
@@ -256,6 +270,10 @@ fn read_compressed(h: &Header, body: &[u8], n: usize, idx: [usize; 3]) -> Result
             body.len().saturating_sub(8)
         ))
     })?;
+    // Bytes after the compressed block are not points: PCL's writer leaves
+    // such padding (the shared milk_cartoon.pcd has 3901 bytes of it), so
+    // they are ignored here, unlike data after the last point of ascii and
+    // binary files.
     let raw = lzf::decompress(data, unpacked)?;
     // Field f's block starts after all points of the fields before it.
     let starts: Vec<usize> = offsets(h).into_iter().map(|o| o * n).collect();

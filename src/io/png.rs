@@ -18,7 +18,7 @@ fn frame(name: &str, reader: &mut Reader) -> Result<Vec<u8>> {
     let size = reader.output_buffer_size().ok_or_else(|| Error::format(name, "PNG image too large"))?;
     // The header's claim, checked before anything is allocated.
     let (w, h) = (reader.info().width, reader.info().height);
-    if size > super::MAX_IMAGE_BYTES {
+    if size > super::MAX_IMAGE_BYTES || w as usize * h as usize > crate::cloud::MAX_PIXELS {
         return Err(Error::format(
             name,
             format!(
@@ -28,7 +28,7 @@ fn frame(name: &str, reader: &mut Reader) -> Result<Vec<u8>> {
             ),
         ));
     }
-    let mut buf = vec![0; size];
+    let mut buf = crate::cloud::try_filled(size, 0u8, name)?;
     let info = reader.next_frame(&mut buf).map_err(|e| Error::format(name, format!("PNG data is damaged: {e}")))?;
     buf.truncate(info.buffer_size());
     Ok(buf)

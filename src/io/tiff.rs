@@ -15,6 +15,7 @@ fn open(name: &str, bytes: Vec<u8>) -> Result<Opened> {
     let bad = |e: tiff::TiffError| Error::format(name, format!("not a readable TIFF: {e}"));
     let mut decoder = Decoder::new(Cursor::new(bytes)).map_err(bad)?;
     let (width, height) = decoder.dimensions().map_err(bad)?;
+    crate::cloud::pixel_count(width, height).map_err(|e| Error::format(name, e.to_string()))?;
     let color = decoder.colortype().map_err(bad)?;
     Ok((decoder, width, height, color))
 }

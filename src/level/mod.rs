@@ -47,9 +47,8 @@ impl Down {
     /// An accelerometer's reading at rest, in the camera frame: it measures
     /// the upward reaction, so gravity points the other way.
     pub fn from_accel(x: f64, y: f64, z: f64) -> Result<Self> {
-        Down::new(-x, -y, -z).map_err(|_| {
-            Error::param("accel", format!("({x}, {y}, {z}) must be a finite, non-zero acceleration"))
-        })
+        Down::new(-x, -y, -z)
+            .map_err(|_| Error::param("accel", format!("({x}, {y}, {z}) must be a finite, non-zero acceleration")))
     }
 
     /// The camera's orientation as a unit quaternion `(x, y, z, w)` that
@@ -136,14 +135,10 @@ impl Rotation {
 /// all three where the camera-frame point is invalid, since validity is
 /// decided before rotating. `out` keeps its buffers from frame to frame.
 pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
-    if out.width() != cloud.width() || out.height() != cloud.height() {
-        *out = Cloud::new(
-            cloud.width(),
-            cloud.height(),
-            vec![f32::NAN; cloud.len()],
-            vec![f32::NAN; cloud.len()],
-            vec![f32::NAN; cloud.len()],
-        )?;
+    if out.width() != cloud.width() || out.height() != cloud.height() || out.len() != cloud.len() {
+        let n = cloud.len();
+        let nan = || crate::cloud::try_filled(n, f32::NAN, "level-frame cloud");
+        *out = Cloud::new_unchecked(cloud.width(), cloud.height(), nan()?, nan()?, nan()?);
     }
     for i in 0..cloud.len() {
         let p = cloud.point(i);

@@ -259,7 +259,13 @@ impl Engine {
     /// waiting; the host may stage the next frame while the device works.
     /// Fails when that slot still holds a frame not waited on (more than
     /// [`Engine::slots`] frames in flight).
-    pub fn submit(&mut self, kernel: Kernel, cloud: &Cloud, level: Option<&Cloud>, derived: &Derived) -> Result<Ticket> {
+    pub fn submit(
+        &mut self,
+        kernel: Kernel,
+        cloud: &Cloud,
+        level: Option<&Cloud>,
+        derived: &Derived,
+    ) -> Result<Ticket> {
         if let Some(why) = &self.lost {
             return Err(Error::DeviceLost(format!(
                 "{why} on an earlier frame; this engine cannot run again: create a new detector"
@@ -286,7 +292,13 @@ impl Engine {
         result
     }
 
-    fn submit_frame(&mut self, kernel: Kernel, cloud: &Cloud, level: Option<&Cloud>, derived: &Derived) -> Result<Ticket> {
+    fn submit_frame(
+        &mut self,
+        kernel: Kernel,
+        cloud: &Cloud,
+        level: Option<&Cloud>,
+        derived: &Derived,
+    ) -> Result<Ticket> {
         let (w, h) = (cloud.width(), cloud.height());
         let limits = self.device.info.max_workgroup_count;
         let stages = &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("every kernel is built").1;

@@ -35,7 +35,8 @@ pub struct CompareArgs {
 
 pub fn run(a: CompareArgs) -> Result<()> {
     let l = &a.level;
-    let frames_mode = l.level.is_some() || l.down.is_some() || l.pitch.is_some() || l.roll.is_some() || l.accel.is_some();
+    let frames_mode =
+        l.level.is_some() || l.down.is_some() || l.pitch.is_some() || l.roll.is_some() || l.accel.is_some();
     if l.orientations.is_some() {
         return Err(Error::param("orientations", "compare takes one frame: give --down, --pitch/--roll or --accel"));
     }

@@ -64,7 +64,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let on_plane = |d: &Detection| -> String {
         match &level.level.plane {
             Some(p) => {
-                let floor: Vec<usize> = (0..cloud.len()).filter(|&i| cloud.is_valid(i) && p.holds(cloud.point(i))).collect();
+                let floor: Vec<usize> =
+                    (0..cloud.len()).filter(|&i| cloud.is_valid(i) && p.holds(cloud.point(i))).collect();
                 let marked = floor.iter().filter(|&&i| d.mask.data[i] != 0).count();
                 format!(", {:.1} % of the floor plane's points", 100.0 * marked as f64 / floor.len().max(1) as f64)
             }
@@ -72,12 +73,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         }
     };
     for (what, d) in [("level frame ", &level), ("camera frame", &camera_frame)] {
-        println!(
-            "cpu-full, {what}: {:>7} obstacles{} in {:.1} ms",
-            d.mask.count(),
-            on_plane(d),
-            d.ms
-        );
+        println!("cpu-full, {what}: {:>7} obstacles{} in {:.1} ms", d.mask.count(), on_plane(d), d.ms);
     }
     println!(
         "cpu (proper windows), level frame: {} obstacles in {:.1} ms, recall {:.1} % of cpu-full's",

@@ -17,11 +17,8 @@ struct Place {
 
 fn place(path: &Path) -> Place {
     let id = identity(path);
-    let abs = if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        std::env::current_dir().unwrap_or_default().join(path)
-    };
+    let abs =
+        if path.is_absolute() { path.to_path_buf() } else { std::env::current_dir().unwrap_or_default().join(path) };
     // The deepest existing ancestor is canonicalized, the rest normalized.
     let mut path = PathBuf::new();
     for c in abs.components() {

@@ -248,7 +248,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
                         });
                         if first_frame {
                             let image = a.out.join(format!("compare-{}.png", run.backend));
-                            io::png::write_rgb(&image, &Rgb::from_depth(&frame.cloud).compare(m, r)?)?;
+                            let (picture, _) = crate::legend::with_legend(
+                                &Rgb::from_depth(&frame.cloud).compare(m, r)?,
+                                &[
+                                    (obsdet::render::BOTH, "both"),
+                                    (obsdet::render::ONLY_REFERENCE, "reference only"),
+                                    (obsdet::render::ONLY_CANDIDATE, "candidate only"),
+                                ],
+                            );
+                            io::png::write_rgb(&image, &picture)?;
                         }
                     }
                     record.runs.push(run);

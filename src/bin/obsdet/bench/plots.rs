@@ -95,7 +95,11 @@ pub fn times(path: &Path, r: &Record) -> Result<()> {
         if rows.is_empty() {
             return Ok(());
         }
+        // The axis starts a decade below the smallest bar's decade, so the
+        // shortest bar is still a decade tall (a bar at its axis's floor
+        // would be invisible).
         let y = decades(rows.iter().map(|r| r.1));
+        let y = y.start / 10.0..y.end;
         let floor = y.start;
         let mut chart = ChartBuilder::on(&root)
             .caption("Mean time per frame", ("sans-serif", 24))
@@ -147,6 +151,8 @@ pub fn points(path: &Path, r: &Record) -> Result<()> {
         .filter(|(_, pts)| !pts.is_empty())
         .collect();
     draw(path, |root| {
+        // The legend has its own column right of the plot: it never hides data.
+        let (root, side) = root.split_horizontally(SIZE.0 - 170);
         let all = || series.iter().flat_map(|(_, p)| p.iter());
         let x = decades(all().map(|p| p.0));
         let y = decades(all().map(|p| p.1));
@@ -167,19 +173,12 @@ pub fn points(path: &Path, r: &Record) -> Result<()> {
             .map_err(failed(path))?;
         for (i, (name, pts)) in series.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
-                .map_err(failed(path))?
-                .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
+            chart.draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2))).map_err(failed(path))?;
             chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, colour.filled()))).map_err(failed(path))?;
+            let y = 60 + 24 * i as i32;
+            side.draw(&PathElement::new([(8, y), (32, y)], colour.stroke_width(3))).map_err(failed(path))?;
+            side.draw(&Text::new(name.clone(), (40, y - 8), ("sans-serif", 16).into_font())).map_err(failed(path))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(failed(path))?;
         Ok(())
     })
 }
