@@ -53,10 +53,15 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// A detector; a vk backend opens its device here (device and
-    /// validation from `OBSDET_VK_DEVICE` / `OBSDET_VK_VALIDATION`).
+    /// A detector; a vk backend opens its device here, with the options
+    /// of the `OBSDET_VK_*` environment read once ([`vk::Options::from_env`]).
+    /// A CPU backend reads none of them.
     pub fn new(backend: Backend, params: Params) -> Result<Self> {
-        Self::with_vulkan(backend, params, &vk::Options::from_env()?)
+        let options = match backend.kernel() {
+            Some(_) => vk::Options::from_env()?,
+            None => vk::Options::default(),
+        };
+        Self::with_vulkan(backend, params, &options)
     }
 
     pub fn with_vulkan(backend: Backend, params: Params, options: &vk::Options) -> Result<Self> {

@@ -261,3 +261,22 @@ fn detect_runs_a_sequence_with_per_frame_outputs_and_a_summary() {
     let o = obsdet(&["detect", log.to_str().unwrap(), "--mask", dir.join("one.png").to_str().unwrap()]);
     assert!(!o.status.success() && text(&o).contains("{stem}"), "{}", text(&o));
 }
+
+#[test]
+fn vulkan_variables_are_not_read_for_cpu_backends() {
+    let input = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/milk_cartoon_depth_mm.png");
+    let cameras = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/cameras");
+    let run = |backend: &str| {
+        Command::new(env!("CARGO_BIN_EXE_obsdet"))
+            .args(["detect", input.to_str().unwrap(), "--cameras", cameras.to_str().unwrap()])
+            .args(["--backend", backend, "--level", "camera"])
+            .env("OBSDET_VK_LANES", "banana")
+            .env("OBSDET_VK_FAULT", "nonsense")
+            .output()
+            .unwrap()
+    };
+    let o = run("cpu");
+    assert!(o.status.success(), "a cpu detector reads no OBSDET_VK_* variable: {}", text(&o));
+    let o = run("vk-fast");
+    assert!(!o.status.success() && text(&o).contains("OBSDET_VK_"), "{}", text(&o));
+}

@@ -259,9 +259,6 @@ unsafe extern "system" fn on_message(
     // `user` is the Mutex set at creation, alive while the messenger is.
     let text = unsafe { data.as_ref().and_then(|d| d.message_as_c_str()).map(|m| m.to_string_lossy().into_owned()) };
     let line = format!("{severity:?}: {}", text.unwrap_or_default());
-    if std::env::var_os("OBSDET_VK_VALIDATION_PRINT").is_some() {
-        eprintln!("vulkan validation: {line}");
-    }
     if let Some(store) = unsafe { (user as *const Mutex<Vec<String>>).as_ref() } {
         if let Ok(mut v) = store.lock() {
             v.push(line);

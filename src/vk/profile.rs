@@ -1,7 +1,8 @@
 //! Per-dispatch timestamps: one query pool per slot, written before the
 //! upload, after it, after each dispatch and after the readback, converted
-//! with timestampPeriod. `OBSDET_VK_PROFILE=1` logs every frame's stages
-//! and dispatches to stderr.
+//! with timestampPeriod. The times reach callers in `Detection::stages`;
+//! the library prints nothing (the CLI's `--profile` or
+//! `OBSDET_VK_PROFILE=1` prints them).
 use super::kernels::Pass;
 use super::vk_err;
 use crate::error::Result;
@@ -116,9 +117,6 @@ impl Profiler {
         };
         for (i, pass) in passes.iter().enumerate() {
             times.dispatch[i] = (pass.name, ns(i + 1, i + 2));
-        }
-        if std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1") {
-            eprintln!("obsdet vk profile: {times}");
         }
         Ok(times)
     }

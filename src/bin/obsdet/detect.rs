@@ -150,7 +150,8 @@ pub fn run(a: DetectArgs) -> Result<()> {
                 crate::args::describe_level(&d.level)
             )
         });
-        if let Some(stages) = d.stages.filter(|_| a.profile) {
+        let profile = a.profile || std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1");
+        if let Some(stages) = d.stages.filter(|_| profile) {
             bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
         }
         write_outputs(&a, path, &frame, &d, &params, rgb.as_ref())?;
