@@ -12,6 +12,7 @@ pub mod error;
 pub mod io;
 pub mod level;
 pub mod method;
+pub mod obstacles;
 pub mod params;
 pub mod render;
 pub mod sensor;

@@ -99,4 +99,15 @@ impl Rgb {
             (false, false) => None,
         }))
     }
+
+    /// Each labelled pixel (label ≠ 0) in its label's colour, translucent.
+    pub fn paint_labels(&self, labels: &[u32], colour: impl Fn(u32) -> [u8; 3]) -> Result<Rgb> {
+        if labels.len() != self.data.len() / 3 {
+            return Err(Error::format(
+                "overlay",
+                format!("{} labels for a {}×{} image", labels.len(), self.width, self.height),
+            ));
+        }
+        Ok(self.paint(|i| (labels[i] != 0).then(|| colour(labels[i]))))
+    }
 }

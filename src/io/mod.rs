@@ -4,6 +4,7 @@ pub mod atomic;
 pub mod camera;
 pub mod depth;
 pub mod lzf;
+pub mod map;
 pub mod orientations;
 pub mod pcd;
 pub mod png;

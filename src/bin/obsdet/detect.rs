@@ -49,6 +49,29 @@ pub struct DetectArgs {
     /// Print the per-stage GPU times (upload, compute, readback) of vk backends.
     #[arg(long)]
     pub profile: bool,
+    #[command(flatten)]
+    pub obstacles: crate::outputs::ObstacleArgs,
+}
+
+impl DetectArgs {
+    /// Every output flag given, with its path template.
+    fn outputs(&self) -> Vec<(&'static str, &PathBuf)> {
+        let o = &self.obstacles;
+        [
+            ("--mask", &self.mask),
+            ("--overlay", &self.overlay),
+            ("--points", &self.points),
+            ("--json", &self.json),
+            ("--objects", &o.objects),
+            ("--labels", &o.labels),
+            ("--scan", &o.scan),
+            ("--grid", &o.grid),
+            ("--ground", &o.ground),
+        ]
+        .into_iter()
+        .filter_map(|(flag, path)| path.as_ref().map(|p| (flag, p)))
+        .collect()
+    }
 }
 
 /// `--points-frame`.
@@ -67,8 +90,8 @@ pub fn run(a: DetectArgs) -> Result<()> {
         frames.extend(crate::args::frames_in(input)?);
     }
     let several = frames.len() > 1;
-    for (flag, path) in [("--mask", &a.mask), ("--overlay", &a.overlay), ("--points", &a.points), ("--json", &a.json)] {
-        if let Some(path) = path.as_ref().filter(|p| several && !p.to_string_lossy().contains("{stem}")) {
+    for (flag, path) in a.outputs() {
+        if let Some(path) = Some(path).filter(|p| several && !p.to_string_lossy().contains("{stem}")) {
             return Err(obsdet::Error::param(
                 "outputs",
                 format!(
@@ -94,11 +117,13 @@ pub fn run(a: DetectArgs) -> Result<()> {
         files.input(path);
     }
     for path in &frames {
-        for (flag, template) in
-            [("--mask", &a.mask), ("--overlay", &a.overlay), ("--points", &a.points), ("--json", &a.json)]
-        {
-            if let Some(t) = template {
-                files.output(flag, &output(t, path));
+        for (flag, template) in a.outputs() {
+            files.output(flag, &output(template, path));
+            // Files written beside one: the grid's PGM, the scan's picture.
+            match flag {
+                "--grid" => files.output(flag, &io::map::image_path(&output(template, path))),
+                "--scan" => files.output(flag, &output(template, path).with_extension("png")),
+                _ => {}
             }
         }
     }
@@ -106,6 +131,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
     let rgb = a.rgb.as_deref().map(read_rgb).transpose()?;
     let bar = crate::args::progress(frames.len(), !several);
     let mut detector: Option<Detector> = None;
+    let mut extractor = obsdet::obstacles::Extractor::new();
     let mut times = vec![];
     let wall = Instant::now();
     for path in &frames {
@@ -154,7 +180,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         if let Some(stages) = d.stages.filter(|_| profile) {
             bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
         }
-        write_outputs(&a, path, &frame, &d, &params, rgb.as_ref())?;
+        write_outputs(&a, path, &frame, &d, &params, rgb.as_ref(), &mut extractor)?;
         times.push(d.ms);
         bar.inc(1);
     }
@@ -187,37 +213,32 @@ fn write_outputs(
     d: &Detection,
     params: &Params,
     rgb: Option<&Rgb>,
+    extractor: &mut obsdet::obstacles::Extractor,
 ) -> Result<()> {
     if let Some(path) = &a.mask {
         io::png::write_mask(&output(path, input), &d.mask)?;
     }
+    let found = crate::outputs::extract(&a.obstacles, &frame.cloud, d, params, extractor)?;
     if let Some(path) = &a.overlay {
         let base = match rgb {
             Some(rgb) => rgb.clone(),
             None => Rgb::from_depth(&frame.cloud),
         };
-        io::png::write_rgb(&output(path, input), &base.overlay(&d.mask)?)?;
-    }
-    if let Some(path) = &a.points {
-        let c = &frame.cloud;
-        let keep: Vec<usize> = (0..c.len()).filter(|&i| d.mask.data[i] != 0).collect();
-        let r = &d.level.rotation;
-        let level = a.points_frame == PointsFrame::Level;
-        let points: Vec<[f32; 3]> =
-            keep.iter().map(|&i| if level { r.apply(c.point(i)) } else { c.point(i) }).collect();
-        let pick = |a: usize| points.iter().map(|p| p[a]).collect::<Vec<_>>();
-        let (x, y, z) = (pick(0), pick(1), pick(2));
-        // The sensor's pose in the points' frame: the rotation for level points.
-        let viewpoint = match level {
-            true => {
-                let [w, qx, qy, qz] = r.quaternion();
-                [0.0, 0.0, 0.0, w, qx, qy, qz]
-            }
-            false => io::pcd::IDENTITY_VIEWPOINT,
+        let picture = match &found.objects {
+            Some(objects) => crate::outputs::object_overlay(&base, extractor.labels(), objects)?,
+            None => base.overlay(&d.mask)?,
         };
-        let out = output(path, input);
-        io::pcd::write_viewpoint(&out, keep.len() as u32, 1, [&x, &y, &z], io::pcd::Encoding::Binary, &viewpoint)?;
+        io::png::write_rgb(&output(path, input), &picture)?;
     }
+    let level = a.points_frame == PointsFrame::Level;
+    if let Some(path) = &a.points {
+        crate::outputs::write_points(&output(path, input), &frame.cloud, d, level, |i| d.mask.data[i] != 0)?;
+    }
+    if let Some(path) = &a.obstacles.ground {
+        let c = &frame.cloud;
+        crate::outputs::write_points(&output(path, input), c, d, level, |i| d.mask.data[i] == 0 && c.is_valid(i))?;
+    }
+    crate::outputs::write(&a.obstacles, input, &found, extractor, &|t| output(t, input))?;
     if let Some(path) = &a.json {
         Report::new(&input.display().to_string(), d, params).write(&output(path, input))?;
     }

@@ -6,6 +6,7 @@ mod demo;
 mod detect;
 mod info;
 mod legend;
+mod outputs;
 mod paths;
 
 use clap::{Parser, Subcommand};

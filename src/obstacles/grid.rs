@@ -1,0 +1,111 @@
+//! An occupancy grid in the scene's ground plane, laid out as ROS
+//! map_server and Nav2 load it: map x forward (the scene's z), map y to the
+//! left (−x), row 0 of the image at the top (largest y), `origin` the pose
+//! of the lower-left cell's corner. A cell is occupied where an obstacle
+//! point stands, free where the floor was seen (a valid point that is not
+//! an obstacle, within H_T of the floor when it is known, or the halo the
+//! definition marks at an object's foot), unknown elsewhere.
+use super::{Frame, Scene};
+use crate::error::{Error, Result};
+
+/// The most cells a grid may have.
+pub const MAX_CELLS: usize = 1 << 26;
+
+pub const UNKNOWN: i8 = -1;
+pub const FREE: i8 = 0;
+pub const OCCUPIED: i8 = 100;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridOptions {
+    /// Cell side, metres.
+    pub resolution: f64,
+    /// Points farther than this (horizontally) are left out; `None`: all.
+    pub max_range: Option<f64>,
+}
+
+impl Default for GridOptions {
+    fn default() -> Self {
+        GridOptions { resolution: 0.05, max_range: None }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Grid {
+    pub frame: Frame,
+    pub resolution: f64,
+    pub width: usize,
+    pub height: usize,
+    /// [x, y, yaw] of the lower-left cell's corner, map axes.
+    pub origin: [f64; 3],
+    /// Row-major from the top row: `UNKNOWN`, `FREE` or `OCCUPIED`
+    /// (nav_msgs/OccupancyGrid's values, rows as in the image file).
+    #[serde(skip)]
+    pub cells: Vec<i8>,
+}
+
+impl Grid {
+    /// The cell of map point (x, y): (column, row from the top).
+    pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let cx = ((x - self.origin[0]) / self.resolution).floor();
+        let cy = ((y - self.origin[1]) / self.resolution).floor();
+        if cx < 0.0 || cy < 0.0 || cx >= self.width as f64 || cy >= self.height as f64 {
+            return None;
+        }
+        Some((cx as usize, self.height - 1 - cy as usize))
+    }
+
+    pub fn at(&self, col: usize, row: usize) -> i8 {
+        self.cells[row * self.width + col]
+    }
+}
+
+/// Map axes (x forward, y left) of a point in the scene's frame.
+#[inline(always)]
+pub fn map_xy(p: [f32; 3]) -> (f64, f64) {
+    (p[2] as f64, -(p[0] as f64))
+}
+
+/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
+pub(crate) fn grid(s: &Scene, pts: &[[f32; 3]], o: &GridOptions) -> Result<Grid> {
+    if !(o.resolution.is_finite() && o.resolution > 0.0) {
+        return Err(Error::param("grid resolution", format!("{} m must be > 0", o.resolution)));
+    }
+    let max2 = o.max_range.map_or(f32::INFINITY, |m| (m * m) as f32);
+    let keep = |p: &[f32; 3]| !p[0].is_nan() && p[0] * p[0] + p[2] * p[2] <= max2;
+    // Bounds of what was seen, the camera included.
+    let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
+    for p in pts.iter().filter(|p| keep(p)) {
+        lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
+        hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
+    }
+    let (lo, hi) = ((lo.0 as f64, lo.1 as f64), (hi.0 as f64, hi.1 as f64));
+    let r = o.resolution;
+    let origin = [(lo.0 / r).floor() * r, (lo.1 / r).floor() * r, 0.0];
+    let width = ((hi.0 - origin[0]) / r).floor() as usize + 1;
+    let height = ((hi.1 - origin[1]) / r).floor() as usize + 1;
+    if width.saturating_mul(height) > MAX_CELLS {
+        return Err(Error::param(
+            "grid",
+            format!("{width}×{height} cells of {r} m: use a coarser --grid-resolution or a max range"),
+        ));
+    }
+    let mut g = Grid { frame: s.frame, resolution: r, width, height, origin, cells: vec![UNKNOWN; width * height] };
+    for (i, &p) in pts.iter().enumerate() {
+        if !keep(&p) {
+            continue;
+        }
+        let (x, y) = map_xy(p);
+        // floor((x − x0) / r), as `cell_of`; the bounds above hold every point.
+        let cx = (((x - origin[0]) / r).floor() as usize).min(width - 1);
+        let cy = (((y - origin[1]) / r).floor() as usize).min(height - 1);
+        let (c, row) = (cx, height - 1 - cy);
+        let cell = &mut g.cells[row * width + c];
+        // The halo at an object's foot is floor that was seen: free.
+        if s.mask.data[i] != 0 && !s.is_halo(p) {
+            *cell = OCCUPIED;
+        } else if *cell == UNKNOWN && (s.mask.data[i] != 0 || s.height(p).is_none_or(|h| h.abs() < s.ht)) {
+            *cell = FREE;
+        }
+    }
+    Ok(g)
+}

@@ -1,0 +1,180 @@
+//! What a robot consumes, from a mask: objects (connected components on
+//! the range image), a laser scan and an occupancy grid, in the level frame
+//! when the detection had an orientation and in the camera frame otherwise.
+//! [`Extractor`] keeps its buffers, so a stream of frames allocates nothing
+//! once the first frame of a size is done.
+pub mod grid;
+pub mod objects;
+pub mod scan;
+
+use crate::cloud::Cloud;
+use crate::detector::Detection;
+use crate::error::{Error, Result};
+use crate::level::{Rotation, Source};
+use crate::method::Mask;
+
+pub use grid::{Grid, GridOptions};
+pub use objects::{Object, ObjectOptions};
+pub use scan::{Scan, ScanOptions};
+
+/// The frame the outputs are given in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Frame {
+    /// Gravity-aligned: x right, y down (along gravity), z forward.
+    Level,
+    /// The camera's own axes: x right, y down, z forward.
+    Camera,
+}
+
+/// A detection's points as the outputs see them.
+pub struct Scene<'a> {
+    pub cloud: &'a Cloud,
+    pub mask: &'a Mask,
+    pub frame: Frame,
+    rotation: Rotation,
+    /// The floor's y in this frame (y points down): the camera's height
+    /// above it, when known.
+    pub floor_y: Option<f64>,
+    /// H_T: points this close above the floor are the halo the definition
+    /// marks at an object's foot.
+    pub ht: f64,
+}
+
+impl<'a> Scene<'a> {
+    /// The scene of `detection` on `cloud`. The floor is the detection's
+    /// estimate (`Level::Auto`), else `camera_height` when given (metres
+    /// above the floor, for a given orientation).
+    pub fn new(cloud: &'a Cloud, detection: &'a Detection, ht: f64, camera_height: Option<f64>) -> Result<Self> {
+        if (cloud.width(), cloud.height()) != (detection.mask.width, detection.mask.height) {
+            return Err(Error::format(
+                "obstacles",
+                format!(
+                    "the cloud is {}×{}, the mask {}×{}",
+                    cloud.width(),
+                    cloud.height(),
+                    detection.mask.width,
+                    detection.mask.height
+                ),
+            ));
+        }
+        if let Some(h) = camera_height.filter(|h| !(h.is_finite() && *h > 0.0)) {
+            return Err(Error::param("camera_height", format!("{h} m must be a finite number > 0")));
+        }
+        let level = &detection.level;
+        let frame = if level.source == Source::Camera { Frame::Camera } else { Frame::Level };
+        let floor_y = match frame {
+            Frame::Level => level.plane.map(|p| p.height_m).or(camera_height),
+            Frame::Camera => None,
+        };
+        Ok(Scene { cloud, mask: &detection.mask, frame, rotation: level.rotation, floor_y, ht })
+    }
+
+    /// Point `i` in this scene's frame.
+    #[inline(always)]
+    pub fn point(&self, i: usize) -> [f32; 3] {
+        let p = self.cloud.point(i);
+        match self.frame {
+            Frame::Level => self.rotation.apply(p),
+            Frame::Camera => p,
+        }
+    }
+
+    /// Height of a point above the floor, when the floor is known.
+    #[inline(always)]
+    pub fn height(&self, p: [f32; 3]) -> Option<f64> {
+        self.floor_y.map(|f| f - p[1] as f64)
+    }
+
+    /// Whether a point is the halo at an object's foot (within H_T of the
+    /// floor); never when the floor is unknown.
+    #[inline(always)]
+    pub fn is_halo(&self, p: [f32; 3]) -> bool {
+        self.height(p).is_some_and(|h| h < self.ht)
+    }
+}
+
+/// What to extract, each `None` to skip it.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    pub objects: Option<ObjectOptions>,
+    pub scan: Option<ScanOptions>,
+    pub grid: Option<GridOptions>,
+}
+
+/// Objects, scan and grid of one frame.
+#[derive(Clone, Debug, Default)]
+pub struct Obstacles {
+    pub objects: Option<Vec<Object>>,
+    pub scan: Option<Scan>,
+    pub grid: Option<Grid>,
+    /// The frame they are given in (none when nothing was asked for).
+    pub frame: Option<Frame>,
+    /// The image size, for the label image.
+    pub size: Option<(u32, u32)>,
+}
+
+impl Obstacles {
+    /// The frame of the outputs (the camera frame when nothing was asked).
+    pub fn frame(&self) -> Frame {
+        self.frame.unwrap_or(Frame::Camera)
+    }
+}
+
+/// The reusable buffers of the extraction.
+#[derive(Default)]
+pub struct Extractor {
+    pub(crate) objects: objects::Buffers,
+    /// Every pixel's point in the scene's frame (NaN where invalid),
+    /// computed once per frame for all three outputs.
+    pts: Vec<[f32; 3]>,
+    scan: scan::Buffers,
+}
+
+impl Extractor {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// One pass over the cloud: every valid point in the scene's frame.
+    fn points(&mut self, s: &Scene) {
+        self.pts.clear();
+        self.pts.extend((0..s.cloud.len()).map(|i| {
+            let p = s.point(i);
+            if s.cloud.is_valid(i) && p.iter().all(|c| c.is_finite()) {
+                p
+            } else {
+                [f32::NAN; 3]
+            }
+        }));
+    }
+
+    /// Everything `options` asks for, from one scene.
+    pub fn extract(&mut self, scene: &Scene, options: &Options) -> Result<Obstacles> {
+        self.points(scene);
+        let pts = &self.pts;
+        Ok(Obstacles {
+            objects: options
+                .objects
+                .as_ref()
+                .map(|o| objects::objects(scene, pts, o, &mut self.objects))
+                .transpose()?,
+            scan: options.scan.as_ref().map(|o| scan::scan(scene, pts, o, &mut self.scan)).transpose()?,
+            grid: options.grid.as_ref().map(|o| grid::grid(scene, pts, o)).transpose()?,
+            frame: Some(scene.frame),
+            size: Some((scene.cloud.width(), scene.cloud.height())),
+        })
+    }
+
+    /// The objects of a scene; `labels()` then holds their label image.
+    pub fn objects(&mut self, scene: &Scene, options: &ObjectOptions) -> Result<Vec<Object>> {
+        self.points(scene);
+        objects::objects(scene, &self.pts, options, &mut self.objects)
+    }
+
+    /// The label of every pixel from the last [`Extractor::objects`]: 0 =
+    /// none, else the object's id.
+    pub fn labels(&self) -> &[u32] {
+        &self.objects.labels
+    }
+}

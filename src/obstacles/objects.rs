@@ -1,0 +1,212 @@
+//! Objects: obstacle pixels grouped into connected components on the range
+//! image. Two 8-neighbouring obstacle pixels join when their points are
+//! closer than `gap_m + gap_per_m · z` (z the larger of their camera-frame
+//! depths: the spacing of a range image's points grows with depth, and so
+//! does its noise). Labels are deterministic: each component's root is its
+//! first pixel in raster order, and ids count components in that order.
+use super::Scene;
+use crate::error::Result;
+
+/// How obstacle pixels join into objects.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObjectOptions {
+    /// The join distance at depth 0, metres.
+    pub gap_m: f64,
+    /// Its growth with depth, metres per metre.
+    pub gap_per_m: f64,
+    /// Components with fewer obstacle points are specks, not objects.
+    pub min_points: usize,
+}
+
+impl Default for ObjectOptions {
+    /// 3 cm + 3 cm per metre of depth (6 cm at 1 m, 12 cm at 3 m: several
+    /// times a Kinect's point spacing and noise there, and less than the
+    /// gaps between the objects of the shared frames); 50 points.
+    fn default() -> Self {
+        ObjectOptions { gap_m: 0.03, gap_per_m: 0.03, min_points: 50 }
+    }
+}
+
+/// One object, in the scene's frame (metres).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Object {
+    pub id: u32,
+    /// Obstacle points of the object, its foot's halo included.
+    pub points: usize,
+    /// Mean, and axis-aligned bounds, of the object's own points: with a
+    /// known floor, the points within H_T of it (the halo the definition
+    /// marks around an object's foot) are left out, so the box is the
+    /// physical object.
+    pub centroid: [f64; 3],
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    /// Top above the floor, when the floor is known.
+    pub height_m: Option<f64>,
+    /// The nearest point's horizontal distance from the camera (x, z).
+    pub distance_m: f64,
+    /// [u0, v0, u1, v1], inclusive, over all its pixels.
+    pub pixel_box: [u32; 4],
+}
+
+/// Buffers kept between frames.
+#[derive(Default)]
+pub struct Buffers {
+    parent: Vec<u32>,
+    pub labels: Vec<u32>,
+    acc: Vec<Acc>,
+    ids: Vec<u32>,
+}
+
+#[derive(Clone, Copy)]
+struct Acc {
+    points: usize,
+    body: usize,
+    sum: [f64; 3],
+    min: [f32; 3],
+    max: [f32; 3],
+    nearest: f64,
+    pixel_box: [u32; 4],
+}
+
+const NONE: u32 = u32::MAX;
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize]; // path halving
+        i = p;
+    }
+    i
+}
+
+/// Joins two components; the smaller index becomes the root, so a root is
+/// always its component's first pixel in raster order.
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        parent[hi as usize] = lo;
+    }
+}
+
+/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
+pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Buffers) -> Result<Vec<Object>> {
+    for (name, v) in [("gap", o.gap_m), ("gap per metre", o.gap_per_m)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(crate::Error::param("objects", format!("{name} {v} must be a finite number ≥ 0")));
+        }
+    }
+    let (w, h) = (s.cloud.width() as usize, s.cloud.height() as usize);
+    let n = s.cloud.len();
+    b.parent.clear();
+    b.parent.resize(n, NONE);
+    b.labels.clear();
+    b.labels.resize(n, 0);
+    b.acc.clear();
+    for i in 0..n {
+        if s.mask.data[i] != 0 && !pts[i][0].is_nan() {
+            b.parent[i] = i as u32;
+        }
+    }
+    let joins = |i: usize, j: usize| {
+        let (p, q) = (pts[i], pts[j]);
+        let d2: f64 = (0..3).map(|a| (p[a] as f64 - q[a] as f64).powi(2)).sum();
+        let z = s.cloud.z[i].max(s.cloud.z[j]) as f64;
+        let gap = o.gap_m + o.gap_per_m * z;
+        d2 < gap * gap
+    };
+    if w > 0 {
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                if b.parent[i] == NONE {
+                    continue;
+                }
+                // The forward half of the 8-neighbourhood: each pair once.
+                let mut try_join = |j: usize| {
+                    if b.parent[j] != NONE && joins(i, j) {
+                        union(&mut b.parent, i as u32, j as u32);
+                    }
+                };
+                if u + 1 < w {
+                    try_join(i + 1);
+                }
+                if v + 1 < h {
+                    if u > 0 {
+                        try_join(i + w - 1);
+                    }
+                    try_join(i + w);
+                    if u + 1 < w {
+                        try_join(i + w + 1);
+                    }
+                }
+            }
+        }
+    }
+    // Statistics per component, components numbered by their first pixel.
+    for i in 0..n {
+        if b.parent[i] == NONE {
+            continue;
+        }
+        let root = find(&mut b.parent, i as u32) as usize;
+        let k = if root == i {
+            b.acc.push(Acc {
+                points: 0,
+                body: 0,
+                sum: [0.0; 3],
+                min: [f32::INFINITY; 3],
+                max: [f32::NEG_INFINITY; 3],
+                nearest: f64::INFINITY,
+                pixel_box: [u32::MAX, u32::MAX, 0, 0],
+            });
+            b.acc.len() as u32
+        } else {
+            b.labels[root]
+        };
+        b.labels[i] = k;
+        let a = &mut b.acc[k as usize - 1];
+        let p = pts[i];
+        let (u, v) = ((i % w) as u32, (i / w) as u32);
+        a.points += 1;
+        a.pixel_box = [a.pixel_box[0].min(u), a.pixel_box[1].min(v), a.pixel_box[2].max(u), a.pixel_box[3].max(v)];
+        if !s.is_halo(p) {
+            a.body += 1;
+            for axis in 0..3 {
+                a.sum[axis] += p[axis] as f64;
+                a.min[axis] = a.min[axis].min(p[axis]);
+                a.max[axis] = a.max[axis].max(p[axis]);
+            }
+            a.nearest = a.nearest.min(((p[0] as f64).powi(2) + (p[2] as f64).powi(2)).sqrt());
+        }
+    }
+    // Objects: enough points and a physical body (a component of halo
+    // alone is marked floor, not a thing).
+    b.ids.clear();
+    b.ids.resize(b.acc.len(), 0);
+    let ids = &mut b.ids;
+    let mut out = vec![];
+    for (k, a) in b.acc.iter().enumerate() {
+        if a.points < o.min_points || a.body == 0 {
+            continue;
+        }
+        let id = out.len() as u32 + 1;
+        ids[k] = id;
+        let mean = a.sum.map(|v| v / a.body as f64);
+        out.push(Object {
+            id,
+            points: a.points,
+            centroid: mean,
+            min: a.min.map(f64::from),
+            max: a.max.map(f64::from),
+            height_m: s.floor_y.map(|f| f - a.min[1] as f64),
+            distance_m: a.nearest,
+            pixel_box: a.pixel_box,
+        });
+    }
+    for l in b.labels.iter_mut() {
+        if *l != 0 {
+            *l = ids[*l as usize - 1];
+        }
+    }
+    Ok(out)
+}

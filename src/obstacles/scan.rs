@@ -1,0 +1,169 @@
+//! A laser scan like ROS `sensor_msgs/LaserScan`, in the scene's horizontal
+//! plane (x, z): the nearest obstacle point per angle bin, counting only
+//! points whose height above the floor lies in a band. Angles turn about
+//! the vertical axis from the camera's heading (+z), positive to the left
+//! (−x), as REP 103 has it; `+inf` where a bin has no obstacle.
+use super::{Frame, Scene};
+use crate::error::{Error, Result};
+
+/// The most bins a scan may have.
+pub const MAX_BINS: usize = 1 << 20;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanOptions {
+    /// Heights above the floor counted, metres; `None`: from H_T to 2 m.
+    /// Without a known floor every obstacle point counts.
+    pub band: Option<(f64, f64)>,
+    /// Bin width, degrees.
+    pub increment_deg: f64,
+    /// Ranges below this are not returns (ROS `range_min`), metres.
+    pub range_min: f64,
+}
+
+impl Default for ScanOptions {
+    fn default() -> Self {
+        ScanOptions { band: None, increment_deg: 0.5, range_min: 0.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Scan {
+    pub frame: Frame,
+    pub angle_min: f64,
+    pub angle_max: f64,
+    pub angle_increment: f64,
+    pub range_min: f64,
+    pub range_max: f64,
+    /// The band used, metres above the floor; `None` when the floor is
+    /// unknown (every obstacle point counted).
+    pub band: Option<[f64; 2]>,
+    /// One range per bin from `angle_min`, metres; `+inf`: no obstacle.
+    #[serde(serialize_with = "ranges_json")]
+    pub ranges: Vec<f32>,
+}
+
+/// JSON has no infinity: `+inf` is written as the string "inf".
+fn ranges_json<S: serde::Serializer>(ranges: &[f32], s: S) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    let mut seq = s.serialize_seq(Some(ranges.len()))?;
+    for r in ranges {
+        if r.is_finite() {
+            seq.serialize_element(r)?;
+        } else {
+            seq.serialize_element("inf")?;
+        }
+    }
+    seq.end()
+}
+
+/// The angle of a point about the vertical axis, positive to the left
+/// (radians, within 2e-5 of the exact `atan2(−x, z)`: a bin is 1e-2).
+#[inline(always)]
+pub fn angle_of(p: [f32; 3]) -> f32 {
+    atan2(-p[0], p[2])
+}
+
+/// A polynomial atan2 (max error about 1e-5 rad), far cheaper than libm's
+/// on the hundreds of thousands of points of a frame.
+#[inline(always)]
+fn atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    if x == 0.0 && y == 0.0 {
+        return 0.0;
+    }
+    let (ax, ay) = (x.abs(), y.abs());
+    let a = ax.min(ay) / ax.max(ay);
+    let s = a * a;
+    let mut r = a * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+/// Buffers kept between frames: (angle, range) of the returns.
+#[derive(Default)]
+pub struct Buffers {
+    returns: Vec<(f32, f32)>,
+}
+
+/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
+pub(crate) fn scan(s: &Scene, pts: &[[f32; 3]], o: &ScanOptions, b: &mut Buffers) -> Result<Scan> {
+    if !(o.increment_deg.is_finite() && o.increment_deg > 0.0) {
+        return Err(Error::param("scan", format!("angle increment {}° must be > 0", o.increment_deg)));
+    }
+    let band = match (s.floor_y, o.band) {
+        (None, _) => None,
+        (Some(_), Some((lo, hi))) if lo.is_finite() && hi.is_finite() && lo < hi => Some([lo, hi]),
+        (Some(_), Some((lo, hi))) => {
+            return Err(Error::param("scan band", format!("{lo},{hi}: give LO,HI metres with LO < HI")))
+        }
+        (Some(_), None) => Some([s.ht, 2.0]),
+    };
+    let inc = o.increment_deg.to_radians();
+    // The returns: obstacle points in the band.
+    b.returns.clear();
+    let (mut lo, mut hi, mut far) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f32);
+    for (i, p) in pts.iter().enumerate() {
+        if s.mask.data[i] == 0 || p[0].is_nan() {
+            continue;
+        }
+        if let (Some([blo, bhi]), Some(h)) = (band, s.height(*p)) {
+            if !(h >= blo && h <= bhi) {
+                continue;
+            }
+        }
+        let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
+        if r.is_finite() && r as f64 >= o.range_min {
+            let a = angle_of(*p);
+            (lo, hi) = (lo.min(a), hi.max(a));
+            b.returns.push((a, r));
+        }
+    }
+    // The span of what the sensor saw: the returns, and every 8th row and
+    // column of valid points (the field of view; each return's own angle
+    // is inside the span by construction).
+    let w = s.cloud.width().max(1) as usize;
+    for (i, p) in pts.iter().enumerate() {
+        if (i / w) % 8 == 0 && (i % w) % 8 == 0 && !p[0].is_nan() {
+            let a = angle_of(*p);
+            (lo, hi) = (lo.min(a), hi.max(a));
+            far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());
+        }
+    }
+    for &(_, r) in &b.returns {
+        far = far.max(r);
+    }
+    if lo > hi {
+        (lo, hi) = (0.0, 0.0);
+    }
+    let (lo, hi) = (lo as f64, hi as f64);
+    let first = (lo / inc).floor();
+    let bins = ((hi / inc).ceil() - first) as usize + 1;
+    if bins > MAX_BINS {
+        return Err(Error::param("scan", format!("{bins} bins of {}°: use a coarser increment", o.increment_deg)));
+    }
+    let angle_min = first * inc;
+    let mut ranges = vec![f32::INFINITY; bins];
+    for &(a, r) in &b.returns {
+        let k = (((a as f64 - angle_min) / inc).round().max(0.0) as usize).min(bins - 1);
+        ranges[k] = ranges[k].min(r);
+    }
+    Ok(Scan {
+        frame: s.frame,
+        angle_min,
+        angle_max: angle_min + (bins - 1) as f64 * inc,
+        angle_increment: inc,
+        range_min: o.range_min,
+        range_max: far as f64,
+        band,
+        ranges,
+    })
+}
