@@ -15,6 +15,7 @@
  */
 #include "obsdet.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -86,6 +87,40 @@ int main(int argc, char **argv) {
     printf("level frame: %llu obstacles, down (%.4f, %.4f, %.4f), camera %.3f m above the floor\n",
            (unsigned long long)result.obstacles, result.down[0], result.down[1], result.down[2],
            result.floor_height_m);
+    /* What a planner takes: the objects, a laser scan and a grid of that frame. */
+    ObsdetObject objects[64];
+    size_t count = 0;
+    ObsdetObstacleFrame frame;
+    if (obsdet_detector_objects(detector, 0, objects, 64, &count, NULL, 0, &frame) != OBSDET_STATUS_OK)
+        return fail("obsdet_detector_objects");
+    printf("%zu objects in the %s frame\n", count, frame == OBSDET_OBSTACLE_FRAME_LEVEL ? "level" : "camera");
+    for (size_t k = 0; k < count && k < 64; k++)
+        printf("object %u: %llu points, %.3f m high, %.3f m away, pixels %u,%u-%u,%u\n", objects[k].id,
+               (unsigned long long)objects[k].points, objects[k].height_m, objects[k].distance_m,
+               objects[k].pixel_box[0], objects[k].pixel_box[1], objects[k].pixel_box[2], objects[k].pixel_box[3]);
+    /* Arrays sized by a first call that reports what they need. */
+    ObsdetScanInfo scan;
+    if (obsdet_detector_scan(detector, NAN, NAN, NAN, NULL, 0, &scan) != OBSDET_STATUS_BAD_INPUT)
+        return fail("obsdet_detector_scan (size)");
+    float *ranges = malloc((size_t)scan.count * sizeof *ranges);
+    if (!ranges || obsdet_detector_scan(detector, NAN, NAN, NAN, ranges, (size_t)scan.count, &scan) != OBSDET_STATUS_OK)
+        return fail("obsdet_detector_scan");
+    size_t returns = 0;
+    for (size_t k = 0; k < scan.count; k++) returns += isfinite(ranges[k]) ? 1 : 0;
+    printf("scan: %llu bins from %.3f rad, %zu with an obstacle\n", (unsigned long long)scan.count, scan.angle_min,
+           returns);
+    free(ranges);
+    ObsdetGridInfo grid;
+    (void)obsdet_detector_grid(detector, NAN, NULL, 0, &grid);
+    int8_t *cells = malloc((size_t)(grid.width * grid.height));
+    if (!cells || obsdet_detector_grid(detector, NAN, cells, (size_t)(grid.width * grid.height), &grid) != OBSDET_STATUS_OK)
+        return fail("obsdet_detector_grid");
+    size_t occupied = 0;
+    for (size_t k = 0; k < grid.width * grid.height; k++) occupied += cells[k] == 100 ? 1 : 0;
+    printf("grid: %llux%llu cells of %.2f m, %zu occupied\n", (unsigned long long)grid.width,
+           (unsigned long long)grid.height, grid.resolution, occupied);
+    free(cells);
+
     ObsdetResult given;
     if (obsdet_detector_set_down(detector, result.down[0], result.down[1], result.down[2]) != OBSDET_STATUS_OK ||
         obsdet_detect_depth_u16(detector, depth, n, scale, mask + 0, n, &given) != OBSDET_STATUS_OK)

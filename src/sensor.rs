@@ -48,6 +48,11 @@ impl Sensor {
         &mut self.detector
     }
 
+    /// The cloud of the last frame (its buffer is reused by the next).
+    pub fn cloud(&self) -> &Cloud {
+        &self.cloud
+    }
+
     /// The orientation of the next frames ([`Detector::set_level`]): set
     /// it before each frame for a moving robot (an IMU's down vector).
     pub fn set_level(&mut self, level: crate::level::Level) -> Result<()> {

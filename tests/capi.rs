@@ -106,6 +106,15 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     let floor_h: f64 = want.level.plane.map(|p| p.height_m).unwrap();
     assert!(text.contains(&format!("level frame: {} obstacles", want.mask.count())), "{text}");
     assert!(text.contains(&format!("camera {floor_h:.3} m above the floor")), "{text}");
+    // The C example's objects are the Rust API's.
+    let scene = obsdet::obstacles::Scene::new(&frame.cloud, &want, params.ht, None).unwrap();
+    let objects = obsdet::obstacles::Extractor::new().objects(&scene, &Default::default()).unwrap();
+    assert!(text.contains(&format!("{} objects in the level frame", objects.len())), "{text}");
+    for o in &objects {
+        let line = format!("object {}: {} points, {:.3} m high", o.id, o.points, o.height_m.unwrap());
+        assert!(text.contains(&line), "{line:?} missing: {text}");
+    }
+    assert!(text.contains("scan: ") && text.contains("grid: "), "{text}");
 
     // A lost GPU (injected) reaches C as OBSDET_STATUS_DEVICE_LOST.
     if common::vk_detector(Backend::VkFast, params).is_some() {
@@ -389,4 +398,94 @@ fn a_detector_in_use_by_another_thread_answers_busy() {
     assert!(none.is_null());
     // SAFETY: from obsdet_detector_new, not used afterwards.
     unsafe { obsdet_detector_free(det) };
+}
+
+#[test]
+fn robot_outputs_from_c_need_a_frame_and_report_their_sizes() {
+    let params = ObsdetParams { ht: 0.07, hmax: 0.2, theta_deg: 45.0, focal: 131.25 };
+    let s = common::level_scene(160, 120, 131.25, 30.0, 0.0, &common::level_objects(), None);
+    let n = s.cloud.len();
+    let mut det: *mut ObsdetDetector = std::ptr::null_mut();
+    let mut count = 0usize;
+    let mut info = ObsdetScanInfo::default();
+    // SAFETY: every pointer is valid for the call; arrays hold what is passed.
+    unsafe {
+        assert_eq!(
+            obsdet_detector_new(c"cpu-full".as_ptr(), &params, std::ptr::null(), 160, 120, &mut det),
+            ObsdetStatus::Ok
+        );
+        let none = obsdet_detector_objects(
+            det,
+            0,
+            std::ptr::null_mut(),
+            0,
+            &mut count,
+            std::ptr::null_mut(),
+            0,
+            std::ptr::null_mut(),
+        );
+        assert_eq!(none, ObsdetStatus::BadInput);
+        assert!(CStr::from_ptr(obsdet_last_error()).to_str().unwrap().contains("no frame yet"));
+        assert_eq!(obsdet_detector_set_down(det, s.down[0], s.down[1], s.down[2]), ObsdetStatus::Ok);
+        assert_eq!(obsdet_detector_set_camera_height(det, s.height), ObsdetStatus::Ok);
+        assert_eq!(obsdet_detector_set_camera_height(det, -1.0), ObsdetStatus::InvalidArgument);
+        let mut mask = vec![0u8; n];
+        let st = obsdet_detect_xyz(
+            det,
+            s.cloud.x.as_ptr(),
+            s.cloud.y.as_ptr(),
+            s.cloud.z.as_ptr(),
+            n,
+            mask.as_mut_ptr(),
+            n,
+            std::ptr::null_mut(),
+        );
+        assert_eq!(st, ObsdetStatus::Ok);
+        // Objects: the count even beyond the capacity; labels of the frame's size.
+        let mut labels = vec![0u32; n];
+        let mut frame = ObsdetObstacleFrame::Camera;
+        let st =
+            obsdet_detector_objects(det, 0, std::ptr::null_mut(), 0, &mut count, labels.as_mut_ptr(), n, &mut frame);
+        assert_eq!(st, ObsdetStatus::Ok);
+        assert!(count > 0 && frame == ObsdetObstacleFrame::Level && labels.iter().any(|&l| l == 1));
+        let mut objects = vec![ObsdetObject::default(); count];
+        let st = obsdet_detector_objects(
+            det,
+            0,
+            objects.as_mut_ptr(),
+            count,
+            &mut count,
+            labels.as_mut_ptr(),
+            n - 1,
+            &mut frame,
+        );
+        assert_eq!(st, ObsdetStatus::BadInput, "a label array of the wrong size");
+        let st = obsdet_detector_objects(
+            det,
+            0,
+            objects.as_mut_ptr(),
+            count,
+            &mut count,
+            std::ptr::null_mut(),
+            0,
+            &mut frame,
+        );
+        assert_eq!(st, ObsdetStatus::Ok);
+        assert!(objects.iter().all(|o| o.height_m.is_finite() && o.points > 0), "camera height given: heights known");
+        // Scan: a first call reports its size.
+        assert_eq!(
+            obsdet_detector_scan(det, f64::NAN, f64::NAN, 1.0, std::ptr::null_mut(), 0, &mut info),
+            ObsdetStatus::BadInput
+        );
+        let mut ranges = vec![0f32; info.count as usize];
+        let st = obsdet_detector_scan(det, f64::NAN, f64::NAN, 1.0, ranges.as_mut_ptr(), ranges.len(), &mut info);
+        assert_eq!(st, ObsdetStatus::Ok);
+        assert!(ranges.iter().any(|r| r.is_finite()) && (info.angle_increment - 1f64.to_radians()).abs() < 1e-12);
+        let mut g = ObsdetGridInfo::default();
+        assert_eq!(obsdet_detector_grid(det, 0.1, std::ptr::null_mut(), 0, &mut g), ObsdetStatus::BadInput);
+        let mut cells = vec![0i8; (g.width * g.height) as usize];
+        assert_eq!(obsdet_detector_grid(det, 0.1, cells.as_mut_ptr(), cells.len(), &mut g), ObsdetStatus::Ok);
+        assert!(cells.contains(&100) && cells.contains(&0) && g.resolution == 0.1);
+        obsdet_detector_free(det);
+    }
 }

@@ -95,9 +95,10 @@ pub(crate) fn grid(s: &Scene, pts: &[[f32; 3]], o: &GridOptions) -> Result<Grid>
             continue;
         }
         let (x, y) = map_xy(p);
-        // floor((x − x0) / r), as `cell_of`; the bounds above hold every point.
-        let cx = (((x - origin[0]) / r).floor() as usize).min(width - 1);
-        let cy = (((y - origin[1]) / r).floor() as usize).min(height - 1);
+        // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
+        // where truncation is the floor; the bounds above hold every point.
+        let cx = (((x - origin[0]) / r) as usize).min(width - 1);
+        let cy = (((y - origin[1]) / r) as usize).min(height - 1);
         let (c, row) = (cx, height - 1 - cy);
         let cell = &mut g.cells[row * width + c];
         // The halo at an object's foot is floor that was seen: free.

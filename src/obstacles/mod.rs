@@ -138,29 +138,37 @@ impl Extractor {
 
     /// One pass over the cloud: every valid point in the scene's frame.
     fn points(&mut self, s: &Scene) {
-        self.pts.clear();
-        self.pts.extend((0..s.cloud.len()).map(|i| {
-            let p = s.point(i);
-            if s.cloud.is_valid(i) && p.iter().all(|c| c.is_finite()) {
-                p
-            } else {
-                [f32::NAN; 3]
+        use rayon::prelude::*;
+        self.pts.resize(s.cloud.len(), [f32::NAN; 3]);
+        // Rows in parallel: the rotation is most of the extraction's work.
+        let w = (s.cloud.width() as usize).max(1);
+        self.pts.par_chunks_mut(w * 16).enumerate().for_each(|(k, chunk)| {
+            for (j, out) in chunk.iter_mut().enumerate() {
+                let i = k * w * 16 + j;
+                let p = s.point(i);
+                *out = if s.cloud.is_valid(i) && p.iter().all(|c| c.is_finite()) { p } else { [f32::NAN; 3] };
             }
-        }));
+        });
     }
 
     /// Everything `options` asks for, from one scene.
     pub fn extract(&mut self, scene: &Scene, options: &Options) -> Result<Obstacles> {
         self.points(scene);
-        let pts = &self.pts;
+        let (pts, objects_buffers, scan_buffers) = (&self.pts, &mut self.objects, &mut self.scan);
+        // The objects on one core, the scan and the grid on the other.
+        let (objects, (scan, grid)) = rayon::join(
+            || options.objects.as_ref().map(|o| objects::objects(scene, pts, o, objects_buffers)).transpose(),
+            || {
+                rayon::join(
+                    || options.scan.as_ref().map(|o| scan::scan(scene, pts, o, scan_buffers)).transpose(),
+                    || options.grid.as_ref().map(|o| grid::grid(scene, pts, o)).transpose(),
+                )
+            },
+        );
         Ok(Obstacles {
-            objects: options
-                .objects
-                .as_ref()
-                .map(|o| objects::objects(scene, pts, o, &mut self.objects))
-                .transpose()?,
-            scan: options.scan.as_ref().map(|o| scan::scan(scene, pts, o, &mut self.scan)).transpose()?,
-            grid: options.grid.as_ref().map(|o| grid::grid(scene, pts, o)).transpose()?,
+            objects: objects?,
+            scan: scan?,
+            grid: grid?,
             frame: Some(scene.frame),
             size: Some((scene.cloud.width(), scene.cloud.height())),
         })

@@ -103,42 +103,43 @@ pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Bu
     b.labels.clear();
     b.labels.resize(n, 0);
     b.acc.clear();
-    for i in 0..n {
-        if s.mask.data[i] != 0 && !pts[i][0].is_nan() {
-            b.parent[i] = i as u32;
-        }
-    }
+    let (g0, g1) = (o.gap_m as f32, o.gap_per_m as f32);
     let joins = |i: usize, j: usize| {
         let (p, q) = (pts[i], pts[j]);
-        let d2: f64 = (0..3).map(|a| (p[a] as f64 - q[a] as f64).powi(2)).sum();
-        let z = s.cloud.z[i].max(s.cloud.z[j]) as f64;
-        let gap = o.gap_m + o.gap_per_m * z;
-        d2 < gap * gap
+        let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+        let gap = g0 + g1 * s.cloud.z[i].max(s.cloud.z[j]);
+        dx * dx + dy * dy + dz * dz < gap * gap
     };
-    if w > 0 {
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                if b.parent[i] == NONE {
-                    continue;
-                }
-                // The forward half of the 8-neighbourhood: each pair once.
-                let mut try_join = |j: usize| {
-                    if b.parent[j] != NONE && joins(i, j) {
-                        union(&mut b.parent, i as u32, j as u32);
+    // Raster order, joining each pixel to its already visited neighbours
+    // (left, up-left, up, up-right): the first join links it, later ones
+    // merge components.
+    let marked = |i: usize| s.mask.data[i] != 0 && !pts[i][0].is_nan();
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if !marked(i) {
+                continue;
+            }
+            b.parent[i] = i as u32;
+            let link = |j: usize, parent: &mut Vec<u32>| {
+                if parent[j] != NONE && joins(i, j) {
+                    if parent[i] == i as u32 {
+                        parent[i] = find(parent, j as u32);
+                    } else {
+                        union(parent, i as u32, j as u32);
                     }
-                };
+                }
+            };
+            if u > 0 {
+                link(i - 1, &mut b.parent);
+            }
+            if v > 0 {
+                if u > 0 {
+                    link(i - w - 1, &mut b.parent);
+                }
+                link(i - w, &mut b.parent);
                 if u + 1 < w {
-                    try_join(i + 1);
-                }
-                if v + 1 < h {
-                    if u > 0 {
-                        try_join(i + w - 1);
-                    }
-                    try_join(i + w);
-                    if u + 1 < w {
-                        try_join(i + w + 1);
-                    }
+                    link(i - w + 1, &mut b.parent);
                 }
             }
         }

@@ -131,8 +131,8 @@ pub(crate) fn scan(s: &Scene, pts: &[[f32; 3]], o: &ScanOptions, b: &mut Buffers
     // column of valid points (the field of view; each return's own angle
     // is inside the span by construction).
     let w = s.cloud.width().max(1) as usize;
-    for (i, p) in pts.iter().enumerate() {
-        if (i / w) % 8 == 0 && (i % w) % 8 == 0 && !p[0].is_nan() {
+    for row in pts.chunks(w).step_by(8) {
+        for p in row.iter().step_by(8).filter(|p| !p[0].is_nan()) {
             let a = angle_of(*p);
             (lo, hi) = (lo.min(a), hi.max(a));
             far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());

@@ -1,4 +1,4 @@
-//! The C API: `include/obsdet.h` is generated from this file by cbindgen
+//! The C API: `include/obsdet.h` is generated from this module by cbindgen
 //! (tests/capi.rs fails when the committed header is out of date; run it
 //! with `OBSDET_BLESS=1` to rewrite it).
 //!
@@ -18,6 +18,9 @@ use crate::sensor::{Points, Sensor};
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+
+mod obstacles;
+pub use obstacles::*;
 
 /// What a call did. On anything but `OBSDET_STATUS_OK`, `obsdet_last_error()`
 /// names the problem.
@@ -122,15 +125,24 @@ pub enum ObsdetLevel {
 /// `obsdet_detector_free`. One thread at a time: a call while another
 /// thread's call on the same detector runs returns `OBSDET_STATUS_BUSY`.
 pub struct ObsdetDetector {
-    sensor: std::sync::Mutex<Sensor>,
+    inner: std::sync::Mutex<Inner>,
+}
+
+/// A detector's state: its sensor, and what `obsdet_detector_objects`,
+/// `_scan` and `_grid` read: the last frame's detection.
+struct Inner {
+    sensor: Sensor,
+    last: Option<Detection>,
+    extractor: crate::obstacles::Extractor,
+    camera_height: Option<f64>,
 }
 
 impl ObsdetDetector {
     /// The sensor, or BUSY when another thread holds it. A panic inside an
     /// earlier call poisons nothing worth refusing: the sensor's state is
     /// rebuilt by every frame.
-    fn lock(&self) -> Result<std::sync::MutexGuard<'_, Sensor>, Fail> {
-        match self.sensor.try_lock() {
+    fn lock(&self) -> Result<std::sync::MutexGuard<'_, Inner>, Fail> {
+        match self.inner.try_lock() {
             Ok(g) => Ok(g),
             Err(std::sync::TryLockError::Poisoned(p)) => Ok(p.into_inner()),
             Err(std::sync::TryLockError::WouldBlock) => Err(Fail(
@@ -284,7 +296,8 @@ pub unsafe extern "C" fn obsdet_detector_new(
             None => None,
         };
         let sensor = Sensor::new(backend, params, camera, width, height)?;
-        out.write(Box::into_raw(Box::new(ObsdetDetector { sensor: std::sync::Mutex::new(sensor) })));
+        let inner = Inner { sensor, last: None, extractor: Default::default(), camera_height: None };
+        out.write(Box::into_raw(Box::new(ObsdetDetector { inner: std::sync::Mutex::new(inner) })));
         Ok(())
     })
 }
@@ -322,7 +335,7 @@ pub unsafe extern "C" fn obsdet_detector_set_level(detector: *mut ObsdetDetector
                 ))
             }
         };
-        Ok(d.lock()?.set_level(level)?)
+        Ok(d.lock()?.sensor.set_level(level)?)
     })
 }
 
@@ -342,7 +355,7 @@ pub unsafe extern "C" fn obsdet_detector_set_down(
 ) -> ObsdetStatus {
     guard(|| {
         let d = detector.as_ref().ok_or_else(|| null("detector"))?;
-        Ok(d.lock()?.set_level(Level::Given(Down::new(x, y, z)?))?)
+        Ok(d.lock()?.sensor.set_level(Level::Given(Down::new(x, y, z)?))?)
     })
 }
 
@@ -356,7 +369,8 @@ unsafe fn run(
 ) -> ObsdetStatus {
     guard(|| {
         let d = detector.as_ref().ok_or_else(|| null("detector"))?;
-        let mut sensor = d.lock()?;
+        let mut inner = d.lock()?;
+        let sensor = &mut inner.sensor;
         if mask.is_null() {
             return Err(null("mask"));
         }
@@ -367,7 +381,8 @@ unsafe fn run(
                 format!("mask has {mask_len} bytes, a {}×{} frame needs {n}", sensor.width(), sensor.height()),
             ));
         }
-        let detection = detect(&mut sensor)?;
+        inner.last = None; // a failed frame leaves nothing to read
+        let detection = detect(&mut inner.sensor)?;
         std::slice::from_raw_parts_mut(mask, n).copy_from_slice(&detection.mask.data);
         if let Some(r) = result.as_mut() {
             let stage = |f: fn(&crate::vk::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);
@@ -390,6 +405,7 @@ unsafe fn run(
                 level_ms: used.ms,
             };
         }
+        inner.last = Some(detection);
         Ok(())
     })
 }
