@@ -20,7 +20,7 @@ fn the_committed_header_is_current() {
         .with_crate(root())
         .with_config(config)
         .generate()
-        .expect("cbindgen reads src/capi.rs")
+        .expect("cbindgen reads src/capi/")
         .write(&mut generated);
     let path = root().join("include/obsdet.h");
     if std::env::var_os("OBSDET_BLESS").is_some() {
@@ -29,7 +29,7 @@ fn the_committed_header_is_current() {
     let committed = std::fs::read(&path).unwrap_or_default();
     assert!(
         committed == generated,
-        "include/obsdet.h is out of date with src/capi.rs: run `OBSDET_BLESS=1 cargo test --release --test capi`"
+        "include/obsdet.h is out of date with src/capi/: run `OBSDET_BLESS=1 cargo test --release --test capi`"
     );
     let header = String::from_utf8(generated).unwrap();
     for name in ["obsdet_detector_new", "obsdet_detect_depth_u16", "obsdet_detect_xyz_interleaved", "OBSDET_STATUS_OK"]
