@@ -72,7 +72,9 @@ fn bench_writes_every_file_and_the_tables_agree_with_the_json() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     for b in ["cpu-single", "cpu-multi", "cpu", "cpu-k1"] {
-        assert!(io::png::read_rgb(&out.join(format!("compare-{b}.png"))).unwrap().width == 40);
+        // The 40×30 frame with a legend strip under it.
+        let picture = io::png::read_rgb(&out.join(format!("compare-{b}.png"))).unwrap();
+        assert!(picture.width >= 40 && picture.height == 30 + 28, "{b}: {}×{}", picture.width, picture.height);
     }
     for f in ["times.png", "points.png"] {
         assert!(io::png::read_rgb(&out.join(f)).unwrap().width > 100, "{f} is not a picture");

@@ -65,11 +65,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         let camera = d.detect_with(&frame.cloud, Level::Camera)?;
         let (picture, _) = with_legend(
             &base.frames(&camera.mask, &level.mask)?,
-            &[
-                (render::IN_BOTH_FRAMES, "both frames"),
-                (render::CAMERA_FRAME_ONLY, "camera frame only"),
-                (render::LEVEL_FRAME_ONLY, "level frame only"),
-            ],
+            &crate::legend::FRAMES,
         );
         io::png::write_rgb(&a.image, &picture)?;
         println!("{}", crate::args::describe_level(&level.level));
@@ -91,11 +87,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
     let (picture, _) = with_legend(
         &base.compare(&d.mask, &r.mask)?,
-        &[
-            (render::BOTH, "both"),
-            (render::ONLY_REFERENCE, "reference only"),
-            (render::ONLY_CANDIDATE, "candidate only"),
-        ],
+        &crate::legend::COMPARE,
     );
     io::png::write_rgb(&a.image, &picture)?;
     let both = d.mask.count_common(&r.mask);

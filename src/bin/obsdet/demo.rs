@@ -86,11 +86,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     io::png::write_rgb(&a.out.join("overlay.png"), &base.overlay(&level.mask)?)?;
     let (frames, font) = with_legend(
         &base.frames(&camera_frame.mask, &level.mask)?,
-        &[
-            (render::IN_BOTH_FRAMES, "both frames"),
-            (render::CAMERA_FRAME_ONLY, "camera frame only"),
-            (render::LEVEL_FRAME_ONLY, "level frame only"),
-        ],
+        &crate::legend::FRAMES,
     );
     io::png::write_rgb(&a.out.join("frames.png"), &frames)?;
     let (compare, _) = with_legend(

@@ -35,3 +35,17 @@ pub fn with_legend(image: &Rgb, entries: &[([u8; 3], &str)]) -> (Rgb, Option<Str
     }
     (Rgb { width: w, height: h, data }, font)
 }
+
+/// The legend of `Rgb::frames` (camera frame against level frame).
+pub const FRAMES: [([u8; 3], &str); 3] = [
+    (obsdet::render::IN_BOTH_FRAMES, "both frames"),
+    (obsdet::render::CAMERA_FRAME_ONLY, "camera frame only"),
+    (obsdet::render::LEVEL_FRAME_ONLY, "level frame only"),
+];
+
+/// The legend of `Rgb::compare` (the paper's Fig. 10/11).
+pub const COMPARE: [([u8; 3], &str); 3] = [
+    (obsdet::render::BOTH, "both"),
+    (obsdet::render::ONLY_REFERENCE, "reference only"),
+    (obsdet::render::ONLY_CANDIDATE, "candidate only"),
+];

@@ -250,11 +250,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                             let image = a.out.join(format!("compare-{}.png", run.backend));
                             let (picture, _) = crate::legend::with_legend(
                                 &Rgb::from_depth(&frame.cloud).compare(m, r)?,
-                                &[
-                                    (obsdet::render::BOTH, "both"),
-                                    (obsdet::render::ONLY_REFERENCE, "reference only"),
-                                    (obsdet::render::ONLY_CANDIDATE, "candidate only"),
-                                ],
+                                &crate::legend::COMPARE,
                             );
                             io::png::write_rgb(&image, &picture)?;
                         }
