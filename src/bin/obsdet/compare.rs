@@ -1,7 +1,7 @@
 use crate::args::{CameraArgs, LevelArgs, MethodArgs};
 use crate::legend::with_legend;
 use clap::Args;
-use obsdet::render::{self, Rgb};
+use obsdet::render::Rgb;
 use obsdet::{io, Error, Level};
 use obsdet::{Backend, Detector, Result};
 use std::path::PathBuf;
@@ -63,10 +63,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         let mut d = Detector::new(backend, params)?;
         let level = d.detect_with(&frame.cloud, plan.for_frame(&a.input))?;
         let camera = d.detect_with(&frame.cloud, Level::Camera)?;
-        let (picture, _) = with_legend(
-            &base.frames(&camera.mask, &level.mask)?,
-            &crate::legend::FRAMES,
-        );
+        let (picture, _) = with_legend(&base.frames(&camera.mask, &level.mask)?, &crate::legend::FRAMES);
         io::png::write_rgb(&a.image, &picture)?;
         println!("{}", crate::args::describe_level(&level.level));
         println!(
@@ -85,10 +82,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let (backend, reference): (Backend, Backend) = (name.parse()?, a.reference.parse()?);
     let d = Detector::new(backend, params)?.detect(&frame.cloud)?;
     let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
-    let (picture, _) = with_legend(
-        &base.compare(&d.mask, &r.mask)?,
-        &crate::legend::COMPARE,
-    );
+    let (picture, _) = with_legend(&base.compare(&d.mask, &r.mask)?, &crate::legend::COMPARE);
     io::png::write_rgb(&a.image, &picture)?;
     let both = d.mask.count_common(&r.mask);
     let only_ref = r.mask.count_not_in(&d.mask);

@@ -84,10 +84,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let base = Rgb::from_depth(&cloud);
     io::png::write_mask(&a.out.join("mask.png"), &level.mask)?;
     io::png::write_rgb(&a.out.join("overlay.png"), &base.overlay(&level.mask)?)?;
-    let (frames, font) = with_legend(
-        &base.frames(&camera_frame.mask, &level.mask)?,
-        &crate::legend::FRAMES,
-    );
+    let (frames, font) = with_legend(&base.frames(&camera_frame.mask, &level.mask)?, &crate::legend::FRAMES);
     io::png::write_rgb(&a.out.join("frames.png"), &frames)?;
     let (compare, _) = with_legend(
         &base.compare(&proper.mask, &level.mask)?,
