@@ -1,83 +1,120 @@
-//! The named backends: each is a window policy plus an engine that walks it.
+//! The named backends, as one table: each row is a name, the engine that
+//! computes its mask, its window policy, its CPU twin and a line of help.
+//! Everything that lists or dispatches backends (the detector, the CLI's
+//! `--backend`, bench, demo, info, the C API's names) reads this table, so
+//! adding a backend is one row plus its engine.
 use crate::error::{Error, Result};
 use crate::vk::kernels::Kernel;
 use crate::window::{WindowPolicy, FIXED_SIZE};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Backend {
-    /// `proper`, bit-identical to cpu-multi, with exact pruning: the default.
     Cpu,
-    /// `full`, exact, with a spatial grid: the fidelity reference.
     CpuFull,
-    /// `proper`, the paper's four loops on one thread.
     CpuSingle,
-    /// `proper` on all cores, rows scheduled dynamically.
     CpuMulti,
-    /// `fixed(64)` on all cores: the CPU twin of K1.
     CpuK1,
-    /// `classes(16,32,64)` on all cores: the CPU twin of K2.
     CpuK2,
-    /// The paper's K1 on Vulkan (`fixed(64)`).
     VkK1,
-    /// The paper's K2 on Vulkan (`classes(16,32,64)`).
     VkK2,
-    /// The paper's K3 on Vulkan (`proper`).
     VkK3,
-    /// `proper` on Vulkan, decided per pixel with tile pruning: the GPU
-    /// twin of `cpu`, bit-identical to cpu-multi.
     VkFast,
 }
 
+/// How a backend computes its mask.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// `cpu::fast`: the proper policy with exact pruning.
+    CpuFast,
+    /// `cpu::full`: the full policy with a 3-D grid.
+    CpuFull,
+    /// `cpu::single`: the paper's loops on one thread, any policy.
+    CpuSingle,
+    /// `cpu::multi`: the paper's loops on every core, any policy.
+    CpuMulti,
+    /// A Vulkan kernel.
+    Vulkan(Kernel),
+}
+
+/// One backend.
+#[derive(Clone, Copy, Debug)]
+pub struct Row {
+    pub backend: Backend,
+    pub name: &'static str,
+    pub engine: Engine,
+    pub policy: WindowPolicy,
+    /// The CPU backend that computes the same mask bit for bit.
+    pub twin: Backend,
+    pub help: &'static str,
+}
+
+const fn row(backend: Backend, name: &'static str, engine: Engine, policy: WindowPolicy, twin: Backend, help: &'static str) -> Row {
+    Row { backend, name, engine, policy, twin, help }
+}
+
+use Backend as B;
+use WindowPolicy as P;
+
+/// Every backend, in `Backend`'s order.
+pub const TABLE: [Row; 10] = [
+    row(B::Cpu, "cpu", Engine::CpuFast, P::Proper, B::Cpu, "proper windows, bit-identical to cpu-multi, with exact pruning: the fastest without a GPU"),
+    row(B::CpuFull, "cpu-full", Engine::CpuFull, P::Full, B::CpuFull, "the definition itself (every pair), with a 3-D grid"),
+    row(B::CpuSingle, "cpu-single", Engine::CpuSingle, P::Proper, B::CpuSingle, "the paper's four loops on one thread (baseline)"),
+    row(B::CpuMulti, "cpu-multi", Engine::CpuMulti, P::Proper, B::CpuMulti, "the paper's loops on every core, rows scheduled dynamically"),
+    row(B::CpuK1, "cpu-k1", Engine::CpuMulti, P::Fixed(FIXED_SIZE), B::CpuK1, "CPU twin of the paper's K1 (a 64×64 window)"),
+    row(B::CpuK2, "cpu-k2", Engine::CpuMulti, P::Classes, B::CpuK2, "CPU twin of the paper's K2 (16/32/64 windows)"),
+    row(B::VkK1, "vk-k1", Engine::Vulkan(Kernel::K1), P::Fixed(FIXED_SIZE), B::CpuK1, "the paper's K1 on Vulkan"),
+    row(B::VkK2, "vk-k2", Engine::Vulkan(Kernel::K2), P::Classes, B::CpuK2, "the paper's K2 on Vulkan"),
+    row(B::VkK3, "vk-k3", Engine::Vulkan(Kernel::K3), P::Proper, B::CpuMulti, "the paper's K3 on Vulkan (proper windows rounded for the lanes)"),
+    row(B::VkFast, "vk-fast", Engine::Vulkan(Kernel::Fast), P::Proper, B::Cpu, "the cpu backend's search on Vulkan"),
+];
+
+// Row i describes variant i.
+const _: () = {
+    let mut i = 0;
+    while i < TABLE.len() {
+        assert!(TABLE[i].backend as usize == i, "TABLE rows follow Backend's order");
+        i += 1;
+    }
+};
+
+const fn all() -> [Backend; 10] {
+    let mut out = [Backend::Cpu; 10];
+    let mut i = 0;
+    while i < TABLE.len() {
+        out[i] = TABLE[i].backend;
+        i += 1;
+    }
+    out
+}
+
 impl Backend {
-    pub const ALL: [Backend; 10] = [
-        Backend::Cpu,
-        Backend::CpuFull,
-        Backend::CpuSingle,
-        Backend::CpuMulti,
-        Backend::CpuK1,
-        Backend::CpuK2,
-        Backend::VkK1,
-        Backend::VkK2,
-        Backend::VkK3,
-        Backend::VkFast,
-    ];
+    pub const ALL: [Backend; 10] = all();
     pub const CPU: [Backend; 6] =
         [Backend::Cpu, Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
     pub const VULKAN: [Backend; 4] = [Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast];
 
+    /// This backend's row of [`TABLE`].
+    pub fn row(self) -> &'static Row {
+        &TABLE[self as usize]
+    }
+
     pub fn name(self) -> &'static str {
-        match self {
-            Backend::Cpu => "cpu",
-            Backend::CpuFull => "cpu-full",
-            Backend::CpuSingle => "cpu-single",
-            Backend::CpuMulti => "cpu-multi",
-            Backend::CpuK1 => "cpu-k1",
-            Backend::CpuK2 => "cpu-k2",
-            Backend::VkK1 => "vk-k1",
-            Backend::VkK2 => "vk-k2",
-            Backend::VkK3 => "vk-k3",
-            Backend::VkFast => "vk-fast",
-        }
+        self.row().name
     }
 
     pub fn policy(self) -> WindowPolicy {
-        match self {
-            Backend::CpuFull => WindowPolicy::Full,
-            Backend::Cpu | Backend::CpuSingle | Backend::CpuMulti | Backend::VkK3 | Backend::VkFast => {
-                WindowPolicy::Proper
-            }
-            Backend::CpuK1 | Backend::VkK1 => WindowPolicy::Fixed(FIXED_SIZE),
-            Backend::CpuK2 | Backend::VkK2 => WindowPolicy::Classes,
-        }
+        self.row().policy
+    }
+
+    pub fn engine(self) -> Engine {
+        self.row().engine
     }
 
     /// The Vulkan kernel of a vk backend.
     pub fn kernel(self) -> Option<Kernel> {
-        match self {
-            Backend::VkK1 => Some(Kernel::K1),
-            Backend::VkK2 => Some(Kernel::K2),
-            Backend::VkK3 => Some(Kernel::K3),
-            Backend::VkFast => Some(Kernel::Fast),
+        match self.engine() {
+            Engine::Vulkan(k) => Some(k),
             _ => None,
         }
     }
@@ -94,23 +131,17 @@ impl Backend {
 
     /// The CPU backend that computes the same mask bit for bit.
     pub fn cpu_twin(self) -> Backend {
-        match self {
-            Backend::VkK1 => Backend::CpuK1,
-            Backend::VkK2 => Backend::CpuK2,
-            Backend::VkK3 => Backend::CpuMulti,
-            Backend::VkFast => Backend::Cpu,
-            b => b,
-        }
+        self.row().twin
     }
 
-    /// The backend used when none is named: the fastest exact one that
-    /// needs no device.
+    /// The library's default backend when none is named (the C API's
+    /// NULL): the fastest exact one that needs no device.
     pub fn best_available() -> Backend {
         Backend::Cpu
     }
 
     pub fn names() -> String {
-        Backend::ALL.map(Backend::name).join(", ")
+        TABLE.map(|r| r.name).join(", ")
     }
 }
 
@@ -123,9 +154,10 @@ impl std::fmt::Display for Backend {
 impl std::str::FromStr for Backend {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
-        Backend::ALL
-            .into_iter()
-            .find(|b| b.name() == s)
+        TABLE
+            .iter()
+            .find(|r| r.name == s)
+            .map(|r| r.backend)
             .ok_or_else(|| Error::Backend(format!("unknown backend {s:?}; known: {}", Backend::names())))
     }
 }

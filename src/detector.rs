@@ -1,5 +1,5 @@
 //! `Detector`: a backend and parameters chosen once, then `detect` per frame.
-use crate::backend::Backend;
+use crate::backend::{Backend, Engine};
 use crate::cloud::Cloud;
 use crate::cpu;
 use crate::error::{Error, Result};
@@ -177,18 +177,14 @@ impl Detector {
         let consts = &self.derived.window;
         let leveled = (!used.is_camera()).then_some(&self.leveled);
         let pts = leveled.unwrap_or(cloud);
-        let (mask, stages) = match (self.backend, &mut self.engine) {
-            (Backend::Cpu, _) => (cpu::fast::detect(cloud, pts, consts, &self.derived.predicate), None),
-            (Backend::CpuFull, _) => (cpu::full::detect(cloud, pts, &self.derived.predicate), None),
-            (Backend::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
-            (Backend::CpuMulti | Backend::CpuK1 | Backend::CpuK2, _) => {
-                (cpu::multi::detect(cloud, pts, policy, consts, &rule), None)
-            }
-            (b, engine) => match (b.kernel(), engine) {
-                (Some(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,
-                // Detector::new opens the engine of every vk backend.
-                _ => return Err(Error::Backend(format!("{b} has no Vulkan engine"))),
-            },
+        let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
+            (Engine::CpuFast, _) => (cpu::fast::detect(cloud, pts, consts, &self.derived.predicate), None),
+            (Engine::CpuFull, _) => (cpu::full::detect(cloud, pts, &self.derived.predicate), None),
+            (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
+            (Engine::CpuMulti, _) => (cpu::multi::detect(cloud, pts, policy, consts, &rule), None),
+            (Engine::Vulkan(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,
+            // Detector::new opens the engine of every vk backend.
+            (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection {

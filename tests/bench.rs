@@ -207,10 +207,10 @@ fn bad_bench_calls_name_what_is_wrong() {
     let cases: &[(&[&str], &str)] = &[
         (&["bench", empty.to_str().unwrap(), "--out", out], "no frames"),
         (&["bench", "/nonexistent/log", "--out", out], "/nonexistent/log"),
-        (&["bench", one, "--backends", "cpu,gpu-magic", "--out", out], "unknown backend"),
+        (&["bench", one, "--backends", "cpu,gpu-magic", "--out", out], "invalid value 'gpu-magic'"),
         (&["bench", one, "--backends", "cpu,cpu", "--out", out], "listed twice"),
         (&["bench", one, "--repeat", "0", "--out", out], "repeat"),
-        (&["bench", one, "--reference", "nope", "--out", out], "unknown backend"),
+        (&["bench", one, "--reference", "nope", "--out", out], "invalid value 'nope'"),
         (&["bench", bare.to_str().unwrap(), "--backends", "cpu", "--out", out], "intrinsics"),
         (&["bench", log, "--cameras", "/nonexistent", "--backends", "cpu", "--out", out], "intrinsics"),
     ];

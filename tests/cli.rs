@@ -129,7 +129,6 @@ fn errors_are_one_line_and_exit_non_zero() {
     let cases: &[(&[&str], &str)] = &[
         (&["detect", "/nonexistent/frame.pcd"], "/nonexistent/frame.pcd"),
         (&["detect", "x.png", "--fx", "500"], "--fy is missing"),
-        (&["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"], "unknown backend"),
         (
             &[
                 "detect",
@@ -174,6 +173,29 @@ fn errors_are_one_line_and_exit_non_zero() {
         assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
         assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err:?}");
         assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn backend_names_come_from_the_table() {
+    // An unknown name is a usage error (exit 2, like --preset) listing every name.
+    for args in [
+        &["detect", "/nonexistent/a.pcd", "--backend", "gpu-magic"][..],
+        &["compare", "/nonexistent/a.pcd", "--backend", "gpu-magic", "--image", "x.png"][..],
+        &["bench", "/nonexistent/a.pcd", "--backends", "cpu,gpu-magic"][..],
+    ] {
+        let o = obsdet(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let t = text(&o);
+        assert!(t.contains("invalid value 'gpu-magic'"), "{t}");
+        for row in obsdet::backend::TABLE {
+            assert!(t.contains(row.name), "{args:?} does not list {}: {t}", row.name);
+        }
+    }
+    // --help lists each with its line of help.
+    let t = text(&obsdet(&["detect", "--help"]));
+    for row in obsdet::backend::TABLE {
+        assert!(t.contains(row.name) && t.contains(row.help), "detect --help lacks {}: {t}", row.name);
     }
 }
 

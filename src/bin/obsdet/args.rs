@@ -386,3 +386,29 @@ pub fn describe_level(level: &obsdet::level::Used) -> String {
         None => what,
     }
 }
+
+/// A backend named on the command line: clap lists every row of
+/// `obsdet::backend::TABLE` with its help, and refuses other names (exit 2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BackendArg(pub obsdet::Backend);
+
+const BACKEND_ARGS: [BackendArg; 10] = {
+    let mut out = [BackendArg(obsdet::Backend::Cpu); 10];
+    let mut i = 0;
+    while i < obsdet::Backend::ALL.len() {
+        out[i] = BackendArg(obsdet::Backend::ALL[i]);
+        i += 1;
+    }
+    out
+};
+
+impl clap::ValueEnum for BackendArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &BACKEND_ARGS
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let row = self.0.row();
+        Some(clap::builder::PossibleValue::new(row.name).help(row.help))
+    }
+}

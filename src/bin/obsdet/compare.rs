@@ -14,11 +14,11 @@ use std::path::PathBuf;
 pub struct CompareArgs {
     pub input: PathBuf,
     /// The backend to evaluate (default with an orientation: cpu-full).
-    #[arg(long, value_name = "NAME")]
-    pub backend: Option<String>,
-    /// The reference backend (usually cpu-full).
-    #[arg(long, value_name = "NAME", default_value = "cpu-full")]
-    pub reference: String,
+    #[arg(long, value_name = "NAME", value_enum)]
+    pub backend: Option<crate::args::BackendArg>,
+    /// The reference backend.
+    #[arg(long, value_name = "NAME", value_enum, default_value = "cpu-full")]
+    pub reference: crate::args::BackendArg,
     /// Where to write the comparison picture.
     #[arg(long, value_name = "OUT.png")]
     pub image: PathBuf,
@@ -58,7 +58,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         None => Rgb::from_depth(&frame.cloud),
     };
     if frames_mode {
-        let backend: Backend = a.backend.as_deref().map_or(Ok(Backend::CpuFull), str::parse)?;
+        let backend = crate::backend(a.backend);
         let mut plan = l.plan(backend)?;
         let mut d = Detector::new(backend, params)?;
         let level = d.detect_with(&frame.cloud, plan.for_frame(&a.input))?;
@@ -76,10 +76,10 @@ pub fn run(a: CompareArgs) -> Result<()> {
         println!("wrote {}", a.image.display());
         return Ok(());
     }
-    let name = a.backend.as_deref().ok_or_else(|| {
+    let named = a.backend.ok_or_else(|| {
         Error::param("backend", "compare needs --backend NAME (or an orientation, for camera against level frame)")
     })?;
-    let (backend, reference): (Backend, Backend) = (name.parse()?, a.reference.parse()?);
+    let (backend, reference): (Backend, Backend) = (named.0, a.reference.0);
     let d = Detector::new(backend, params)?.detect(&frame.cloud)?;
     let r = Detector::new(reference, params)?.detect(&frame.cloud)?;
     let (picture, _) = with_legend(&base.compare(&d.mask, &r.mask)?, &crate::legend::COMPARE);

@@ -14,11 +14,10 @@ pub struct DetectArgs {
     /// images (need intrinsics), or folders of them.
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
-    /// Backend: cpu, cpu-full, cpu-single, cpu-multi, cpu-k1, cpu-k2, vk-k1, vk-k2,
-    /// vk-k3, vk-fast. Default: cpu-full (the definition itself). The
-    /// paper's configuration: --level camera --backend cpu-multi.
-    #[arg(long, value_name = "NAME")]
-    pub backend: Option<String>,
+    /// Backend (default: cpu-full, the definition itself). The paper's
+    /// configuration: --level camera --backend cpu-multi.
+    #[arg(long, value_name = "NAME", value_enum)]
+    pub backend: Option<crate::args::BackendArg>,
     #[command(flatten)]
     pub method: MethodArgs,
     #[command(flatten)]
@@ -82,7 +81,7 @@ pub enum PointsFrame {
 }
 
 pub fn run(a: DetectArgs) -> Result<()> {
-    let backend = crate::backend(a.backend.as_deref())?;
+    let backend = crate::backend(a.backend);
     a.camera.camera()?; // flag errors before any file is looked at
     let mut plan = a.level.plan(backend)?;
     let mut frames = vec![];

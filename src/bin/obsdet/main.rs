@@ -52,6 +52,6 @@ fn main() -> ExitCode {
 
 /// The backend named on the command line, or the definition itself
 /// (cpu-full), which also takes the level frame.
-fn backend(name: Option<&str>) -> obsdet::Result<obsdet::Backend> {
-    name.map_or(Ok(obsdet::Backend::CpuFull), str::parse)
+fn backend(named: Option<args::BackendArg>) -> obsdet::Backend {
+    named.map_or(obsdet::Backend::CpuFull, |b| b.0)
 }

@@ -28,14 +28,14 @@ pub struct BenchArgs {
     pub inputs: Vec<PathBuf>,
     /// Backends to time, comma-separated. Default: every backend but
     /// cpu-full, with the vk ones only on a GPU (not on a CPU device).
-    #[arg(long, value_name = "LIST", value_delimiter = ',')]
-    pub backends: Option<Vec<String>>,
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_enum)]
+    pub backends: Option<Vec<crate::args::BackendArg>>,
     /// Detections per frame and backend.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub repeat: usize,
     /// Compare every backend's mask with this one's (untimed), e.g. cpu-full.
-    #[arg(long, value_name = "NAME")]
-    pub reference: Option<String>,
+    #[arg(long, value_name = "NAME", value_enum)]
+    pub reference: Option<crate::args::BackendArg>,
     /// Output folder.
     #[arg(long, value_name = "DIR", default_value = "obsdet-bench")]
     pub out: PathBuf,
@@ -71,7 +71,7 @@ impl BenchArgs {
     /// chosen here (no --backends: the vk ones only when a device is there).
     fn backends(&self) -> Result<(Vec<Backend>, bool)> {
         let backends: Vec<Backend> = match &self.backends {
-            Some(names) => names.iter().map(|n| n.trim().parse()).collect::<Result<_>>()?,
+            Some(named) => named.iter().map(|b| b.0).collect(),
             None => {
                 let mut b = vec![Backend::CpuSingle, Backend::CpuMulti, Backend::Cpu, Backend::CpuK1, Backend::CpuK2];
                 b.extend(crate::demo::vulkan_backends());
@@ -115,7 +115,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     files.check()?;
     a.camera.check_applies(&all)?;
     let (mut backends, chosen_here) = a.backends()?;
-    let reference: Option<Backend> = a.reference.as_deref().map(str::parse).transpose()?;
+    let reference: Option<Backend> = a.reference.map(|b| b.0);
     // Detectors are built once; vk ones open their device here.
     let defaults = a.method.params(None)?;
     let mut dropped = vec![];
