@@ -48,7 +48,14 @@ pub struct Row {
     pub help: &'static str,
 }
 
-const fn row(backend: Backend, name: &'static str, engine: Engine, policy: WindowPolicy, twin: Backend, help: &'static str) -> Row {
+const fn row(
+    backend: Backend,
+    name: &'static str,
+    engine: Engine,
+    policy: WindowPolicy,
+    twin: Backend,
+    help: &'static str,
+) -> Row {
     Row { backend, name, engine, policy, twin, help }
 }
 
@@ -57,15 +64,57 @@ use WindowPolicy as P;
 
 /// Every backend, in `Backend`'s order.
 pub const TABLE: [Row; 10] = [
-    row(B::Cpu, "cpu", Engine::CpuFast, P::Proper, B::Cpu, "proper windows, bit-identical to cpu-multi, with exact pruning: the fastest without a GPU"),
-    row(B::CpuFull, "cpu-full", Engine::CpuFull, P::Full, B::CpuFull, "the definition itself (every pair), with a 3-D grid"),
-    row(B::CpuSingle, "cpu-single", Engine::CpuSingle, P::Proper, B::CpuSingle, "the paper's four loops on one thread (baseline)"),
-    row(B::CpuMulti, "cpu-multi", Engine::CpuMulti, P::Proper, B::CpuMulti, "the paper's loops on every core, rows scheduled dynamically"),
-    row(B::CpuK1, "cpu-k1", Engine::CpuMulti, P::Fixed(FIXED_SIZE), B::CpuK1, "CPU twin of the paper's K1 (a 64×64 window)"),
+    row(
+        B::Cpu,
+        "cpu",
+        Engine::CpuFast,
+        P::Proper,
+        B::Cpu,
+        "proper windows, bit-identical to cpu-multi, with exact pruning: the fastest without a GPU",
+    ),
+    row(
+        B::CpuFull,
+        "cpu-full",
+        Engine::CpuFull,
+        P::Full,
+        B::CpuFull,
+        "the definition itself (every pair), with a 3-D grid",
+    ),
+    row(
+        B::CpuSingle,
+        "cpu-single",
+        Engine::CpuSingle,
+        P::Proper,
+        B::CpuSingle,
+        "the paper's four loops on one thread (baseline)",
+    ),
+    row(
+        B::CpuMulti,
+        "cpu-multi",
+        Engine::CpuMulti,
+        P::Proper,
+        B::CpuMulti,
+        "the paper's loops on every core, rows scheduled dynamically",
+    ),
+    row(
+        B::CpuK1,
+        "cpu-k1",
+        Engine::CpuMulti,
+        P::Fixed(FIXED_SIZE),
+        B::CpuK1,
+        "CPU twin of the paper's K1 (a 64×64 window)",
+    ),
     row(B::CpuK2, "cpu-k2", Engine::CpuMulti, P::Classes, B::CpuK2, "CPU twin of the paper's K2 (16/32/64 windows)"),
     row(B::VkK1, "vk-k1", Engine::Vulkan(Kernel::K1), P::Fixed(FIXED_SIZE), B::CpuK1, "the paper's K1 on Vulkan"),
     row(B::VkK2, "vk-k2", Engine::Vulkan(Kernel::K2), P::Classes, B::CpuK2, "the paper's K2 on Vulkan"),
-    row(B::VkK3, "vk-k3", Engine::Vulkan(Kernel::K3), P::Proper, B::CpuMulti, "the paper's K3 on Vulkan (proper windows rounded for the lanes)"),
+    row(
+        B::VkK3,
+        "vk-k3",
+        Engine::Vulkan(Kernel::K3),
+        P::Proper,
+        B::CpuMulti,
+        "the paper's K3 on Vulkan (proper windows rounded for the lanes)",
+    ),
     row(B::VkFast, "vk-fast", Engine::Vulkan(Kernel::Fast), P::Proper, B::Cpu, "the cpu backend's search on Vulkan"),
 ];
 

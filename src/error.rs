@@ -20,9 +20,13 @@ pub enum Error {
     /// No such backend, or it is not available on this machine.
     #[error("{0}")]
     Backend(String),
-    /// A Vulkan call failed (out of memory among them), or no usable device.
+    /// No usable Vulkan loader or device, or a Vulkan-side limit.
     #[error("vulkan: {0}")]
     Vulkan(String),
+    /// A Vulkan call failed (out of memory among them): the call, or what
+    /// it was for, and the driver's result.
+    #[error("vulkan: {call} failed: {result} ({result:?})")]
+    VulkanCall { call: String, result: ash::vk::Result },
     /// The Vulkan device was lost (driver reset, GPU fault, unplugged): the
     /// detector cannot run again; create a new one (or use a CPU backend).
     #[error("vulkan: device lost: {0}")]

@@ -41,13 +41,13 @@ fn out_of_memory_is_an_error_and_the_detector_recovers() {
     // Allocation 1 is made while the engine opens; 2–6 are a frame's five
     // buffers (cloud, staging, marks, readback, scratch).
     let e = detector(Faults { out_of_memory_at: Some(1), ..Faults::default() }).err().expect("opening fails");
-    assert!(matches!(e, Error::Vulkan(_)) && e.to_string().contains("ERROR_OUT_OF_DEVICE_MEMORY"), "{e}");
+    assert!(matches!(e, Error::VulkanCall { result: ash::vk::Result::ERROR_OUT_OF_DEVICE_MEMORY, .. }), "{e}");
     for n in 2..=6 {
         let mut d = detector(Faults { out_of_memory_at: Some(n), ..Faults::default() }).unwrap();
         let messages = d.engine().unwrap().messages();
         let e = d.detect(&cloud).expect_err("the frame cannot get its buffers");
         assert!(
-            matches!(e, Error::Vulkan(_)) && e.to_string().contains("ERROR_OUT_OF_DEVICE_MEMORY"),
+            matches!(e, Error::VulkanCall { result: ash::vk::Result::ERROR_OUT_OF_DEVICE_MEMORY, .. }),
             "allocation {n}: {e}"
         );
         // The buffers made before the failure were freed; the next frame

@@ -169,7 +169,7 @@ fn status_of(e: &Error) -> ObsdetStatus {
         Error::Format { .. } => ObsdetStatus::BadInput,
         Error::Unsupported(_) => ObsdetStatus::Unsupported,
         Error::Backend(_) => ObsdetStatus::Backend,
-        Error::Vulkan(_) => ObsdetStatus::Vulkan,
+        Error::Vulkan(_) | Error::VulkanCall { .. } => ObsdetStatus::Vulkan,
         Error::DeviceLost(_) => ObsdetStatus::DeviceLost,
     }
 }

@@ -63,7 +63,7 @@ impl Injector {
             return Ok(());
         }
         let r = vk::Result::ERROR_OUT_OF_DEVICE_MEMORY;
-        Err(Error::Vulkan(format!("{what}: {r} ({r:?}) {INJECTED}")))
+        Err(Error::VulkanCall { call: format!("allocating {what} {INJECTED}"), result: r })
     }
 
     /// Before each queue submit: the error vkQueueSubmit gives on a lost

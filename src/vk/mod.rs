@@ -39,7 +39,7 @@ use upload::PaddedLayout;
 pub(crate) fn vk_err(what: &'static str) -> impl Fn(vk::Result) -> Error {
     move |r| match r {
         vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(format!("{what} returned {r:?}")),
-        _ => Error::Vulkan(format!("{what} failed: {r} ({r:?})")),
+        result => Error::VulkanCall { call: what.to_string(), result },
     }
 }
 
