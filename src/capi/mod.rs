@@ -7,7 +7,10 @@
 //! (each call runs under `catch_unwind` and reports `OBSDET_STATUS_PANIC`).
 //! The caller owns every buffer it passes; obsdet reads inputs only during
 //! the call and keeps no pointer after it returns.
-#![allow(clippy::missing_safety_doc)] // the safety contract is in the header's comments
+#![allow(clippy::missing_safety_doc)]
+// the safety contract is in the header's comments
+// Each raw-pointer operation in its own `unsafe` block with its reason.
+#![deny(unsafe_op_in_unsafe_fn)]
 use crate::backend::Backend;
 use crate::cloud::Pinhole;
 use crate::detector::Detection;
@@ -218,7 +221,9 @@ unsafe fn input<'a, T>(ptr: *const T, len: usize, name: &str) -> Result<&'a [T],
     if len.checked_mul(size_of::<T>()).is_none_or(|b| b > isize::MAX as usize) {
         return Err(Fail(ObsdetStatus::BadInput, format!("{name}: {len} elements exceed addressable memory")));
     }
-    Ok(std::slice::from_raw_parts(ptr, len))
+    // SAFETY: non-NULL (checked), `len` readable elements by the caller's
+    // contract, and at most isize::MAX bytes (checked).
+    Ok(unsafe { std::slice::from_raw_parts(ptr, len) })
 }
 
 /// The version string, e.g. "0.1.0". Static; never free it.
@@ -247,11 +252,13 @@ pub unsafe extern "C" fn obsdet_params_preset(name: *const c_char, out: *mut Obs
         if out.is_null() {
             return Err(null("out"));
         }
-        let name = CStr::from_ptr(name)
+        // SAFETY: non-NULL (checked), NUL-terminated by the caller's contract.
+        let name = unsafe { CStr::from_ptr(name) }
             .to_str()
             .map_err(|_| Fail(ObsdetStatus::InvalidArgument, "name is not UTF-8".into()))?;
         let p = name.parse::<Preset>()?.params();
-        out.write(ObsdetParams { ht: p.ht, hmax: p.hmax, theta_deg: p.theta_deg, focal: p.focal });
+        // SAFETY: non-NULL (checked), writable by the caller's contract.
+        unsafe { out.write(ObsdetParams { ht: p.ht, hmax: p.hmax, theta_deg: p.theta_deg, focal: p.focal }) };
         Ok(())
     })
 }
@@ -278,26 +285,31 @@ pub unsafe extern "C" fn obsdet_detector_new(
         if out.is_null() {
             return Err(null("out"));
         }
-        out.write(std::ptr::null_mut());
+        // SAFETY: non-NULL (checked), writable by the caller's contract.
+        unsafe { out.write(std::ptr::null_mut()) };
         if params.is_null() {
             return Err(null("params"));
         }
         let backend = match backend.is_null() {
             true => Backend::best_available(),
-            false => CStr::from_ptr(backend)
+            // SAFETY: non-NULL (this arm), NUL-terminated by the caller's contract.
+            false => unsafe { CStr::from_ptr(backend) }
                 .to_str()
                 .map_err(|_| Fail(ObsdetStatus::InvalidArgument, "backend is not UTF-8".into()))?
                 .parse()?,
         };
-        let p = &*params;
+        // SAFETY: non-NULL (checked), an ObsdetParams by the caller's contract.
+        let p = unsafe { &*params };
         let params = Params::new(p.ht, p.hmax, p.theta_deg, p.focal)?;
-        let camera = match camera.as_ref() {
+        // SAFETY: NULL or an ObsdetCamera by the caller's contract.
+        let camera = match unsafe { camera.as_ref() } {
             Some(c) => Some(Pinhole::new(c.fx, c.fy, c.cx, c.cy)?),
             None => None,
         };
         let sensor = Sensor::new(backend, params, camera, width, height)?;
         let inner = Inner { sensor, last: None, extractor: Default::default(), camera_height: None };
-        out.write(Box::into_raw(Box::new(ObsdetDetector { inner: std::sync::Mutex::new(inner) })));
+        // SAFETY: as above; the box is owned by the caller until obsdet_detector_free.
+        unsafe { out.write(Box::into_raw(Box::new(ObsdetDetector { inner: std::sync::Mutex::new(inner) }))) };
         Ok(())
     })
 }
@@ -309,7 +321,9 @@ pub unsafe extern "C" fn obsdet_detector_new(
 #[no_mangle]
 pub unsafe extern "C" fn obsdet_detector_free(detector: *mut ObsdetDetector) {
     if !detector.is_null() {
-        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(detector))));
+        // SAFETY: from obsdet_detector_new (Box::into_raw) and not used
+        // afterwards, by the caller's contract.
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(detector) })));
     }
 }
 
@@ -324,7 +338,8 @@ pub unsafe extern "C" fn obsdet_detector_free(detector: *mut ObsdetDetector) {
 #[no_mangle]
 pub unsafe extern "C" fn obsdet_detector_set_level(detector: *mut ObsdetDetector, level: ObsdetLevel) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        // SAFETY: the caller passes NULL or a detector from obsdet_detector_new.
+        let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
         let level = match level {
             ObsdetLevel::Camera => Level::Camera,
             ObsdetLevel::Auto => Level::Auto,
@@ -354,7 +369,8 @@ pub unsafe extern "C" fn obsdet_detector_set_down(
     z: f64,
 ) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        // SAFETY: the caller passes NULL or a detector from obsdet_detector_new.
+        let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
         Ok(d.lock()?.sensor.set_level(Level::Given(Down::new(x, y, z)?))?)
     })
 }
@@ -368,7 +384,8 @@ unsafe fn run(
     detect: impl FnOnce(&mut Sensor) -> Result<Detection, Fail>,
 ) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        // SAFETY: the caller passes NULL or a detector from obsdet_detector_new.
+        let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
         let mut inner = d.lock()?;
         let sensor = &mut inner.sensor;
         if mask.is_null() {
@@ -383,8 +400,11 @@ unsafe fn run(
         }
         inner.last = None; // a failed frame leaves nothing to read
         let detection = detect(&mut inner.sensor)?;
-        std::slice::from_raw_parts_mut(mask, n).copy_from_slice(&detection.mask.data);
-        if let Some(r) = result.as_mut() {
+        // SAFETY: non-NULL (checked), `mask_len` = n writable bytes by the
+        // caller's contract (the length checked above).
+        unsafe { std::slice::from_raw_parts_mut(mask, n) }.copy_from_slice(&detection.mask.data);
+        // SAFETY: NULL or a writable ObsdetResult by the caller's contract.
+        if let Some(r) = unsafe { result.as_mut() } {
             let stage = |f: fn(&crate::vk::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);
             let used = &detection.level;
             *r = ObsdetResult {
@@ -429,7 +449,8 @@ pub unsafe extern "C" fn obsdet_detect_depth_u16(
     mask_len: usize,
     result: *mut ObsdetResult,
 ) -> ObsdetStatus {
-    run(detector, mask, mask_len, result, |s| Ok(s.detect_depth_u16(input(depth, len, "depth")?, scale)?))
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe { run(detector, mask, mask_len, result, |s| Ok(s.detect_depth_u16(input(depth, len, "depth")?, scale)?)) }
 }
 
 /// As `obsdet_detect_depth_u16` for depth in metres (float); 0, negative or
@@ -446,7 +467,8 @@ pub unsafe extern "C" fn obsdet_detect_depth_f32(
     mask_len: usize,
     result: *mut ObsdetResult,
 ) -> ObsdetStatus {
-    run(detector, mask, mask_len, result, |s| Ok(s.detect_depth(input(depth_m, len, "depth_m")?)?))
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe { run(detector, mask, mask_len, result, |s| Ok(s.detect_depth(input(depth_m, len, "depth_m")?)?)) }
 }
 
 /// Detects obstacles in an organized cloud given as three arrays of `len`
@@ -467,10 +489,13 @@ pub unsafe extern "C" fn obsdet_detect_xyz(
     mask_len: usize,
     result: *mut ObsdetResult,
 ) -> ObsdetStatus {
-    run(detector, mask, mask_len, result, |s| {
-        let (x, y, z) = (input(x, len, "x")?, input(y, len, "y")?, input(z, len, "z")?);
-        Ok(s.detect_points(Points::Separate { x, y, z })?)
-    })
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe {
+        run(detector, mask, mask_len, result, |s| {
+            let (x, y, z) = (input(x, len, "x")?, input(y, len, "y")?, input(z, len, "z")?);
+            Ok(s.detect_points(Points::Separate { x, y, z })?)
+        })
+    }
 }
 
 /// As `obsdet_detect_xyz` for interleaved points: `xyz` holds `len` floats,
@@ -491,7 +516,10 @@ pub unsafe extern "C" fn obsdet_detect_xyz_interleaved(
     mask_len: usize,
     result: *mut ObsdetResult,
 ) -> ObsdetStatus {
-    run(detector, mask, mask_len, result, |s| {
-        Ok(s.detect_points(Points::Interleaved { xyz: input(xyz, len, "xyz")?, stride })?)
-    })
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe {
+        run(detector, mask, mask_len, result, |s| {
+            Ok(s.detect_points(Points::Interleaved { xyz: input(xyz, len, "xyz")?, stride })?)
+        })
+    }
 }

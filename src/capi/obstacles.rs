@@ -103,7 +103,8 @@ pub unsafe extern "C" fn obsdet_detector_set_camera_height(
     height_m: f64,
 ) -> ObsdetStatus {
     guard(|| {
-        let d = detector.as_ref().ok_or_else(|| null("detector"))?;
+        // SAFETY: the caller passes NULL or a detector from obsdet_detector_new.
+        let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
         if !(height_m.is_nan() || (height_m.is_finite() && height_m > 0.0)) {
             return Err(Fail(ObsdetStatus::InvalidArgument, format!("camera height {height_m} m must be > 0 or NaN")));
         }

@@ -259,6 +259,8 @@ unsafe extern "system" fn on_message(
     // `user` is the Mutex set at creation, alive while the messenger is.
     let text = unsafe { data.as_ref().and_then(|d| d.message_as_c_str()).map(|m| m.to_string_lossy().into_owned()) };
     let line = format!("{severity:?}: {}", text.unwrap_or_default());
+    // SAFETY: `user` is the Mutex<Vec<String>> given at the messenger's
+    // creation, which outlives the messenger (destroyed first).
     if let Some(store) = unsafe { (user as *const Mutex<Vec<String>>).as_ref() } {
         if let Ok(mut v) = store.lock() {
             v.push(line);

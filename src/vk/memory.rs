@@ -82,6 +82,7 @@ impl Memory {
         // requirements; the buffer is unbound.
         if let Err(e) = unsafe { self.device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) } {
             let _ = self.allocator.free(allocation);
+            // SAFETY: the bind failed, so the buffer is unbound and unused.
             unsafe { self.device.destroy_buffer(raw, None) };
             return Err(vk_err("vkBindBufferMemory")(e));
         }
