@@ -21,9 +21,14 @@ deps:
 demo: deps
 	$(CARGO) run --release --quiet -- demo
 
+# Both configurations: the default (Vulkan and the CLI), then the CPU-only
+# build a robot without a GPU or shaderc links (--no-default-features), its
+# CLI and tests included, and the bare library without the CLI's crates.
 test: deps
 	$(CARGO) test --release
 	$(CARGO) build --release --benches --quiet
+	$(CARGO) test --release --no-default-features --features cli
+	$(CARGO) build --release --no-default-features --lib --quiet
 
 bench: deps
 	$(CARGO) bench

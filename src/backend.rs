@@ -4,8 +4,30 @@
 //! `--backend`, bench, demo, info, the C API's names) reads this table, so
 //! adding a backend is one row plus its engine.
 use crate::error::{Error, Result};
-use crate::vk::kernels::Kernel;
 use crate::window::{WindowPolicy, FIXED_SIZE};
+
+/// The Vulkan kernels: K1, K2, K3 of the paper and vk-fast, each the twin
+/// of a CPU backend (their passes: `vk::kernels`). Named here so that the
+/// table stands without the `vulkan` feature.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    K1,
+    K2,
+    K3,
+    /// The `proper` policy decided per pixel with tile pruning (the GPU
+    /// twin of the `cpu` backend): four passes.
+    Fast,
+}
+
+impl Kernel {
+    pub const ALL: [Kernel; 4] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast];
+
+    /// Whether the kernel takes level-frame coordinates (vk-fast); the
+    /// paper's K1–K3 stay in the camera frame.
+    pub fn takes_level(self) -> bool {
+        self == Kernel::Fast
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Backend {

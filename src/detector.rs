@@ -3,10 +3,11 @@ use crate::backend::{Backend, Engine};
 use crate::cloud::Cloud;
 use crate::cpu;
 use crate::error::{Error, Result};
+use crate::gpu as vk;
 use crate::level::{self, floor, Down, Level, Source, Used};
 use crate::method::{Mask, Talukder};
 use crate::params::{Derived, Params};
-use crate::vk::{self, StageTimes};
+use crate::stages::StageTimes;
 use std::time::Instant;
 
 /// A mask with what it cost.
@@ -273,6 +274,9 @@ impl Pipelined<'_> {
         Ok(out)
     }
 
+    // Without the `vulkan` feature no frame is ever pending (a ticket
+    // cannot exist), so what follows the pop is unreachable there.
+    #[cfg_attr(not(feature = "vulkan"), allow(unreachable_code, unused_variables))]
     fn pop(&mut self) -> Result<Detection> {
         let p = self.pending.pop_front().expect("a pending frame");
         let d = &mut *self.detector;

@@ -25,6 +25,7 @@ pub enum Error {
     Vulkan(String),
     /// A Vulkan call failed (out of memory among them): the call, or what
     /// it was for, and the driver's result.
+    #[cfg(feature = "vulkan")]
     #[error("vulkan: {call} failed: {result} ({result:?})")]
     VulkanCall { call: String, result: ash::vk::Result },
     /// The Vulkan device was lost (driver reset, GPU fault, unplugged): the

@@ -9,6 +9,7 @@ pub mod cloud;
 pub mod cpu;
 pub mod detector;
 pub mod error;
+pub mod gpu;
 pub mod io;
 pub mod level;
 pub mod method;
@@ -16,9 +17,12 @@ pub mod obstacles;
 pub mod params;
 pub mod render;
 pub mod sensor;
+pub mod stages;
+#[cfg(feature = "vulkan")]
 pub mod vk;
 pub mod window;
 
+#[cfg(feature = "vulkan")]
 pub mod shaders {
     //! SPIR-V words of `glsl/*.comp`, compiled by build.rs.
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));

@@ -64,7 +64,7 @@ fn generated_scenes() {
 fn all_invalid_frames_mark_nothing() {
     let n = 40 * 30;
     let cloud = Cloud::new(40, 30, vec![f32::NAN; n], vec![0.0; n], vec![0.0; n]).unwrap();
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         assert_eq!(detect(&cloud, Preset::Kinect.params(), b).count(), 0, "{b}");
     }
 }

@@ -12,6 +12,9 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+// The header is generated from the default configuration (a CPU-only
+// build exports the same functions, but cbindgen reads the default cfgs).
+#[cfg(all(feature = "vulkan", feature = "cli"))]
 #[test]
 fn the_committed_header_is_current() {
     let config = cbindgen::Config::from_file(root().join("cbindgen.toml")).unwrap();

@@ -300,5 +300,6 @@ fn vulkan_variables_are_not_read_for_cpu_backends() {
     let o = run("cpu");
     assert!(o.status.success(), "a cpu detector reads no OBSDET_VK_* variable: {}", text(&o));
     let o = run("vk-fast");
-    assert!(!o.status.success() && text(&o).contains("OBSDET_VK_"), "{}", text(&o));
+    let want = if cfg!(feature = "vulkan") { "OBSDET_VK_" } else { "without the `vulkan` feature" };
+    assert!(!o.status.success() && text(&o).contains(want), "{}", text(&o));
 }

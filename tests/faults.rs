@@ -3,6 +3,7 @@
 //! and a lost device come back as errors naming them, never a panic or a
 //! partial mask; after an out-of-memory the detector still works, after a
 //! device loss it refuses to run, and neither leaks an object.
+#![cfg(feature = "vulkan")]
 mod common;
 use obsdet::vk::{Faults, Options};
 use obsdet::{Backend, Detector, Error, Preset};

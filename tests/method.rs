@@ -45,7 +45,7 @@ fn shelf(h: f32) -> Cloud {
 #[test]
 fn a_ten_centimetre_step_is_an_obstacle_for_every_backend() {
     let cloud = step(0.10);
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         let m = detect(&cloud, b);
         assert!(m.count() > 48, "{b}: the step face is an obstacle ({} marked)", m.count());
         // Far floor (rows near the bottom, z < 1.3 m) is not.
@@ -57,7 +57,7 @@ fn a_ten_centimetre_step_is_an_obstacle_for_every_backend() {
 fn a_thirty_degree_ramp_is_not_an_obstacle() {
     let cloud = ramp(30.0);
     assert!(cloud.valid_count() > 5000);
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         assert_eq!(detect(&cloud, b).count(), 0, "{b}");
     }
 }
@@ -65,14 +65,14 @@ fn a_thirty_degree_ramp_is_not_an_obstacle() {
 #[test]
 fn a_sixty_degree_ramp_is_an_obstacle() {
     let cloud = ramp(60.0);
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         assert!(detect(&cloud, b).count() > 48, "{b}");
     }
 }
 
 #[test]
 fn steps_just_inside_and_outside_h_t() {
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         assert_eq!(detect(&step(0.068), b).count(), 0, "{b}: 6.8 cm < H_T");
         assert!(detect(&step(0.072), b).count() > 0, "{b}: 7.2 cm > H_T");
     }
@@ -112,7 +112,7 @@ fn invalid_points_are_never_marked() {
     cloud.z[hits[0]] = f32::NAN;
     cloud.z[hits[1]] = 0.0;
     cloud.x[hits[2]] = f32::INFINITY;
-    for b in Backend::ALL {
+    for b in common::built_backends() {
         let m = detect(&cloud, b);
         for &i in &hits {
             assert_eq!(m.data[i], 0, "{b}: invalid point {i} marked");

@@ -1,5 +1,6 @@
 //! Every embedded SPIR-V module parses and validates with naga, and its
 //! push-constant block and descriptor bindings match the Rust side.
+#![cfg(feature = "vulkan")]
 use naga::{AddressSpace, ResourceBinding};
 use obsdet::vk::kernels::Kernel;
 use obsdet::vk::pipeline::{Push, BINDINGS, ROUNDING_ENTRIES};

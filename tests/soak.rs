@@ -3,6 +3,7 @@
 //! no memory (process RSS flat); long streams keep RSS flat. The long runs
 //! are ignored tests, run alone (RSS is per process):
 //! `cargo test --release --test soak -- --ignored --nocapture --test-threads=1`.
+#![cfg(feature = "vulkan")]
 mod common;
 use obsdet::{Backend, Cloud, Preset};
 

@@ -1,6 +1,7 @@
 //! Vulkan kernels on lavapipe (or whatever device there is), validation on:
 //! vk-k1 == cpu-k1, vk-k2 == cpu-k2, vk-k3 == cpu-multi, vk-fast == cpu
 //! (== cpu-multi), bit for bit.
+#![cfg(feature = "vulkan")]
 mod common;
 use obsdet::vk::upload::{PaddedLayout, PLANES, SENTINEL};
 use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};

@@ -172,7 +172,9 @@ fn status_of(e: &Error) -> ObsdetStatus {
         Error::Format { .. } => ObsdetStatus::BadInput,
         Error::Unsupported(_) => ObsdetStatus::Unsupported,
         Error::Backend(_) => ObsdetStatus::Backend,
-        Error::Vulkan(_) | Error::VulkanCall { .. } => ObsdetStatus::Vulkan,
+        Error::Vulkan(_) => ObsdetStatus::Vulkan,
+        #[cfg(feature = "vulkan")]
+        Error::VulkanCall { .. } => ObsdetStatus::Vulkan,
         Error::DeviceLost(_) => ObsdetStatus::DeviceLost,
     }
 }
@@ -405,7 +407,8 @@ unsafe fn run(
         unsafe { std::slice::from_raw_parts_mut(mask, n) }.copy_from_slice(&detection.mask.data);
         // SAFETY: NULL or a writable ObsdetResult by the caller's contract.
         if let Some(r) = unsafe { result.as_mut() } {
-            let stage = |f: fn(&crate::vk::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);
+            let stage =
+                |f: fn(&crate::stages::StageTimes) -> f64| detection.stages.as_ref().map_or(-1.0, |s| f(s) * 1e-6);
             let used = &detection.level;
             *r = ObsdetResult {
                 obstacles: detection.mask.count() as u64,

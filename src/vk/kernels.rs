@@ -6,16 +6,7 @@ use super::profile::Profiler;
 use super::upload::{PaddedLayout, SENTINEL};
 use ash::vk;
 
-/// K1, K2, K3 of the paper and vk-fast, each the twin of a CPU backend.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kernel {
-    K1,
-    K2,
-    K3,
-    /// The `proper` policy decided per pixel with tile pruning (the GPU
-    /// twin of the `cpu` backend): four passes.
-    Fast,
-}
+pub use crate::backend::Kernel;
 
 /// What a pass's dispatch covers: one work-group per pixel (the paper's
 /// kernels), or one invocation per tile, tile row or pixel.
@@ -62,8 +53,6 @@ pub struct Pass {
 }
 
 impl Kernel {
-    pub const ALL: [Kernel; 4] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast];
-
     /// The passes in dispatch order.
     pub const fn passes(self) -> &'static [Pass] {
         use crate::shaders::*;
@@ -78,12 +67,6 @@ impl Kernel {
                 Pass { name: "fast_down", spirv: FAST_DOWN, grid: Grid::PerPixel },
             ],
         }
-    }
-
-    /// Whether the kernel takes level-frame coordinates (vk-fast); the
-    /// paper's K1–K3 stay in the camera frame.
-    pub fn takes_level(self) -> bool {
-        self == Kernel::Fast
     }
 }
 

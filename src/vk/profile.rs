@@ -8,68 +8,9 @@ use super::vk_err;
 use crate::error::Result;
 use ash::vk;
 
-/// The most dispatches one frame records (vk-fast has four passes).
-pub const MAX_DISPATCHES: usize = 4;
+pub use crate::stages::{StageTimes, MAX_DISPATCHES};
 /// Start, after the upload, after each dispatch, after the readback.
 pub const STAMPS: u32 = MAX_DISPATCHES as u32 + 3;
-
-/// GPU time of each stage of one frame, in nanoseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
-pub struct StageTimes {
-    pub upload_ns: f64,
-    /// All dispatches (and the barriers between them).
-    pub compute_ns: f64,
-    pub readback_ns: f64,
-    /// Each dispatch in order: its pass name and time; the first
-    /// `dispatch_count` entries are used.
-    pub dispatch: [(&'static str, f64); MAX_DISPATCHES],
-    pub dispatch_count: usize,
-}
-
-impl StageTimes {
-    pub fn total_ms(&self) -> f64 {
-        (self.upload_ns + self.compute_ns + self.readback_ns) / 1e6
-    }
-
-    /// (pass name, ns) of each dispatch, in order.
-    pub fn dispatches(&self) -> &[(&'static str, f64)] {
-        &self.dispatch[..self.dispatch_count]
-    }
-
-    /// The mean of several frames' times of the same kernel.
-    pub fn mean(times: &[StageTimes]) -> Option<StageTimes> {
-        let first = times.first()?;
-        let n = times.len() as f64;
-        let avg = |f: &dyn Fn(&StageTimes) -> f64| times.iter().map(f).sum::<f64>() / n;
-        let mut mean = StageTimes {
-            upload_ns: avg(&|s| s.upload_ns),
-            compute_ns: avg(&|s| s.compute_ns),
-            readback_ns: avg(&|s| s.readback_ns),
-            ..*first
-        };
-        for i in 0..first.dispatch_count {
-            mean.dispatch[i].1 = avg(&|s| s.dispatch[i].1);
-        }
-        Some(mean)
-    }
-}
-
-impl std::fmt::Display for StageTimes {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "upload {:.3} ms, compute {:.3} ms, readback {:.3} ms",
-            self.upload_ns / 1e6,
-            self.compute_ns / 1e6,
-            self.readback_ns / 1e6
-        )?;
-        if self.dispatch_count > 1 {
-            let parts: Vec<String> = self.dispatches().iter().map(|(n, t)| format!("{n} {:.3}", t / 1e6)).collect();
-            write!(f, "; dispatches (ms): {}", parts.join(", "))?;
-        }
-        Ok(())
-    }
-}
 
 pub struct Profiler {
     pub pool: vk::QueryPool,

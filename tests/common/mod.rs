@@ -223,7 +223,15 @@ pub fn vk_detector(backend: obsdet::Backend, params: Params) -> Option<obsdet::D
     vk_detector_for(backend, params, None)
 }
 
+/// Without the `vulkan` feature there is no vk detector: the tests that
+/// want one skip it (a CPU-only build runs the CPU tests).
+#[cfg(not(feature = "vulkan"))]
+pub fn vk_detector_for(_: obsdet::Backend, _: Params, _: Option<u32>) -> Option<obsdet::Detector> {
+    None
+}
+
 /// [`vk_detector`] with the kernels laid out for `lanes` lanes.
+#[cfg(feature = "vulkan")]
 pub fn vk_detector_for(backend: obsdet::Backend, params: Params, lanes: Option<u32>) -> Option<obsdet::Detector> {
     let options = obsdet::vk::Options {
         device: std::env::var("OBSDET_VK_DEVICE").ok(),
@@ -242,6 +250,7 @@ pub fn vk_detector_for(backend: obsdet::Backend, params: Params, lanes: Option<u
 }
 
 /// Fails on any validation message the engine collected.
+#[cfg(feature = "vulkan")]
 pub fn assert_no_validation_messages(d: &mut obsdet::Detector) {
     let messages = d.engine().expect("a vk detector").messages().take();
     assert!(messages.is_empty(), "validation messages:\n{}", messages.join("\n"));
@@ -432,4 +441,14 @@ fn gaussian(rng: &mut Rng) -> f64 {
 pub fn footprint_distance(o: &Object, x: f64, z: f64) -> f64 {
     let gap = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
     gap(x, o.x[0], o.x[1]).hypot(gap(z, o.z[0], o.z[1]))
+}
+
+/// Without the `vulkan` feature no vk detector exists to have messages.
+#[cfg(not(feature = "vulkan"))]
+pub fn assert_no_validation_messages(_: &mut obsdet::Detector) {}
+
+/// Every backend this build has: all of them with the `vulkan` feature,
+/// the CPU ones without it.
+pub fn built_backends() -> Vec<obsdet::Backend> {
+    obsdet::Backend::ALL.into_iter().filter(|b| cfg!(feature = "vulkan") || b.kernel().is_none()).collect()
 }

@@ -156,6 +156,14 @@ fn baselines(cloud: &Cloud, params: Params) -> Result<()> {
 /// device). Without one, or with only CPU devices (lavapipe), one line says
 /// why and the demo goes on with the CPU.
 /// Only the device list is read here: each vk detector opens its own.
+#[cfg(not(feature = "vulkan"))]
+pub fn vulkan_backends() -> Vec<Backend> {
+    println!("vulkan: this obsdet was built without the `vulkan` feature; running the CPU backends only");
+    vec![]
+}
+
+/// (With the `vulkan` feature.)
+#[cfg(feature = "vulkan")]
 pub fn vulkan_backends() -> Vec<Backend> {
     // A device named in OBSDET_VK_DEVICE is used even when it is a CPU one.
     let named = std::env::var_os("OBSDET_VK_DEVICE").is_some();

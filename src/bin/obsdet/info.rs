@@ -7,6 +7,13 @@ use obsdet::Result;
 #[derive(Args, Debug)]
 pub struct InfoArgs {}
 
+#[cfg(not(feature = "vulkan"))]
+pub fn run(_: InfoArgs) -> Result<()> {
+    println!("this obsdet was built without the `vulkan` feature: CPU backends only");
+    Ok(())
+}
+
+#[cfg(feature = "vulkan")]
 pub fn run(_: InfoArgs) -> Result<()> {
     let lanes = obsdet::vk::Options::from_env()?.lanes;
     let devices = match obsdet::vk::devices() {

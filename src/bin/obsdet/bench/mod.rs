@@ -135,12 +135,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
 
     let frames_total: usize = logs.iter().map(|l| l.frames.len()).sum();
-    let devices: Vec<obsdet::vk::DeviceInfo> =
-        detectors.iter_mut().filter_map(|d| d.engine().map(|e| e.info().clone())).collect();
+    #[cfg(feature = "vulkan")]
+    let devices: Vec<record::Device> =
+        detectors.iter_mut().filter_map(|d| d.engine().map(|e| system::device(e.info()))).collect();
+    #[cfg(not(feature = "vulkan"))]
+    let devices = vec![];
     let mut record = Record {
         partial: true,
         runs_planned: frames_total * backends.len(),
-        system: system::system(&devices.iter().collect::<Vec<_>>()),
+        system: system::system(devices),
         backends: backends.iter().map(|b| b.name().to_string()).collect(),
         reference: reference.map(|r| r.name().to_string()),
         repeat: a.repeat,

@@ -1,7 +1,7 @@
 //! What a bench run measured (`report.json`) and the paper's tables
 //! computed from it. The Markdown files are written from these rows only,
 //! so the JSON and the tables cannot disagree.
-use obsdet::vk::StageTimes;
+use obsdet::stages::StageTimes;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Default, Serialize, Deserialize)]

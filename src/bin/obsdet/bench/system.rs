@@ -1,23 +1,25 @@
 //! What the numbers were measured on.
 use super::record::{Device, System};
-use obsdet::vk::DeviceInfo;
 
-pub fn system(devices: &[&DeviceInfo]) -> System {
+/// A Vulkan device as the report names it.
+#[cfg(feature = "vulkan")]
+pub fn device(d: &obsdet::vk::DeviceInfo) -> Device {
+    Device {
+        name: d.name.clone(),
+        kind: d.kind.clone(),
+        driver: d.driver.clone(),
+        api_version: d.api_version.clone(),
+        subgroup_size: d.subgroup_size,
+    }
+}
+
+pub fn system(devices: Vec<Device>) -> System {
     System {
         obsdet: env!("CARGO_PKG_VERSION").into(),
         git_revision: env!("OBSDET_GIT_REVISION").into(),
         cpu: cpu_model(),
         threads: rayon::current_num_threads(),
-        devices: devices
-            .iter()
-            .map(|d| Device {
-                name: d.name.clone(),
-                kind: d.kind.clone(),
-                driver: d.driver.clone(),
-                api_version: d.api_version.clone(),
-                subgroup_size: d.subgroup_size,
-            })
-            .collect(),
+        devices,
     }
 }
 
