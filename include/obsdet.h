@@ -106,7 +106,9 @@ typedef enum {
 typedef struct Backend Backend;
 
 /**
- * K1, K2, K3 of the paper and vk-fast, each the twin of a CPU backend.
+ * The Vulkan kernels: K1, K2, K3 of the paper and vk-fast, each the twin
+ * of a CPU backend (their passes: `vk::kernels`). Named here so that the
+ * table stands without the `vulkan` feature.
  */
 typedef struct Kernel Kernel;
 
