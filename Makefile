@@ -24,11 +24,14 @@ demo: deps
 # Both configurations: the default (Vulkan and the CLI), then the CPU-only
 # build a robot without a GPU or shaderc links (--no-default-features), its
 # CLI and tests included, and the bare library without the CLI's crates.
+# The CPU-only build has its own target folder: cargo would otherwise leave
+# its libobsdet.so in target/release, where the C example links.
+CPU_ONLY := CARGO_TARGET_DIR=target/cpu-only
 test: deps
 	$(CARGO) test --release
 	$(CARGO) build --release --benches --quiet
-	$(CARGO) test --release --no-default-features --features cli
-	$(CARGO) build --release --no-default-features --lib --quiet
+	$(CPU_ONLY) $(CARGO) test --release --no-default-features --features cli
+	$(CPU_ONLY) $(CARGO) build --release --no-default-features --lib --quiet
 
 bench: deps
 	$(CARGO) bench

@@ -200,6 +200,17 @@ impl Backend {
         }
     }
 
+    /// An error unless the backend [takes the level frame](Backend::takes_level).
+    pub fn check_takes_level(self) -> Result<()> {
+        if self.takes_level() {
+            return Ok(());
+        }
+        Err(Error::Unsupported(format!(
+            "backend {self} runs in the camera frame only (the paper's windows of K1/K2/K3); \
+             use --level camera, or a backend that takes the level frame (cpu-full, cpu, cpu-multi, vk-fast)"
+        )))
+    }
+
     /// The CPU backend that computes the same mask bit for bit.
     pub fn cpu_twin(self) -> Backend {
         self.row().twin

@@ -98,14 +98,10 @@ impl Detector {
     }
 
     fn check_level(&self, level: Level) -> Result<()> {
-        if level != Level::Camera && !self.backend.takes_level() {
-            return Err(Error::Unsupported(format!(
-                "backend {} runs in the camera frame only (the paper's windows of K1/K2/K3); \
-                 use --level camera, or a backend that takes the level frame (cpu-full, cpu, cpu-multi, vk-fast)",
-                self.backend
-            )));
+        match level {
+            Level::Camera => Ok(()),
+            _ => self.backend.check_takes_level(),
         }
-        Ok(())
     }
 
     /// Resolves `level` for this frame and rotates the cloud into

@@ -73,6 +73,19 @@ fn frame_of(f: Frame) -> ObsdetObstacleFrame {
     }
 }
 
+/// Copies `src` into the caller's array of `capacity` elements, or says
+/// (BAD_INPUT) how many it needs; the header the caller got says it too.
+///
+/// SAFETY: `dst` is NULL or holds `capacity` writable elements.
+unsafe fn copy_out<T: Copy>(src: &[T], dst: *mut T, capacity: usize, what: &str) -> Result<(), Fail> {
+    if capacity < src.len() || dst.is_null() {
+        return Err(Fail(ObsdetStatus::BadInput, format!("{what}: {} values, the array holds {capacity}", src.len())));
+    }
+    // SAFETY: non-NULL and at least src.len() writable elements (checked above, and by contract).
+    unsafe { std::slice::from_raw_parts_mut(dst, src.len()) }.copy_from_slice(src);
+    Ok(())
+}
+
 /// The last frame's scene, or an error saying to detect first.
 fn with_scene<T>(
     detector: *mut ObsdetDetector,
@@ -226,15 +239,8 @@ pub unsafe extern "C" fn obsdet_detector_scan(
             };
             // SAFETY: checked non-NULL above.
             unsafe { info.write(header) };
-            if capacity < s.ranges.len() || ranges.is_null() {
-                return Err(Fail(
-                    ObsdetStatus::BadInput,
-                    format!("the scan has {} ranges, the array holds {capacity}", s.ranges.len()),
-                ));
-            }
-            // SAFETY: capacity ≥ the ranges' length, writable by contract.
-            unsafe { std::slice::from_raw_parts_mut(ranges, s.ranges.len()) }.copy_from_slice(&s.ranges);
-            Ok(())
+            // SAFETY: `ranges` holds `capacity` writable floats by contract.
+            unsafe { copy_out(&s.ranges, ranges, capacity, "the scan's ranges") }
         })
     })
 }
@@ -274,15 +280,8 @@ pub unsafe extern "C" fn obsdet_detector_grid(
             };
             // SAFETY: checked non-NULL above.
             unsafe { info.write(header) };
-            if capacity < g.cells.len() || cells.is_null() {
-                return Err(Fail(
-                    ObsdetStatus::BadInput,
-                    format!("the grid has {} cells, the array holds {capacity}", g.cells.len()),
-                ));
-            }
-            // SAFETY: capacity ≥ the cells' length, writable by contract.
-            unsafe { std::slice::from_raw_parts_mut(cells, g.cells.len()) }.copy_from_slice(&g.cells);
-            Ok(())
+            // SAFETY: `cells` holds `capacity` writable bytes by contract.
+            unsafe { copy_out(&g.cells, cells, capacity, "the grid's cells") }
         })
     })
 }

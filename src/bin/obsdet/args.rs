@@ -262,7 +262,7 @@ pub struct LevelArgs {
     #[arg(long, value_enum)]
     pub level: Option<LevelMode>,
     /// Gravity's direction in the camera frame (x right, y down, z forward).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_numbers::<3>, allow_hyphen_values = true)]
     pub down: Option<[f64; 3]>,
     /// A fixed mount's nose-down pitch in degrees (with --roll, default 0).
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
@@ -272,7 +272,7 @@ pub struct LevelArgs {
     pub roll: Option<f64>,
     /// An accelerometer's reading at rest in the camera frame (m/s², any
     /// scale): gravity is its opposite.
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_numbers::<3>, allow_hyphen_values = true)]
     pub accel: Option<[f64; 3]>,
     /// A per-frame orientation file (docs/method.md: frame stem or time
     /// stamp, then a down vector or a quaternion); a frame it lacks keeps
@@ -281,12 +281,14 @@ pub struct LevelArgs {
     pub orientations: Option<PathBuf>,
 }
 
-fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+/// `N` comma-separated numbers (`X,Y,Z`, `LO,HI`).
+pub fn parse_numbers<const N: usize>(s: &str) -> std::result::Result<[f64; N], String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|f| f.trim().parse::<f64>().map_err(|_| format!("{f:?} is not a number")))
         .collect::<std::result::Result<_, _>>()?;
-    v.try_into().map_err(|v: Vec<f64>| format!("{} values: give three, X,Y,Z", v.len()))
+    let want = ["none", "one", "two", "three"].get(N).copied().unwrap_or("more");
+    v.try_into().map_err(|v: Vec<f64>| format!("{} values: give {want}, separated by commas", v.len()))
 }
 
 /// The orientation of each frame of a run, from [`LevelArgs`].
@@ -332,11 +334,8 @@ impl LevelArgs {
             None => Level::Camera,
         };
         let explicit = given.is_some() || file.is_some() || self.level == Some(LevelMode::Auto);
-        if explicit && !backend.takes_level() {
-            return Err(Error::Unsupported(format!(
-                "backend {backend} runs in the camera frame only (the paper's K1/K2/K3 windows); \
-                 use --level camera, or cpu-full, cpu, cpu-multi or vk-fast"
-            )));
+        if explicit {
+            backend.check_takes_level()?;
         }
         Ok(LevelPlan { given, file, last: None, fallback })
     }

@@ -50,14 +50,7 @@ pub struct ObstacleArgs {
 }
 
 fn parse_pair(s: &str) -> std::result::Result<(f64, f64), String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|f| f.trim().parse::<f64>().map_err(|_| format!("{f:?} is not a number")))
-        .collect::<std::result::Result<_, _>>()?;
-    match v[..] {
-        [lo, hi] => Ok((lo, hi)),
-        _ => Err(format!("{} values: give two, LO,HI", v.len())),
-    }
+    crate::args::parse_numbers::<2>(s).map(|[lo, hi]| (lo, hi))
 }
 
 /// What the flags ask for, from one detection.
