@@ -5,11 +5,16 @@
 
 DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
                    libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools \
-                   fonts-dejavu-core
+                   fonts-dejavu-core python3 python3-venv
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 CARGO ?= cargo
 
-.PHONY: deps demo test bench
+# The ROS 2 bag tests check obsdet against the Python rosbags package (not
+# written here), installed from PyPI into target/ros-venv.
+VENV := target/ros-venv
+ROSBAGS := rosbags==0.11.9
+
+.PHONY: deps demo test bench venv
 deps:
 	@missing=$$(for p in $(DEBIAN_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
@@ -17,6 +22,10 @@ deps:
 	  $(SUDO) apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
+
+venv: deps
+	@[ -x $(VENV)/bin/python ] && $(VENV)/bin/python -c "import rosbags" 2>/dev/null || { \
+	  python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet $(ROSBAGS); }
 
 demo: deps
 	$(CARGO) run --release --quiet -- demo
@@ -27,7 +36,7 @@ demo: deps
 # The CPU-only build has its own target folder: cargo would otherwise leave
 # its libobsdet.so in target/release, where the C example links.
 CPU_ONLY := CARGO_TARGET_DIR=target/cpu-only
-test: deps
+test: deps venv
 	$(CARGO) test --release
 	$(CARGO) build --release --benches --quiet
 	$(CPU_ONLY) $(CARGO) test --release --no-default-features --features cli

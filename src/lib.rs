@@ -16,6 +16,8 @@ pub mod method;
 pub mod obstacles;
 pub mod params;
 pub mod render;
+#[cfg(feature = "ros")]
+pub mod ros;
 pub mod sensor;
 pub mod stages;
 #[cfg(feature = "vulkan")]

@@ -450,7 +450,7 @@ fn robot_outputs_from_c_need_a_frame_and_report_their_sizes() {
         let st =
             obsdet_detector_objects(det, 0, std::ptr::null_mut(), 0, &mut count, labels.as_mut_ptr(), n, &mut frame);
         assert_eq!(st, ObsdetStatus::Ok);
-        assert!(count > 0 && frame == ObsdetObstacleFrame::Level && labels.iter().any(|&l| l == 1));
+        assert!(count > 0 && frame == ObsdetObstacleFrame::Level && labels.contains(&1));
         let mut objects = vec![ObsdetObject::default(); count];
         let st = obsdet_detector_objects(
             det,

@@ -6,7 +6,7 @@
 //! `OBSDET_FAULT_WRITE=N` makes every write fail after N bytes, as a full
 //! disk would (tests of this path; read once per process).
 use crate::error::{Error, Result};
-use std::io::Write;
+use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -17,30 +17,76 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Whatever `fill` writes, into `path`, atomically.
 pub fn write_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
-    let temp = temporary(path)?;
-    let result = (|| -> std::io::Result<()> {
-        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&temp)?;
-        let mut limited = Limited { file, left: injected_limit() };
-        {
-            let mut buffered = std::io::BufWriter::new(&mut limited);
-            fill(&mut buffered)?;
-            buffered.flush()?;
-        }
-        limited.file.sync_all()?;
-        std::fs::rename(&temp, path)
+    let mut pending = Pending::create(path)?;
+    let filled = (|| {
+        let mut buffered = std::io::BufWriter::new(&mut pending);
+        fill(&mut buffered)?;
+        buffered.flush()
     })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&temp);
-        return Err(Error::io(path, e));
+    filled.map_err(|e| Error::io(path, e))?;
+    pending.commit()
+}
+
+/// An output being written: a temporary file beside its target, renamed
+/// over it by [`Pending::commit`]; dropped uncommitted, it is removed. For
+/// writers that seek (an MCAP bag's summary) or run across many frames.
+pub struct Pending {
+    file: Limited,
+    temp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl Pending {
+    pub fn create(path: &Path) -> Result<Self> {
+        let temp = temporary(path)?;
+        let file =
+            std::fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| Error::io(path, e))?;
+        Ok(Pending { file: Limited { file, left: injected_limit() }, temp, path: path.to_path_buf(), committed: false })
     }
-    // The rename itself is durable once the folder is synced; best effort
-    // (some filesystems refuse to open a folder for syncing).
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
+
+    /// The target path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Syncs the file and renames it over the target.
+    pub fn commit(mut self) -> Result<()> {
+        let done = self.file.file.sync_all().and_then(|_| std::fs::rename(&self.temp, &self.path));
+        done.map_err(|e| Error::io(&self.path, e))?;
+        self.committed = true;
+        // The rename itself is durable once the folder is synced; best effort
+        // (some filesystems refuse to open a folder for syncing).
+        if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Ok(d) = std::fs::File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temp);
         }
     }
-    Ok(())
+}
+
+impl Write for Pending {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for Pending {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.file.file.seek(to)
+    }
 }
 
 /// `.NAME.obsdet-PID-K.tmp` beside `path`.

@@ -301,6 +301,15 @@ pub struct LevelPlan {
 }
 
 impl LevelArgs {
+    /// Whether a flag gives the orientation (not the floor estimate).
+    pub fn gives_orientation(&self) -> bool {
+        self.down.is_some()
+            || self.pitch.is_some()
+            || self.roll.is_some()
+            || self.accel.is_some()
+            || self.orientations.is_some()
+    }
+
     /// The plan for `backend`: refuses flags that contradict each other.
     pub fn plan(&self, backend: obsdet::Backend) -> Result<LevelPlan> {
         use obsdet::{Down, Level};
@@ -344,12 +353,27 @@ impl LevelArgs {
 impl LevelPlan {
     /// The orientation of the frame `path`.
     pub fn for_frame(&mut self, path: &Path) -> obsdet::Level {
+        let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        self.for_stem(&stem)
+    }
+
+    /// An orientation measured for this frame (a bag's IMU): used, and
+    /// kept for the frames that have none.
+    pub fn remember(&mut self, down: obsdet::Down) -> obsdet::Level {
+        self.last = Some(down);
+        obsdet::Level::Given(down)
+    }
+
+    /// The orientation of the frame named `stem` (a file stem or a stamp).
+    pub fn for_stem(&mut self, stem: &str) -> obsdet::Level {
         if let Some(d) = self.given {
             return obsdet::Level::Given(d);
         }
+        if let Some(d) = self.last.filter(|_| self.file.is_none()) {
+            return obsdet::Level::Given(d); // the previous IMU reading
+        }
         if let Some(file) = &self.file {
-            let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-            if let Some(d) = file.lookup(&stem) {
+            if let Some(d) = file.lookup(stem) {
                 self.last = Some(d);
             }
             if let Some(d) = self.last {

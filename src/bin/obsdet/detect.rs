@@ -6,12 +6,14 @@ use obsdet::{Detection, Detector, Params, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Detect obstacles in PCD files or 16-bit depth/disparity images: one
-/// frame, several, or folders of frames (a sequence, in name order).
+/// Detect obstacles in PCD files, depth/disparity images or ROS 2 bags:
+/// one frame, several, folders of frames (a sequence, in name order), or
+/// the depth image or cloud topic of a bag (.mcap, .db3 or a bag folder).
 #[derive(Args, Debug)]
 pub struct DetectArgs {
-    /// Inputs: .pcd (organized, x y z fields), 16-bit .png/.tif/.tiff depth
-    /// images (need intrinsics), or folders of them.
+    /// Inputs: .pcd (organized, x y z fields), 16-bit .png/.tif/.tiff or
+    /// float32 .tif/.tiff depth images (need intrinsics), folders of them,
+    /// or rosbag2 bags (.mcap, .db3, a folder with metadata.yaml).
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
     /// Backend (default: cpu-full, the definition itself). The paper's
@@ -50,6 +52,8 @@ pub struct DetectArgs {
     pub profile: bool,
     #[command(flatten)]
     pub obstacles: crate::outputs::ObstacleArgs,
+    #[command(flatten)]
+    pub bags: crate::bags::BagArgs,
 }
 
 impl DetectArgs {
@@ -80,15 +84,67 @@ pub enum PointsFrame {
     Level,
 }
 
+/// One frame to detect in, from a file or a bag.
+struct Item {
+    /// The input, for messages and the JSON `input`.
+    name: String,
+    /// `{stem}` in output paths: the file stem, or a bag frame's stamp.
+    stem: String,
+    frame: io::Frame,
+    level: obsdet::Level,
+    /// A bag frame's stamp and frame_id, for --out-bag.
+    header: Option<obsdet::ros::msgs::Header>,
+}
+
+/// The inputs of a run: frame files, and bags with their frame stamps.
+struct Inputs<'b> {
+    files: Vec<PathBuf>,
+    bags: Vec<(obsdet::ros::FrameTopic<'b>, Vec<obsdet::ros::msgs::Time>)>,
+}
+
+impl Inputs<'_> {
+    fn stems(&self) -> Vec<String> {
+        let files = self.files.iter().map(|p| stem_of(p));
+        files.chain(self.bags.iter().flat_map(|(_, stamps)| stamps.iter().map(|s| s.to_string()))).collect()
+    }
+}
+
+fn stem_of(path: &Path) -> String {
+    path.file_stem().map_or(String::new(), |s| s.to_string_lossy().to_string())
+}
+
 pub fn run(a: DetectArgs) -> Result<()> {
     let backend = crate::backend(a.backend);
     a.camera.camera()?; // flag errors before any file is looked at
-    let mut plan = a.level.plan(backend)?;
-    let mut frames = vec![];
-    for input in &a.inputs {
-        frames.extend(crate::args::frames_in(input)?);
+    let tolerance = a.bags.tolerance_ns()?;
+    if let (Some(_), true) = (&a.bags.imu_topic, a.level.gives_orientation()) {
+        return Err(obsdet::Error::param(
+            "level",
+            "--imu-topic and --down/--pitch/--accel/--orientations each give the orientation: give one",
+        ));
     }
-    let several = frames.len() > 1;
+    if a.bags.imu_topic.is_some() {
+        backend.check_takes_level()?;
+    }
+    let mut plan = a.level.plan(backend)?;
+    let (bag_paths, plain): (Vec<&PathBuf>, Vec<&PathBuf>) = a.inputs.iter().partition(|p| obsdet::ros::is_bag(p));
+    let opened: Vec<obsdet::ros::Bag> = bag_paths.iter().map(|p| obsdet::ros::Bag::open(p)).collect::<Result<_>>()?;
+    let mut inputs = Inputs { files: vec![], bags: vec![] };
+    for input in plain {
+        inputs.files.extend(crate::args::frames_in(input)?);
+    }
+    if opened.is_empty() {
+        if let Some(flag) = a.bags.bag_only_flags().first() {
+            return Err(obsdet::Error::param("topic", format!("{flag} names a topic of a bag, and no input is a bag")));
+        }
+    }
+    for bag in &opened {
+        let topic = obsdet::ros::FrameTopic::open(bag, &a.bags.topics())?;
+        let stamps = topic.stamps()?;
+        inputs.bags.push((topic, stamps));
+    }
+    let stems = inputs.stems();
+    let several = stems.len() > 1;
     for (flag, path) in a.outputs() {
         if let Some(path) = Some(path).filter(|p| several && !p.to_string_lossy().contains("{stem}")) {
             return Err(obsdet::Error::param(
@@ -103,40 +159,110 @@ pub fn run(a: DetectArgs) -> Result<()> {
     if several && a.rgb.is_some() {
         return Err(obsdet::Error::param("rgb", "--rgb names one picture; it takes a single input frame"));
     }
-    a.camera.check_applies(&frames)?;
+    if opened.is_empty() {
+        a.camera.check_applies(&inputs.files)?;
+    }
     // Nothing is written over an input or another output: checked first.
     let mut files = crate::paths::Run::default();
-    for path in &frames {
+    for path in &inputs.files {
         files.input(path);
         if let Some((Some(camera), _)) = a.camera.camera_file_for(path)? {
             files.input(&camera);
         }
     }
-    for path in [&a.rgb, &a.level.orientations].into_iter().flatten() {
+    for bag in &opened {
+        files.input_tree(bag.path());
+    }
+    for path in [&a.rgb, &a.level.orientations, &a.camera.camera].into_iter().flatten() {
         files.input(path);
     }
-    for path in &frames {
+    for stem in &stems {
         for (flag, template) in a.outputs() {
-            files.output(flag, &output(template, path));
+            files.output(flag, &output(template, stem));
             // Files written beside one: the grid's PGM, the scan's picture.
             match flag {
-                "--grid" => files.output(flag, &io::map::image_path(&output(template, path))),
-                "--scan" => files.output(flag, &output(template, path).with_extension("png")),
+                "--grid" => files.output(flag, &io::map::image_path(&output(template, stem))),
+                "--scan" => files.output(flag, &output(template, stem).with_extension("png")),
                 _ => {}
             }
         }
     }
+    if let Some(path) = &a.bags.out_bag {
+        files.output("--out-bag", path);
+    }
     files.check()?;
-    let rgb = a.rgb.as_deref().map(read_rgb).transpose()?;
-    let bar = crate::args::progress(frames.len(), !several);
-    let mut detector: Option<Detector> = None;
-    let mut extractor = obsdet::obstacles::Extractor::new();
-    let mut times = vec![];
+    let mut job = Job {
+        rgb: a.rgb.as_deref().map(read_rgb).transpose()?,
+        bar: crate::args::progress(stems.len(), !several),
+        out_bag: a.bags.out_bag.as_deref().map(obsdet::ros::OutBag::create).transpose()?,
+        a: &a,
+        backend,
+        detector: None,
+        extractor: obsdet::obstacles::Extractor::new(),
+        times: vec![],
+    };
     let wall = Instant::now();
-    for path in &frames {
-        bar.set_message(path.display().to_string());
+    for path in &inputs.files {
+        job.bar.set_message(path.display().to_string());
         let frame = a.camera.load(path)?;
-        if let Some(rgb) = &rgb {
+        let level = plan.for_frame(path);
+        let name = path.display().to_string();
+        job.frame(Item { name, stem: stem_of(path), frame, level, header: None })?;
+    }
+    let camera = a.camera.camera()?;
+    let depth_scale = a.camera.depth_scale.or(camera.as_ref().map(|c| c.depth_scale));
+    for (topic, stamps) in &inputs.bags {
+        job.bar.suspend(|| println!("{}", crate::bags::summary(topic, stamps.len())));
+        let name = topic.bag_path().display().to_string();
+        let scale = depth_scale.unwrap_or(io::camera::DEFAULT_DEPTH_SCALE);
+        topic.frames(camera.as_ref(), scale, tolerance, |f| {
+            let stem = f.stamp.to_string();
+            job.bar.set_message(format!("{name} {stem}"));
+            let level = match f.accel {
+                Some([x, y, z]) => plan.remember(obsdet::Down::from_accel(x, y, z)?),
+                None => plan.for_stem(&stem),
+            };
+            let header = obsdet::ros::msgs::Header { stamp: f.stamp, frame_id: f.frame_id };
+            job.frame(Item { name: format!("{name} {stem}"), stem, frame: f.frame, level, header: Some(header) })
+        })?;
+    }
+    job.bar.finish_and_clear();
+    if let Some(bag) = job.out_bag.take() {
+        bag.finish()?;
+    }
+    if several {
+        let times = &job.times;
+        let mean = times.iter().sum::<f64>() / times.len() as f64;
+        let max = times.iter().copied().fold(0.0, f64::max);
+        let wall = wall.elapsed().as_secs_f64();
+        println!(
+            "{} frames: mean {mean:.2} ms, max {max:.2} ms per detection ({:.2} frames/s); {:.2} frames/s with reading and writing",
+            times.len(),
+            1e3 / mean,
+            times.len() as f64 / wall
+        );
+    }
+    Ok(())
+}
+
+/// What a run keeps from frame to frame.
+struct Job<'a> {
+    a: &'a DetectArgs,
+    backend: obsdet::Backend,
+    rgb: Option<Rgb>,
+    bar: indicatif::ProgressBar,
+    /// One detector for the sequence: a vk device is opened once.
+    detector: Option<Detector>,
+    extractor: obsdet::obstacles::Extractor,
+    out_bag: Option<obsdet::ros::OutBag>,
+    times: Vec<f64>,
+}
+
+impl Job<'_> {
+    fn frame(&mut self, item: Item) -> Result<()> {
+        let a = self.a;
+        let frame = &item.frame;
+        if let Some(rgb) = &self.rgb {
             if (rgb.width, rgb.height) != (frame.cloud.width(), frame.cloud.height()) {
                 return Err(obsdet::Error::format(
                     "--rgb",
@@ -151,20 +277,19 @@ pub fn run(a: DetectArgs) -> Result<()> {
             }
         }
         let params = a.method.params(frame.camera.as_ref())?;
-        // One detector for the sequence: a vk device is opened once.
-        let detector = match &mut detector {
+        let detector = match &mut self.detector {
             Some(d) => {
                 d.set_params(params)?;
                 d
             }
-            None => detector.insert(Detector::new(backend, params)?),
+            None => self.detector.insert(Detector::new(self.backend, params)?),
         };
-        let d = detector.detect_with(&frame.cloud, plan.for_frame(path))?;
+        let d = detector.detect_with(&frame.cloud, item.level)?;
         // suspend, not println: a hidden bar (one frame, no terminal) drops println.
-        bar.suspend(|| {
+        self.bar.suspend(|| {
             println!(
                 "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms); {}",
-                path.display(),
+                item.name,
                 d.mask.width,
                 d.mask.height,
                 d.valid,
@@ -177,47 +302,48 @@ pub fn run(a: DetectArgs) -> Result<()> {
         });
         let profile = a.profile || std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1");
         if let Some(stages) = d.stages.filter(|_| profile) {
-            bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
+            self.bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
         }
-        write_outputs(&a, path, &frame, &d, &params, rgb.as_ref(), &mut extractor)?;
-        times.push(d.ms);
-        bar.inc(1);
+        let found =
+            write_outputs(a, &item, &d, &params, self.rgb.as_ref(), &mut self.extractor, self.out_bag.is_some())?;
+        if let (Some(bag), Some(header)) = (&mut self.out_bag, &item.header) {
+            let (obstacles, ground) = crate::bags::split(&frame.cloud, &d);
+            let scan = found.scan.as_ref().map(|s| crate::bags::laser_scan(header, s));
+            let results = obsdet::ros::writer::Results {
+                header,
+                mask: &d.mask,
+                obstacles: &obstacles,
+                ground: &ground,
+                scan: scan.as_ref(),
+            };
+            bag.write(&results)?;
+        }
+        self.times.push(d.ms);
+        self.bar.inc(1);
+        Ok(())
     }
-    bar.finish_and_clear();
-    if several {
-        let mean = times.iter().sum::<f64>() / times.len() as f64;
-        let max = times.iter().copied().fold(0.0, f64::max);
-        let wall = wall.elapsed().as_secs_f64();
-        println!(
-            "{} frames: mean {mean:.2} ms, max {max:.2} ms per detection ({:.2} frames/s); {:.2} frames/s with reading and writing",
-            times.len(),
-            1e3 / mean,
-            times.len() as f64 / wall
-        );
-    }
-    Ok(())
 }
 
 /// `{stem}` in an output path becomes the frame's file stem (its folder
 /// is made by the path check before any work).
-fn output(template: &Path, frame: &Path) -> PathBuf {
-    let stem = frame.file_stem().map_or(String::new(), |s| s.to_string_lossy().to_string());
-    PathBuf::from(template.to_string_lossy().replace("{stem}", &stem))
+fn output(template: &Path, stem: &str) -> PathBuf {
+    PathBuf::from(template.to_string_lossy().replace("{stem}", stem))
 }
 
 fn write_outputs(
     a: &DetectArgs,
-    input: &Path,
-    frame: &io::Frame,
+    item: &Item,
     d: &Detection,
     params: &Params,
     rgb: Option<&Rgb>,
     extractor: &mut obsdet::obstacles::Extractor,
-) -> Result<()> {
+    scan_for_bag: bool,
+) -> Result<obsdet::obstacles::Obstacles> {
+    let (frame, stem) = (&item.frame, item.stem.as_str());
     if let Some(path) = &a.mask {
-        io::png::write_mask(&output(path, input), &d.mask)?;
+        io::png::write_mask(&output(path, stem), &d.mask)?;
     }
-    let found = crate::outputs::extract(&a.obstacles, &frame.cloud, d, params, extractor)?;
+    let found = crate::outputs::extract(&a.obstacles, &frame.cloud, d, params, extractor, scan_for_bag)?;
     if let Some(path) = &a.overlay {
         let base = match rgb {
             Some(rgb) => rgb.clone(),
@@ -227,21 +353,21 @@ fn write_outputs(
             Some(objects) => crate::outputs::object_overlay(&base, extractor.labels(), objects)?,
             None => base.overlay(&d.mask)?,
         };
-        io::png::write_rgb(&output(path, input), &picture)?;
+        io::png::write_rgb(&output(path, stem), &picture)?;
     }
     let level = a.points_frame == PointsFrame::Level;
     if let Some(path) = &a.points {
-        crate::outputs::write_points(&output(path, input), &frame.cloud, d, level, |i| d.mask.data[i] != 0)?;
+        crate::outputs::write_points(&output(path, stem), &frame.cloud, d, level, |i| d.mask.data[i] != 0)?;
     }
     if let Some(path) = &a.obstacles.ground {
         let c = &frame.cloud;
-        crate::outputs::write_points(&output(path, input), c, d, level, |i| d.mask.data[i] == 0 && c.is_valid(i))?;
+        crate::outputs::write_points(&output(path, stem), c, d, level, |i| d.mask.data[i] == 0 && c.is_valid(i))?;
     }
-    crate::outputs::write(&a.obstacles, input, &found, extractor, &|t| output(t, input))?;
+    crate::outputs::write(&a.obstacles, &item.name, &found, extractor, &|t| output(t, stem))?;
     if let Some(path) = &a.json {
-        Report::new(&input.display().to_string(), d, params).write(&output(path, input))?;
+        Report::new(&item.name, d, params).write(&output(path, stem))?;
     }
-    Ok(())
+    Ok(found)
 }
 
 /// An RGB picture from PNG or TIFF.

@@ -4,17 +4,36 @@ use obsdet::Result;
 /// List every Vulkan device: type, driver, Vulkan version, subgroup size
 /// and range, work-group and push-constant limits, timestamps, and how the
 /// kernels are laid out on it (`OBSDET_VK_LANES` overrides the lanes).
+/// With a bag: its topics, their types and message counts.
 #[derive(Args, Debug)]
-pub struct InfoArgs {}
+pub struct InfoArgs {
+    /// A rosbag2 bag (.mcap, .db3, or a folder with metadata.yaml).
+    #[arg(value_name = "BAG")]
+    pub bag: Option<std::path::PathBuf>,
+}
+
+pub fn run(a: InfoArgs) -> Result<()> {
+    match &a.bag {
+        Some(path) => {
+            let bag = obsdet::ros::Bag::open(path)?;
+            println!("{}: {} topics", path.display(), bag.topics().len());
+            for line in crate::bags::describe(&bag) {
+                println!("  {line}");
+            }
+            Ok(())
+        }
+        None => devices(),
+    }
+}
 
 #[cfg(not(feature = "vulkan"))]
-pub fn run(_: InfoArgs) -> Result<()> {
+fn devices() -> Result<()> {
     println!("this obsdet was built without the `vulkan` feature: CPU backends only");
     Ok(())
 }
 
 #[cfg(feature = "vulkan")]
-pub fn run(_: InfoArgs) -> Result<()> {
+fn devices() -> Result<()> {
     let lanes = obsdet::vk::Options::from_env()?.lanes;
     let devices = match obsdet::vk::devices() {
         Ok(d) => d,

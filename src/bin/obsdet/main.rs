@@ -1,5 +1,6 @@
 //! The obsdet command line: detect, compare, bench, demo, info.
 mod args;
+mod bags;
 mod bench;
 mod compare;
 mod demo;
@@ -25,7 +26,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    Detect(detect::DetectArgs),
+    Detect(Box<detect::DetectArgs>),
     Compare(compare::CompareArgs),
     Bench(bench::BenchArgs),
     Demo(demo::DemoArgs),
@@ -35,7 +36,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Detect(a) => detect::run(a),
+        Command::Detect(a) => detect::run(*a),
         Command::Compare(a) => compare::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),

@@ -60,11 +60,12 @@ pub fn extract(
     d: &Detection,
     params: &Params,
     x: &mut Extractor,
+    scan_for_bag: bool,
 ) -> Result<Obstacles> {
     let options = Options {
         objects: (a.objects.is_some() || a.labels.is_some())
             .then_some(ObjectOptions { min_points: a.min_points, ..ObjectOptions::default() }),
-        scan: a.scan.as_ref().map(|_| ScanOptions {
+        scan: (a.scan.is_some() || scan_for_bag).then(|| ScanOptions {
             band: a.scan_band,
             increment_deg: a.scan_resolution,
             ..ScanOptions::default()
@@ -82,14 +83,14 @@ pub fn extract(
 /// template for this frame.
 pub fn write(
     a: &ObstacleArgs,
-    input: &Path,
+    input: &str,
     found: &Obstacles,
     x: &Extractor,
     path: &dyn Fn(&Path) -> PathBuf,
 ) -> Result<()> {
     if let (Some(t), Some(objects)) = (&a.objects, &found.objects) {
         let frame = found.frame();
-        let json = serde_json::json!({"input": input.display().to_string(), "frame": frame, "objects": objects});
+        let json = serde_json::json!({"input": input, "frame": frame, "objects": objects});
         let text = serde_json::to_string_pretty(&json).expect("objects serialize") + "\n";
         io::atomic::write(&path(t), text.as_bytes())?;
     }

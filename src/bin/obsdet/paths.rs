@@ -64,6 +64,16 @@ impl Run {
         self.inputs.push((path.to_path_buf(), place(path)));
     }
 
+    /// An input that may be a folder (a bag): it and every file in it.
+    pub fn input_tree(&mut self, path: &Path) {
+        self.input(path);
+        if let Ok(entries) = std::fs::read_dir(path) {
+            for e in entries.flatten() {
+                self.input(&e.path());
+            }
+        }
+    }
+
     /// An output, named by its flag for messages.
     pub fn output(&mut self, flag: &str, path: &Path) {
         self.outputs.push((flag.to_string(), path.to_path_buf(), place(path)));
