@@ -14,7 +14,8 @@ pub struct Frame {
 
 pub fn frames() -> Vec<Frame> {
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kinect");
-    let kinect = CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None };
+    let kinect =
+        CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None, size: None };
     let wanted = std::env::var("OBSDET_BENCH_FRAMES").unwrap_or_else(|_| "milk,tum,grabber".into());
     let half = std::env::var("OBSDET_BENCH_HALF").is_ok_and(|v| v == "1");
     let all = [

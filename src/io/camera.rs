@@ -1,5 +1,6 @@
-//! Camera intrinsics from a small TOML or JSON file, or from the PCL
-//! OpenNI grabber XML (`<depth><focal_length_x>…`).
+//! Camera intrinsics from a small TOML or JSON file, the PCL OpenNI
+//! grabber XML (`<depth><focal_length_x>…`), or the ROS calibration YAML
+//! (`camera_info.yaml`: `image_width`, `image_height`, `camera_matrix`).
 use crate::cloud::Pinhole;
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -21,6 +22,10 @@ pub struct CameraFile {
     /// Stereo baseline in metres, for disparity images.
     #[serde(default)]
     pub baseline: Option<f64>,
+    /// The image size the intrinsics are for ([width, height]), when the
+    /// file says (ROS YAML): an image of another size is refused.
+    #[serde(default)]
+    pub size: Option<[u32; 2]>,
 }
 
 fn default_scale() -> f64 {
@@ -53,7 +58,10 @@ impl CameraFile {
             "toml" => toml::from_str::<CameraFile>(text).map_err(|e| bad(format!("camera TOML: {}", e.message())))?,
             "json" => serde_json::from_str::<CameraFile>(text).map_err(|e| bad(format!("camera JSON: {e}")))?,
             "xml" => parse_grabber_xml(text).map_err(|m| bad(format!("grabber XML: {m}")))?,
-            other => return Err(bad(format!("unknown camera file type {other:?}: expected .toml, .json or .xml"))),
+            "yaml" | "yml" => parse_ros_yaml(text).map_err(|m| bad(format!("ROS camera YAML: {m}")))?,
+            other => {
+                return Err(bad(format!("unknown camera file type {other:?}: expected .toml, .json, .xml or .yaml")))
+            }
         };
         camera.pinhole()?;
         if !(camera.depth_scale.is_finite() && camera.depth_scale > 0.0) {
@@ -98,5 +106,38 @@ pub fn parse_grabber_xml(text: &str) -> std::result::Result<CameraFile, String> 
         cy: need("principal_point_y")?,
         depth_scale,
         baseline: None,
+        size: None,
+    })
+}
+
+/// A ROS camera calibration file (camera_calibration_parsers): the size
+/// and K. The depth unit is not in it (millimetres unless a flag says).
+pub fn parse_ros_yaml(text: &str) -> std::result::Result<CameraFile, String> {
+    let docs = yaml_rust2::YamlLoader::load_from_str(text).map_err(|e| format!("not YAML: {e}"))?;
+    let doc = docs.first().ok_or("empty")?;
+    let size = |key: &str| -> std::result::Result<u32, String> {
+        match doc[key].as_i64() {
+            Some(v) if v > 0 && v <= u32::MAX as i64 => Ok(v as u32),
+            Some(v) => Err(format!("{key} {v} must be > 0")),
+            None => Err(format!("no {key}")),
+        }
+    };
+    let (width, height) = (size("image_width")?, size("image_height")?);
+    let data = doc["camera_matrix"]["data"].as_vec().ok_or("no camera_matrix.data")?;
+    let k: Vec<f64> = data
+        .iter()
+        .map(|v| v.as_f64().or_else(|| v.as_i64().map(|i| i as f64)))
+        .collect::<Option<_>>()
+        .ok_or("camera_matrix.data holds something that is not a number")?;
+    let k: [f64; 9] =
+        k.try_into().map_err(|k: Vec<f64>| format!("camera_matrix.data has {} values, K needs 9", k.len()))?;
+    Ok(CameraFile {
+        fx: k[0],
+        fy: k[4],
+        cx: k[2],
+        cy: k[5],
+        depth_scale: DEFAULT_DEPTH_SCALE,
+        baseline: None,
+        size: Some([width, height]),
     })
 }

@@ -9,6 +9,13 @@ pub struct Image16 {
     pub data: Vec<u16>,
 }
 
+/// A depth image as read: raw 16-bit units, or metres (float TIFF).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Depth {
+    Raw(Image16),
+    Metres { width: u32, height: u32, data: Vec<f32> },
+}
+
 /// Depth in metres = value / scale (1000 for millimetres, 5000 for TUM);
 /// 0 stays invalid (NaN).
 pub fn scale_depth(image: &Image16, scale: f64) -> Result<Vec<f32>> {
@@ -45,4 +52,17 @@ pub fn disparity_to_depth(image: &Image16, fx: f64, baseline: f64) -> Result<Vec
         .iter()
         .map(|&d| if d == 0 { f32::NAN } else { (fx * baseline / (d as f64 / 256.0)) as f32 })
         .collect())
+}
+
+/// Why a depth scale looks wrong for `metres` (a frame's depths after
+/// scaling): no valid depth, or a median outside 5 cm … 50 m, the range of
+/// every depth camera and stereo rig. `None` when it looks right.
+pub fn scale_warning(metres: &[f32]) -> Option<String> {
+    let mut valid: Vec<f32> = metres.iter().copied().filter(|z| z.is_finite() && *z > 0.0).collect();
+    if valid.is_empty() {
+        return Some("no pixel has a valid depth".into());
+    }
+    let mid = valid.len() / 2;
+    let median = *valid.select_nth_unstable_by(mid, f32::total_cmp).1;
+    (!(0.05..=50.0).contains(&median)).then(|| format!("the median depth is {median} m, outside 0.05 … 50 m"))
 }

@@ -37,32 +37,57 @@ pub struct ImageOptions {
     pub disparity: bool,
 }
 
-/// Reads a PCD file, a 16-bit depth or disparity PNG, or a 16-bit TIFF.
+/// Reads a PCD file, a 16-bit depth or disparity PNG, or a 16-bit or
+/// float32 (metres) depth TIFF.
 pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
-    match extension_of(path).as_str() {
-        "pcd" => Ok(Frame { cloud: pcd::read(path)?, camera: None }),
-        "png" | "tif" | "tiff" => {
-            let image = if extension_of(path) == "png" { png::read_u16(path)? } else { tiff::read_u16(path)? };
-            let camera = options.camera.as_ref().ok_or_else(|| {
-                Error::Unsupported(format!(
-                    "{}: a depth image needs intrinsics: give --fx --fy --cx --cy or --camera FILE",
-                    path.display()
-                ))
-            })?;
-            let pinhole = camera.pinhole()?;
-            let metres = if options.disparity {
-                depth::disparity_to_depth(&image, camera.fx, camera.baseline_or_err()?)?
-            } else {
-                depth::scale_depth(&image, camera.depth_scale)?
-            };
-            let cloud = Cloud::from_depth(image.width, image.height, &metres, &pinhole)?;
-            Ok(Frame { cloud, camera: Some(pinhole) })
-        }
-        other => Err(Error::format(
-            path.display().to_string(),
-            format!("unknown input type {other:?}: expected .pcd, .png, .tif or .tiff"),
-        )),
+    let (frame, _) = load_checked(path, options)?;
+    Ok(frame)
+}
+
+/// [`load`], with a warning when a 16-bit depth image's scale looks wrong
+/// ([`depth::scale_warning`]).
+pub fn load_checked(path: &Path, options: &ImageOptions) -> Result<(Frame, Option<String>)> {
+    let kind = extension_of(path);
+    if kind == "pcd" {
+        return Ok((Frame { cloud: pcd::read(path)?, camera: None }, None));
     }
+    if !matches!(kind.as_str(), "png" | "tif" | "tiff") {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!("unknown input type {kind:?}: expected .pcd, .png, .tif or .tiff"),
+        ));
+    }
+    let image = if kind == "png" { depth::Depth::Raw(png::read_u16(path)?) } else { tiff::read_depth(path)? };
+    let camera = options.camera.as_ref().ok_or_else(|| {
+        Error::Unsupported(format!(
+            "{}: a depth image needs intrinsics: give --fx --fy --cx --cy or --camera FILE",
+            path.display()
+        ))
+    })?;
+    let pinhole = camera.pinhole()?;
+    let scaled = matches!(image, depth::Depth::Raw(_)) && !options.disparity;
+    let (width, height, metres) = match image {
+        depth::Depth::Metres { .. } if options.disparity => {
+            return Err(Error::Unsupported(format!(
+                "{}: a float32 TIFF holds depth in metres, not disparity: drop --disparity",
+                path.display()
+            )))
+        }
+        depth::Depth::Metres { width, height, data } => (width, height, data),
+        depth::Depth::Raw(image) if options.disparity => {
+            (image.width, image.height, depth::disparity_to_depth(&image, camera.fx, camera.baseline_or_err()?)?)
+        }
+        depth::Depth::Raw(image) => (image.width, image.height, depth::scale_depth(&image, camera.depth_scale)?),
+    };
+    if let Some([w, h]) = camera.size.filter(|&s| s != [width, height]) {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!("the image is {width}×{height}, its camera file is for {w}×{h} images"),
+        ));
+    }
+    let warning = if scaled { depth::scale_warning(&metres) } else { None };
+    let cloud = Cloud::from_depth(width, height, &metres, &pinhole)?;
+    Ok((Frame { cloud, camera: Some(pinhole) }, warning))
 }
 
 pub fn extension_of(path: &Path) -> String {

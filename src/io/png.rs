@@ -91,24 +91,42 @@ fn write_depth(
     depth: png::BitDepth,
     data: &[u8],
 ) -> Result<()> {
-    super::atomic::write_with(path, |out| {
-        let mut encoder = png::Encoder::new(out, width, height);
-        encoder.set_color(color);
-        encoder.set_depth(depth);
-        let failed = |e: png::EncodingError| match e {
-            png::EncodingError::IoError(e) => e,
-            e => std::io::Error::other(e),
-        };
-        let mut writer = encoder.write_header().map_err(failed)?;
-        writer.write_image_data(data).map_err(failed)?;
-        writer.finish().map_err(failed)
-    })
+    super::atomic::write_with(path, |out| encode(out, width, height, color, depth, data))
+}
+
+fn encode(
+    out: &mut dyn std::io::Write,
+    width: u32,
+    height: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) -> std::io::Result<()> {
+    let mut encoder = png::Encoder::new(out, width, height);
+    encoder.set_color(color);
+    encoder.set_depth(depth);
+    let failed = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(e) => e,
+        e => std::io::Error::other(e),
+    };
+    let mut writer = encoder.write_header().map_err(failed)?;
+    writer.write_image_data(data).map_err(failed)?;
+    writer.finish().map_err(failed)
+}
+
+fn mask_pixels(mask: &crate::Mask) -> Vec<u8> {
+    mask.data.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect()
 }
 
 /// 8-bit grayscale: 255 = obstacle, 0 = anything else.
 pub fn write_mask(path: &Path, mask: &crate::Mask) -> Result<()> {
-    let data: Vec<u8> = mask.data.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect();
-    write(path, mask.width, mask.height, png::ColorType::Grayscale, &data)
+    write(path, mask.width, mask.height, png::ColorType::Grayscale, &mask_pixels(mask))
+}
+
+/// The mask PNG of [`write_mask`] into `out` (standard output, say).
+pub fn encode_mask(out: &mut dyn std::io::Write, mask: &crate::Mask) -> std::io::Result<()> {
+    let data = mask_pixels(mask);
+    encode(out, mask.width, mask.height, png::ColorType::Grayscale, png::BitDepth::Eight, &data)
 }
 
 pub fn write_rgb(path: &Path, image: &Rgb) -> Result<()> {

@@ -1,5 +1,6 @@
-//! TIFF: 16-bit grayscale depth in (OpenNI grabber frames), 8-bit RGB in.
-use super::depth::Image16;
+//! TIFF: 16-bit grayscale depth (OpenNI grabber frames) or 32-bit float
+//! depth in metres (how ROS `32FC1` images are saved), 8-bit RGB in.
+use super::depth::{Depth, Image16};
 use crate::error::{Error, Result};
 use crate::render::Rgb;
 use std::io::Cursor;
@@ -39,6 +40,26 @@ pub fn decode_u16(name: &str, bytes: Vec<u8>) -> Result<Image16> {
             Ok(Image16 { width, height, data })
         }
         _ => Err(Error::format(name, "TIFF pixel data does not match its size")),
+    }
+}
+
+/// A depth TIFF: 16-bit raw units, or float32 metres.
+pub fn read_depth(path: &Path) -> Result<Depth> {
+    let name = path.display().to_string();
+    let (mut decoder, width, height, color) = open(&name, super::read_file(path)?)?;
+    let n = width as usize * height as usize;
+    match (color, pixels(&name, &mut decoder)?) {
+        (ColorType::Gray(16), DecodingResult::U16(data)) if data.len() == n => {
+            Ok(Depth::Raw(Image16 { width, height, data }))
+        }
+        (ColorType::Gray(32), DecodingResult::F32(data)) if data.len() == n => {
+            Ok(Depth::Metres { width, height, data })
+        }
+        (ColorType::Gray(16 | 32), _) => Err(Error::format(name, "TIFF pixel data does not match its size or type")),
+        (other, _) => Err(Error::format(
+            name,
+            format!("a depth image must be 16-bit or float32 grayscale, this TIFF is {other:?}"),
+        )),
     }
 }
 

@@ -58,7 +58,7 @@ impl OutBag {
 
     /// Writes a frame's messages, each logged at the frame's stamp.
     pub fn write(&mut self, r: &Results) -> Result<()> {
-        let mono: Vec<u8> = r.mask.data.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect();
+        let mono: Vec<u8> = r.mask.data.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect(); // as --mask
         let mask = Image {
             header: r.header.clone(),
             height: r.mask.height,

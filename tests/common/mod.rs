@@ -38,12 +38,20 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
 }
 
 pub fn kinect_camera() -> CameraFile {
-    CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None }
+    CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None, size: None }
 }
 
 /// The KITTI 2015 left camera and the rig's baseline (calib file).
 pub fn kitti_camera() -> CameraFile {
-    CameraFile { fx: 721.5377, fy: 721.5377, cx: 609.5593, cy: 172.854, depth_scale: 1000.0, baseline: Some(0.5327) }
+    CameraFile {
+        fx: 721.5377,
+        fy: 721.5377,
+        cx: 609.5593,
+        cy: 172.854,
+        depth_scale: 1000.0,
+        baseline: Some(0.5327),
+        size: None,
+    }
 }
 
 /// A real frame with the preset and focal the README uses for it.

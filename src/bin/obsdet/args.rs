@@ -29,7 +29,8 @@ pub struct MethodArgs {
 #[derive(Args, Debug, Clone, Default)]
 pub struct CameraArgs {
     /// Camera file: TOML or JSON with fx, fy, cx, cy [, depth_scale,
-    /// baseline], or a PCL grabber intrinsics XML. Flags below override it.
+    /// baseline], a PCL grabber intrinsics XML, or a ROS camera_info.yaml
+    /// (image_width, image_height, camera_matrix). Flags below override it.
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
     #[arg(long, value_name = "PX", allow_negative_numbers = true)]
@@ -43,6 +44,10 @@ pub struct CameraArgs {
     /// Raw depth values per metre: 1000 for millimetres (default), 5000 for TUM.
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub depth_scale: Option<f64>,
+    /// Metres per raw depth value, as ROS and RealSense say it (0.001 for
+    /// millimetres): the inverse of --depth-scale.
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub depth_unit: Option<f64>,
     /// Read the 16-bit image as disparity (value / 256 px, KITTI), depth = fx·B/d.
     #[arg(long)]
     pub disparity: bool,
@@ -94,7 +99,26 @@ fn parse_preset(s: &str) -> std::result::Result<Preset, String> {
     s.parse().map_err(|e: Error| e.to_string())
 }
 
+/// What a depth-scale warning says to check.
+pub const SCALE_FLAGS: &str =
+    "check --depth-scale (raw units per metre: 1000 for millimetres) or --depth-unit (metres per raw unit: 0.001)";
+
 impl CameraArgs {
+    /// The depth scale the flags give (raw units per metre): --depth-scale,
+    /// or 1 / --depth-unit.
+    pub fn scale(&self) -> Result<Option<f64>> {
+        match (self.depth_scale, self.depth_unit) {
+            (Some(_), Some(_)) => Err(Error::param(
+                "depth-unit",
+                "--depth-scale and --depth-unit both give the depth unit (one is the other's inverse): give one",
+            )),
+            (Some(s), None) => io::depth::check_scale(s).map(|_| Some(s)),
+            (None, Some(u)) if u.is_finite() && u > 0.0 => Ok(Some(1.0 / u)),
+            (None, Some(u)) => Err(Error::param("depth-unit", format!("{u} must be a finite number > 0"))),
+            (None, None) => Ok(None),
+        }
+    }
+
     /// The camera from the file and flags; `None` when neither names one.
     pub fn camera(&self) -> Result<Option<CameraFile>> {
         let mut camera = match &self.camera {
@@ -120,6 +144,7 @@ impl CameraArgs {
                     cy: self.cy.unwrap(),
                     depth_scale: obsdet::io::camera::DEFAULT_DEPTH_SCALE,
                     baseline: None,
+                    size: None,
                 })
             }
             (None, false) => {
@@ -134,7 +159,7 @@ impl CameraArgs {
             }
         }
         if let Some(c) = &mut camera {
-            if let Some(s) = self.depth_scale {
+            if let Some(s) = self.scale()? {
                 c.depth_scale = s;
             }
             if self.baseline.is_some() {
@@ -177,8 +202,9 @@ impl CameraArgs {
                 .filter(|p| p.is_file())
                 .find_map(|p| CameraFile::read(&p).ok().map(|c| (c, p))),
         };
+        let scale = self.scale()?;
         Ok(found.map(|(mut c, p)| {
-            if let Some(s) = self.depth_scale {
+            if let Some(s) = scale {
                 c.depth_scale = s;
             }
             if self.baseline.is_some() {
@@ -198,6 +224,7 @@ impl CameraArgs {
             ("--cx", self.cx.is_some()),
             ("--cy", self.cy.is_some()),
             ("--depth-scale", self.depth_scale.is_some()),
+            ("--depth-unit", self.depth_unit.is_some()),
             ("--disparity", self.disparity),
             ("--baseline", self.baseline.is_some()),
             ("--cameras", self.cameras.is_some()),
@@ -207,7 +234,12 @@ impl CameraArgs {
 
     /// Reads the frame `path` with its camera.
     pub fn load(&self, path: &Path) -> Result<io::Frame> {
-        io::load(path, &ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity })
+        self.load_checked(path).map(|(frame, _)| frame)
+    }
+
+    /// [`CameraArgs::load`], with why the depth scale looks wrong, if it does.
+    pub fn load_checked(&self, path: &Path) -> Result<(io::Frame, Option<String>)> {
+        io::load_checked(path, &ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity })
     }
 
     /// Refuses image flags when every input is a PCD; warns once when

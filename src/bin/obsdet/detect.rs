@@ -145,6 +145,17 @@ pub fn run(a: DetectArgs) -> Result<()> {
     }
     let stems = inputs.stems();
     let several = stems.len() > 1;
+    for (flag, path) in a.outputs().into_iter().chain(a.bags.out_bag.iter().map(|p| ("--out-bag", p))) {
+        if path == Path::new("-") && (flag != "--mask" || several) {
+            return Err(obsdet::Error::param(
+                "outputs",
+                match flag {
+                    "--mask" => "--mask - writes one PNG to standard output: it takes a single frame".to_string(),
+                    _ => format!("{flag} -: only --mask writes to standard output (-); give a file name"),
+                },
+            ));
+        }
+    }
     for (flag, path) in a.outputs() {
         if let Some(path) = Some(path).filter(|p| several && !p.to_string_lossy().contains("{stem}")) {
             return Err(obsdet::Error::param(
@@ -177,7 +188,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         files.input(path);
     }
     for stem in &stems {
-        for (flag, template) in a.outputs() {
+        for (flag, template) in a.outputs().into_iter().filter(|(_, p)| *p != Path::new("-")) {
             files.output(flag, &output(template, stem));
             // Files written beside one: the grid's PGM, the scan's picture.
             match flag {
@@ -200,24 +211,30 @@ pub fn run(a: DetectArgs) -> Result<()> {
         detector: None,
         extractor: obsdet::obstacles::Extractor::new(),
         times: vec![],
+        warned: false,
     };
     let wall = Instant::now();
     for path in &inputs.files {
         job.bar.set_message(path.display().to_string());
-        let frame = a.camera.load(path)?;
+        let (frame, warning) = a.camera.load_checked(path)?;
+        job.scale_warning(&path.display().to_string(), warning);
         let level = plan.for_frame(path);
         let name = path.display().to_string();
         job.frame(Item { name, stem: stem_of(path), frame, level, header: None })?;
     }
     let camera = a.camera.camera()?;
-    let depth_scale = a.camera.depth_scale.or(camera.as_ref().map(|c| c.depth_scale));
+    let depth_scale = a.camera.scale()?.or(camera.as_ref().map(|c| c.depth_scale));
     for (topic, stamps) in &inputs.bags {
-        job.bar.suspend(|| println!("{}", crate::bags::summary(topic, stamps.len())));
+        job.bar.suspend(|| job.say(crate::bags::summary(topic, stamps.len())));
         let name = topic.bag_path().display().to_string();
         let scale = depth_scale.unwrap_or(io::camera::DEFAULT_DEPTH_SCALE);
         topic.frames(camera.as_ref(), scale, tolerance, |f| {
             let stem = f.stamp.to_string();
             job.bar.set_message(format!("{name} {stem}"));
+            if f.frame.camera.is_some() && !job.warned {
+                let z = &f.frame.cloud.z;
+                job.scale_warning(&format!("{name} {stem}"), obsdet::io::depth::scale_warning(z));
+            }
             let level = match f.accel {
                 Some([x, y, z]) => plan.remember(obsdet::Down::from_accel(x, y, z)?),
                 None => plan.for_stem(&stem),
@@ -256,9 +273,27 @@ struct Job<'a> {
     extractor: obsdet::obstacles::Extractor,
     out_bag: Option<obsdet::ros::OutBag>,
     times: Vec<f64>,
+    /// Whether a depth-scale warning was printed (once a run).
+    warned: bool,
 }
 
 impl Job<'_> {
+    /// A line for the user: on standard output, unless the mask PNG goes there.
+    fn say(&self, line: String) {
+        if self.a.mask.as_deref() == Some(Path::new("-")) {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    }
+
+    fn scale_warning(&mut self, name: &str, warning: Option<String>) {
+        if let Some(w) = warning.filter(|_| !self.warned) {
+            self.warned = true;
+            self.bar.suspend(|| eprintln!("obsdet: warning: {name}: {w}: {}", crate::args::SCALE_FLAGS));
+        }
+    }
+
     fn frame(&mut self, item: Item) -> Result<()> {
         let a = self.a;
         let frame = &item.frame;
@@ -287,7 +322,7 @@ impl Job<'_> {
         let d = detector.detect_with(&frame.cloud, item.level)?;
         // suspend, not println: a hidden bar (one frame, no terminal) drops println.
         self.bar.suspend(|| {
-            println!(
+            self.say(format!(
                 "{}: {}×{}, {} valid, {} obstacles, {} in {:.2} ms ({:.3e} points/ms); {}",
                 item.name,
                 d.mask.width,
@@ -298,11 +333,11 @@ impl Job<'_> {
                 d.ms,
                 d.points_per_ms(),
                 crate::args::describe_level(&d.level)
-            )
+            ))
         });
         let profile = a.profile || std::env::var("OBSDET_VK_PROFILE").is_ok_and(|v| v == "1");
         if let Some(stages) = d.stages.filter(|_| profile) {
-            self.bar.suspend(|| println!("{} GPU stages: {stages}", d.backend));
+            self.bar.suspend(|| self.say(format!("{} GPU stages: {stages}", d.backend)));
         }
         let found =
             write_outputs(a, &item, &d, &params, self.rgb.as_ref(), &mut self.extractor, self.out_bag.is_some())?;
@@ -340,8 +375,15 @@ fn write_outputs(
     scan_for_bag: bool,
 ) -> Result<obsdet::obstacles::Obstacles> {
     let (frame, stem) = (&item.frame, item.stem.as_str());
-    if let Some(path) = &a.mask {
-        io::png::write_mask(&output(path, stem), &d.mask)?;
+    match &a.mask {
+        Some(path) if path == Path::new("-") => {
+            let mut out = std::io::stdout().lock();
+            io::png::encode_mask(&mut out, &d.mask)
+                .and_then(|_| std::io::Write::flush(&mut out))
+                .map_err(|e| obsdet::Error::io("standard output", e))?;
+        }
+        Some(path) => io::png::write_mask(&output(path, stem), &d.mask)?,
+        None => {}
     }
     let found = crate::outputs::extract(&a.obstacles, &frame.cloud, d, params, extractor, scan_for_bag)?;
     if let Some(path) = &a.overlay {
