@@ -5,7 +5,7 @@
 
 DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
                    libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools \
-                   fonts-dejavu-core python3 python3-venv
+                   fonts-dejavu-core python3 python3-venv pkg-config binutils
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 CARGO ?= cargo
 
@@ -14,7 +14,15 @@ CARGO ?= cargo
 VENV := target/ros-venv
 ROSBAGS := rosbags==0.11.9
 
-.PHONY: deps demo test bench venv
+# make install PREFIX=… puts the C API where a robot's build finds it:
+# include/obsdet.h, lib/libobsdet.so.X.Y.Z with its SONAME link
+# libobsdet.so.X and libobsdet.so, lib/libobsdet.a, lib/pkgconfig/obsdet.pc.
+PREFIX ?= /usr/local
+LIBDIR ?= $(PREFIX)/lib
+VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -n 1)
+MAJOR := $(firstword $(subst ., ,$(VERSION)))
+
+.PHONY: deps demo test bench venv install install-check
 deps:
 	@missing=$$(for p in $(DEBIAN_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
@@ -38,9 +46,42 @@ demo: deps
 CPU_ONLY := CARGO_TARGET_DIR=target/cpu-only
 test: deps venv
 	$(CARGO) test --release
+	$(MAKE) --no-print-directory install-check
 	$(CARGO) build --release --benches --quiet
 	$(CPU_ONLY) $(CARGO) test --release --no-default-features --features cli
 	$(CPU_ONLY) $(CARGO) build --release --no-default-features --lib --quiet
 
 bench: deps
 	$(CARGO) bench
+
+install:
+	$(CARGO) build --release --lib --quiet
+	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(LIBDIR)/pkgconfig
+	install -m 644 include/obsdet.h $(DESTDIR)$(PREFIX)/include/obsdet.h
+	install -m 755 target/release/libobsdet.so $(DESTDIR)$(LIBDIR)/libobsdet.so.$(VERSION)
+	ln -sf libobsdet.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libobsdet.so.$(MAJOR)
+	ln -sf libobsdet.so.$(MAJOR) $(DESTDIR)$(LIBDIR)/libobsdet.so
+	install -m 644 target/release/libobsdet.a $(DESTDIR)$(LIBDIR)/libobsdet.a
+	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@VERSION@|$(VERSION)|' \
+	  obsdet.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/obsdet.pc
+
+# Installs into a temporary prefix, then builds the C example from what
+# pkg-config says, against the shared and the static library, and runs both
+# on the bundled frame (the shared one found by its SONAME).
+install-check:
+	@set -e; tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
+	$(MAKE) --no-print-directory install PREFIX=$$tmp >/dev/null; \
+	export PKG_CONFIG_PATH=$$tmp/lib/pkgconfig; \
+	readelf -d $$tmp/lib/libobsdet.so | grep -q 'soname: \[libobsdet.so.$(MAJOR)\]'; \
+	cc -std=c99 -Wall -Werror examples/detect_depth.c $$(pkg-config --cflags --libs obsdet) \
+	  -Wl,-rpath,$$tmp/lib -o $$tmp/shared; \
+	cc -std=c99 -Wall -Werror examples/detect_depth.c $$(pkg-config --cflags obsdet) $$tmp/lib/libobsdet.a \
+	  $$(pkg-config --static --libs-only-l obsdet | sed 's/-lobsdet//') -o $$tmp/static; \
+	ldd $$tmp/shared | grep -q "libobsdet.so.$(MAJOR) => $$tmp/lib/"; \
+	! ldd $$tmp/static | grep -q libobsdet; \
+	$(CARGO) run --release --quiet --example raw_depth -- data/milk_cartoon_depth_mm.png $$tmp/depth.raw; \
+	for kind in shared static; do \
+	  $$tmp/$$kind 640 480 $$tmp/depth.raw 1000 525 525 319.5 239.5 cpu $$tmp/$$kind.mask >$$tmp/$$kind.log; \
+	done; \
+	cmp $$tmp/shared.mask $$tmp/static.mask; \
+	echo "install-check: obsdet $(VERSION) installed, found by pkg-config, shared (SONAME libobsdet.so.$(MAJOR)) and static builds agree"

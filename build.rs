@@ -22,7 +22,18 @@ fn main() {
     }
 
     git_revision();
+    soname();
     shaders(&glsl, &sources);
+}
+
+/// libobsdet.so carries the SONAME libobsdet.so.MAJOR, so that programs
+/// linked against one release load any ABI-compatible later one (`make
+/// install` puts the links beside it).
+fn soname() {
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        let major = std::env::var("CARGO_PKG_VERSION_MAJOR").unwrap_or_default();
+        println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libobsdet.so.{major}");
+    }
 }
 
 #[cfg(not(feature = "vulkan"))]

@@ -11,7 +11,8 @@
  * "default". It also shows how bad calls are reported (status + message),
  * and measures heights along gravity (the level frame: a floor estimate,
  * then a down vector as an IMU would give it), writing that mask to
- * MASK.out.level.
+ * MASK.out.level; and how a robot node bounds the threads and passes an
+ * image whose rows are padded (ROS sensor_msgs/Image.step).
  */
 #include "obsdet.h"
 
@@ -134,7 +135,34 @@ int main(int argc, char **argv) {
     if (obsdet_detect_depth_u16(detector, depth, n, scale, mask, n, &result) != OBSDET_STATUS_OK)
         return fail("obsdet_detect_depth_u16 (camera frame)");
 
+    if (strcmp(obsdet_version(), OBSDET_VERSION_STRING) != 0) {
+        fprintf(stderr, "detect_depth: header %s, library %s\n", OBSDET_VERSION_STRING, obsdet_version());
+        return 1;
+    }
+    /* One thread, rows padded to a step of 2·width + 6 bytes: the same mask. */
+    size_t step = 2 * (size_t)width + 6;
+    unsigned char *padded = calloc(step, height);
+    uint8_t *step_mask = malloc(n);
+    if (!padded || !step_mask) return 1;
+    for (uint32_t v = 0; v < height; v++) memcpy(padded + v * step, depth + (size_t)v * width, 2 * (size_t)width);
+    if (obsdet_detector_set_threads(detector, 1) != OBSDET_STATUS_OK) return fail("obsdet_detector_set_threads");
+    if (obsdet_detect_depth_u16_step(detector, padded, step * height, step, scale, step_mask, n, NULL) !=
+        OBSDET_STATUS_OK)
+        return fail("obsdet_detect_depth_u16_step");
+    if (memcmp(step_mask, mask, n) != 0) {
+        fprintf(stderr, "detect_depth: the padded image on one thread gave another mask\n");
+        return 1;
+    }
+    printf("obsdet %d.%d.%d: one thread, rows of %zu bytes: the same mask\n", OBSDET_VERSION_MAJOR,
+           OBSDET_VERSION_MINOR, OBSDET_VERSION_PATCH, step);
+    if (obsdet_detector_set_threads(detector, 0) != OBSDET_STATUS_OK) return fail("obsdet_detector_set_threads");
+
     int bad = 0;
+    bad |= expect(obsdet_detect_depth_u16_step(detector, padded, step * height, 2 * (size_t)width - 1, scale,
+                                               step_mask, n, NULL),
+                  OBSDET_STATUS_INVALID_ARGUMENT, "a row step shorter than a row");
+    free(padded);
+    free(step_mask);
     bad |= expect(obsdet_detector_set_down(detector, 0.0, 0.0, 0.0), OBSDET_STATUS_INVALID_ARGUMENT,
                   "a zero down vector");
     bad |= expect(obsdet_detect_depth_u16(NULL, depth, n, scale, mask, n, NULL), OBSDET_STATUS_NULL_POINTER,

@@ -21,6 +21,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* The version this header belongs to; obsdet_version() is the library's. */
+#define OBSDET_VERSION_MAJOR 0
+#define OBSDET_VERSION_MINOR 1
+#define OBSDET_VERSION_PATCH 0
+#define OBSDET_VERSION_STRING "0.1.0"
+
 /**
  * What a call did. On anything but `OBSDET_STATUS_OK`, `obsdet_last_error()`
  * names the problem.
@@ -103,15 +109,6 @@ typedef enum {
   OBSDET_OBSTACLE_FRAME_LEVEL = 1,
 } ObsdetObstacleFrame;
 
-typedef struct Backend Backend;
-
-/**
- * The Vulkan kernels: K1, K2, K3 of the paper and vk-fast, each the twin
- * of a CPU backend (their passes: `vk::kernels`). Named here so that the
- * table stands without the `vulkan` feature.
- */
-typedef struct Kernel Kernel;
-
 /**
  * A detector for one backend, parameter set, camera and image size.
  * Opaque; create with `obsdet_detector_new`, free with
@@ -119,11 +116,6 @@ typedef struct Kernel Kernel;
  * thread's call on the same detector runs returns `OBSDET_STATUS_BUSY`.
  */
 typedef struct ObsdetDetector ObsdetDetector;
-
-/**
- * The camera → level rotation as every backend applies it: nine f32.
- */
-typedef struct Rotation Rotation;
 
 /**
  * The method's parameters (the paper's Table I).
@@ -407,6 +399,51 @@ ObsdetStatus obsdet_detect_xyz_interleaved(ObsdetDetector *detector,
                                            uint8_t *mask,
                                            uintptr_t mask_len,
                                            ObsdetResult *result);
+
+/**
+ * As `obsdet_detect_depth_u16` for an image whose rows start every `step`
+ * bytes (ROS `sensor_msgs/Image.step`, padding allowed): `data` holds
+ * `len` bytes, at least step·(height − 1) + 2·width, native byte order,
+ * any alignment.
+ *
+ * # Safety
+ * `data` points to `len` readable bytes; `mask` and `result` as in
+ * `obsdet_detect_depth_u16`.
+ */
+ObsdetStatus obsdet_detect_depth_u16_step(ObsdetDetector *detector,
+                                          const uint8_t *data,
+                                          uintptr_t len,
+                                          uintptr_t step,
+                                          double scale,
+                                          uint8_t *mask,
+                                          uintptr_t mask_len,
+                                          ObsdetResult *result);
+
+/**
+ * As `obsdet_detect_depth_u16_step` for float depth in metres (ROS
+ * `32FC1`): rows of `width` floats every `step` bytes.
+ *
+ * # Safety
+ * As `obsdet_detect_depth_u16_step`.
+ */
+ObsdetStatus obsdet_detect_depth_f32_step(ObsdetDetector *detector,
+                                          const uint8_t *data,
+                                          uintptr_t len,
+                                          uintptr_t step,
+                                          uint8_t *mask,
+                                          uintptr_t mask_len,
+                                          ObsdetResult *result);
+
+/**
+ * Bounds the threads this detector uses to `threads` (detection, floor
+ * estimate, objects, scan, grid), so a robot keeps cores for its other
+ * nodes; 0 (the default) uses every core. Each detector with a bound has
+ * its own threads.
+ *
+ * # Safety
+ * `detector` comes from `obsdet_detector_new`.
+ */
+ObsdetStatus obsdet_detector_set_threads(ObsdetDetector *detector, uint32_t threads);
 
 /**
  * The camera's height above the floor, metres, for frames whose

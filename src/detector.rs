@@ -51,6 +51,9 @@ pub struct Detector {
     last_auto: Option<Down>,
     /// The level-frame coordinates of the current frame, reused.
     leveled: Cloud,
+    /// The threads of this detector's parallel work, when bounded
+    /// ([`Detector::set_threads`]); otherwise rayon's global pool.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl Detector {
@@ -78,6 +81,7 @@ impl Detector {
             params,
             derived: params.derived(),
             engine,
+            pool: None,
             level: Level::Camera,
             last_auto: None,
             leveled,
@@ -158,8 +162,45 @@ impl Detector {
         self.detect_with(cloud, self.level)
     }
 
+    /// Bounds the threads this detector's parallel work uses to `n` (a
+    /// robot keeps cores for its other nodes); 0 goes back to rayon's
+    /// global pool (every core, or `RAYON_NUM_THREADS`).
+    pub fn set_threads(&mut self, n: usize) -> Result<()> {
+        self.pool = match n {
+            0 => None,
+            n => Some(std::sync::Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .thread_name(|k| format!("obsdet-{k}"))
+                    .build()
+                    .map_err(|e| Error::Unsupported(format!("{n} threads: {e}")))?,
+            )),
+        };
+        Ok(())
+    }
+
+    /// The threads of the bounded pool, or of the global one.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+    }
+
+    /// Runs `f` on this detector's threads.
+    pub fn install<T: Send>(&self, f: impl FnOnce() -> T + Send) -> T {
+        match &self.pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        }
+    }
+
     /// Detects with the orientation of this call.
     pub fn detect_with(&mut self, cloud: &Cloud, level: Level) -> Result<Detection> {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| self.detect_here(cloud, level)),
+            None => self.detect_here(cloud, level),
+        }
+    }
+
+    fn detect_here(&mut self, cloud: &Cloud, level: Level) -> Result<Detection> {
         let policy = self.backend.policy();
         if policy.is_projected() && !cloud.is_organized() {
             return Err(Error::Unsupported(format!(

@@ -87,6 +87,74 @@ impl Sensor {
         self.detector.detect(&self.cloud)
     }
 
+    /// A 16-bit depth image whose rows start every `step` bytes (ROS
+    /// `Image.step`: padding allowed), native byte order, as raw bytes (no
+    /// alignment needed).
+    pub fn detect_depth_u16_rows(&mut self, data: &[u8], step: usize, scale: f64) -> Result<Detection> {
+        depth::check_scale(scale)?;
+        let camera = self.camera()?;
+        let w = self.width as usize;
+        for (v, row) in self.rows(data, step, 2)?.enumerate() {
+            for (m, b) in self.depth_m[v * w..(v + 1) * w].iter_mut().zip(row.chunks_exact(2)) {
+                *m = depth::metres(u16::from_ne_bytes([b[0], b[1]]), scale);
+            }
+        }
+        self.cloud.fill_from_depth(&self.depth_m, &camera)?;
+        self.detector.detect(&self.cloud)
+    }
+
+    /// As [`Sensor::detect_depth_u16_rows`] for float32 metres.
+    pub fn detect_depth_rows(&mut self, data: &[u8], step: usize) -> Result<Detection> {
+        let camera = self.camera()?;
+        let w = self.width as usize;
+        for (v, row) in self.rows(data, step, 4)?.enumerate() {
+            for (m, b) in self.depth_m[v * w..(v + 1) * w].iter_mut().zip(row.chunks_exact(4)) {
+                *m = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+            }
+        }
+        self.cloud.fill_from_depth(&self.depth_m, &camera)?;
+        self.detector.detect(&self.cloud)
+    }
+
+    /// The rows of a strided image of `bytes`-byte pixels, checked.
+    fn rows<'d>(
+        &self,
+        data: &'d [u8],
+        step: usize,
+        bytes: usize,
+    ) -> Result<std::iter::Take<std::slice::Chunks<'d, u8>>> {
+        let row = self.width as usize * bytes;
+        if step < row {
+            return Err(Error::param("step", format!("{step} bytes a row: a {}-pixel row needs {row}", self.width)));
+        }
+        let h = self.height as usize;
+        let need = step.checked_mul(h - 1).and_then(|b| b.checked_add(row));
+        if need.is_none_or(|need| data.len() < need) {
+            return Err(Error::format(
+                "depth image",
+                format!(
+                    "{} bytes, {}×{} rows of step {step} need {}",
+                    data.len(),
+                    self.width,
+                    self.height,
+                    need.unwrap_or(usize::MAX)
+                ),
+            ));
+        }
+        // Each chunk is one row and its padding (the last may lack padding).
+        Ok(data.chunks(step).take(h))
+    }
+
+    /// Runs `f` on this sensor's threads ([`Detector::install`]).
+    pub fn install<T: Send>(&self, f: impl FnOnce() -> T + Send) -> T {
+        self.detector.install(f)
+    }
+
+    /// Bounds the threads of this sensor's detections ([`Detector::set_threads`]).
+    pub fn set_threads(&mut self, n: usize) -> Result<()> {
+        self.detector.set_threads(n)
+    }
+
     /// A depth image in metres; 0, negative or non-finite = invalid.
     pub fn detect_depth(&mut self, depth_m: &[f32]) -> Result<Detection> {
         self.check("depth image", depth_m.len())?;

@@ -17,7 +17,17 @@ fn root() -> PathBuf {
 #[cfg(all(feature = "vulkan", feature = "cli"))]
 #[test]
 fn the_committed_header_is_current() {
-    let config = cbindgen::Config::from_file(root().join("cbindgen.toml")).unwrap();
+    let mut config = cbindgen::Config::from_file(root().join("cbindgen.toml")).unwrap();
+    // The version macros come from Cargo.toml, as obsdet_version() does.
+    config.after_includes = Some(format!(
+        "\n/* The version this header belongs to; obsdet_version() is the library's. */\n\
+         #define OBSDET_VERSION_MAJOR {}\n#define OBSDET_VERSION_MINOR {}\n#define OBSDET_VERSION_PATCH {}\n\
+         #define OBSDET_VERSION_STRING \"{}\"",
+        env!("CARGO_PKG_VERSION_MAJOR"),
+        env!("CARGO_PKG_VERSION_MINOR"),
+        env!("CARGO_PKG_VERSION_PATCH"),
+        env!("CARGO_PKG_VERSION")
+    ));
     let mut generated = vec![];
     cbindgen::Builder::new()
         .with_crate(root())
@@ -39,6 +49,18 @@ fn the_committed_header_is_current() {
     {
         assert!(header.contains(name), "header lacks {name}");
     }
+    // Every name the header declares is obsdet's: nothing unprefixed leaks.
+    for line in header.lines().filter(|l| l.starts_with("typedef ") || l.starts_with("} ") || l.starts_with("#define "))
+    {
+        let mut words = line.trim_end_matches(';').split_whitespace();
+        let name = if line.starts_with("#define") { words.nth(1) } else { words.last() }.unwrap_or_default();
+        let ok = name.starts_with("Obsdet")
+            || name.starts_with("OBSDET_")
+            || name == "{"
+            || line.contains("OBSDET_H")
+            || line.contains("extern \"C\"");
+        assert!(ok, "unprefixed name in obsdet.h: {line:?}");
+    }
 }
 
 /// The folder holding libobsdet.so (built beside the test binaries).
@@ -55,6 +77,18 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     let dir = common::out_dir("capi-example");
     let exe = dir.join("detect_depth");
     let lib = lib_dir();
+    // The program asks for the library by its SONAME, as an installed one
+    // would be found (`make install` makes the same link).
+    let soname = format!("libobsdet.so.{}", env!("CARGO_PKG_VERSION_MAJOR"));
+    let runtime = dir.join("lib");
+    std::fs::create_dir_all(&runtime).unwrap();
+    #[cfg(target_os = "linux")]
+    std::os::unix::fs::symlink(lib.join("libobsdet.so"), runtime.join(&soname)).unwrap();
+    let dynamic = Command::new("readelf").arg("-d").arg(lib.join("libobsdet.so")).output();
+    if let Ok(d) = dynamic.filter(|d| d.status.success()) {
+        let text = String::from_utf8_lossy(&d.stdout).to_string();
+        assert!(text.contains(&format!("Library soname: [{soname}]")), "{text}");
+    }
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let build = Command::new(&cc)
         .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"])
@@ -63,7 +97,7 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
         .arg(root().join("include"))
         .arg("-L")
         .arg(&lib)
-        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .arg(format!("-Wl,-rpath,{}", runtime.display()))
         .args(["-lobsdet", "-o"])
         .arg(&exe)
         .output()
@@ -86,7 +120,8 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
         .unwrap();
     assert!(run.status.success(), "{}", common::text(&run));
     let text = common::text(&run);
-    assert_eq!(text.matches("rejected").count(), 8, "every bad call is reported: {text}");
+    assert_eq!(text.matches("rejected").count(), 9, "every bad call is reported: {text}");
+    assert!(text.contains("one thread, rows of 1286 bytes: the same mask"), "{text}");
     assert!(text.contains("is NULL") && text.contains("needs"), "{text}");
 
     // The same frame through the Rust API: io::load and a Detector.

@@ -526,3 +526,65 @@ pub unsafe extern "C" fn obsdet_detect_xyz_interleaved(
         })
     }
 }
+
+/// As `obsdet_detect_depth_u16` for an image whose rows start every `step`
+/// bytes (ROS `sensor_msgs/Image.step`, padding allowed): `data` holds
+/// `len` bytes, at least step·(height − 1) + 2·width, native byte order,
+/// any alignment.
+///
+/// # Safety
+/// `data` points to `len` readable bytes; `mask` and `result` as in
+/// `obsdet_detect_depth_u16`.
+#[no_mangle]
+pub unsafe extern "C" fn obsdet_detect_depth_u16_step(
+    detector: *mut ObsdetDetector,
+    data: *const u8,
+    len: usize,
+    step: usize,
+    scale: f64,
+    mask: *mut u8,
+    mask_len: usize,
+    result: *mut ObsdetResult,
+) -> ObsdetStatus {
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe {
+        run(detector, mask, mask_len, result, |s| {
+            Ok(s.detect_depth_u16_rows(input(data, len, "data")?, step, scale)?)
+        })
+    }
+}
+
+/// As `obsdet_detect_depth_u16_step` for float depth in metres (ROS
+/// `32FC1`): rows of `width` floats every `step` bytes.
+///
+/// # Safety
+/// As `obsdet_detect_depth_u16_step`.
+#[no_mangle]
+pub unsafe extern "C" fn obsdet_detect_depth_f32_step(
+    detector: *mut ObsdetDetector,
+    data: *const u8,
+    len: usize,
+    step: usize,
+    mask: *mut u8,
+    mask_len: usize,
+    result: *mut ObsdetResult,
+) -> ObsdetStatus {
+    // SAFETY: the pointers as documented; `run` and `input` check NULLs.
+    unsafe { run(detector, mask, mask_len, result, |s| Ok(s.detect_depth_rows(input(data, len, "data")?, step)?)) }
+}
+
+/// Bounds the threads this detector uses to `threads` (detection, floor
+/// estimate, objects, scan, grid), so a robot keeps cores for its other
+/// nodes; 0 (the default) uses every core. Each detector with a bound has
+/// its own threads.
+///
+/// # Safety
+/// `detector` comes from `obsdet_detector_new`.
+#[no_mangle]
+pub unsafe extern "C" fn obsdet_detector_set_threads(detector: *mut ObsdetDetector, threads: u32) -> ObsdetStatus {
+    guard(|| {
+        // SAFETY: the caller passes NULL or a detector from obsdet_detector_new.
+        let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
+        Ok(d.lock()?.sensor.set_threads(threads as usize)?)
+    })
+}

@@ -89,7 +89,8 @@ unsafe fn copy_out<T: Copy>(src: &[T], dst: *mut T, capacity: usize, what: &str)
 /// The last frame's scene, or an error saying to detect first.
 fn with_scene<T>(
     detector: *mut ObsdetDetector,
-    f: impl FnOnce(&mut crate::obstacles::Extractor, &Scene) -> Result<T, Fail>,
+    options: &Options,
+    then: impl FnOnce(&crate::obstacles::Extractor, &Scene, crate::obstacles::Obstacles) -> Result<T, Fail>,
 ) -> Result<T, Fail> {
     // SAFETY: the caller passes a detector from obsdet_detector_new (or NULL).
     let d = unsafe { detector.as_ref() }.ok_or_else(|| null("detector"))?;
@@ -100,7 +101,9 @@ fn with_scene<T>(
         .ok_or_else(|| Fail(ObsdetStatus::BadInput, "no frame yet: call an obsdet_detect_* function first".into()))?;
     let ht = sensor.detector().params().ht;
     let scene = Scene::new(sensor.cloud(), last, ht, *camera_height)?;
-    f(extractor, &scene)
+    // On the detector's threads (obsdet_detector_set_threads), as detection.
+    let found = sensor.install(|| extractor.extract(&scene, options))?;
+    then(extractor, &scene, found)
 }
 
 /// The camera's height above the floor, metres, for frames whose
@@ -158,8 +161,8 @@ pub unsafe extern "C" fn obsdet_detector_objects(
             min_points: if min_points == 0 { ObjectOptions::default().min_points } else { min_points as usize },
             ..ObjectOptions::default()
         };
-        with_scene(detector, |x, scene| {
-            let found = x.objects(scene, &o)?;
+        with_scene(detector, &Options { objects: Some(o), ..Options::default() }, |x, scene, found| {
+            let found = found.objects.expect("asked for");
             if !labels.is_null() {
                 if labels_len != x.labels().len() {
                     return Err(Fail(
@@ -225,8 +228,7 @@ pub unsafe extern "C" fn obsdet_detector_scan(
             increment_deg: if increment_deg.is_nan() { ScanOptions::default().increment_deg } else { increment_deg },
             ..ScanOptions::default()
         };
-        with_scene(detector, |x, scene| {
-            let found = x.extract(scene, &Options { scan: Some(o), ..Options::default() })?;
+        with_scene(detector, &Options { scan: Some(o), ..Options::default() }, |_, _, found| {
             let s = found.scan.expect("asked for");
             let header = ObsdetScanInfo {
                 frame: frame_of(s.frame),
@@ -268,8 +270,7 @@ pub unsafe extern "C" fn obsdet_detector_grid(
             resolution: if resolution.is_nan() { GridOptions::default().resolution } else { resolution },
             ..GridOptions::default()
         };
-        with_scene(detector, |x, scene| {
-            let found = x.extract(scene, &Options { grid: Some(o), ..Options::default() })?;
+        with_scene(detector, &Options { grid: Some(o), ..Options::default() }, |_, _, found| {
             let g: obstacles::Grid = found.grid.expect("asked for");
             let header = ObsdetGridInfo {
                 frame: frame_of(g.frame),
