@@ -85,7 +85,7 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     #[cfg(target_os = "linux")]
     std::os::unix::fs::symlink(lib.join("libobsdet.so"), runtime.join(&soname)).unwrap();
     let dynamic = Command::new("readelf").arg("-d").arg(lib.join("libobsdet.so")).output();
-    if let Ok(d) = dynamic.filter(|d| d.status.success()) {
+    if let Some(d) = dynamic.ok().filter(|d| d.status.success()) {
         let text = String::from_utf8_lossy(&d.stdout).to_string();
         assert!(text.contains(&format!("Library soname: [{soname}]")), "{text}");
     }
