@@ -3,9 +3,9 @@
 # `cargo fuzz run` for RUNS executions (default 1000000) on stable Rust
 # (no sanitizer: the readers hold no unsafe code; libFuzzer still catches
 # panics, hangs and allocations beyond -rss_limit_mb / -malloc_limit_mb).
-#   fuzz/run.sh pcd|png16|tiff16|camera|lzf|orientations [RUNS]
+#   fuzz/run.sh pcd|png16|tiff16|camera|lzf|orientations|ros_msgs [RUNS]
 set -euo pipefail
-target=${1:?usage: fuzz/run.sh pcd|png16|tiff16|camera|lzf|orientations [RUNS]}
+target=${1:?usage: fuzz/run.sh pcd|png16|tiff16|camera|lzf|orientations|ros_msgs [RUNS]}
 runs=${2:-1000000}
 fuzz=$(cd "$(dirname "$0")" && pwd)
 shared="$fuzz/../../shared/data"

@@ -141,3 +141,26 @@ fn a_claimed_length_beyond_the_message_is_refused_before_allocation() {
     let e = PointCloud2::decode(&w.finish()).unwrap_err().to_string();
     assert!(e.contains("fields: 4294967295 elements claimed"), "{e}");
 }
+
+/// The fuzz seeds were serialized by the Python rosbags package: obsdet
+/// reads them as rosbags wrote them.
+#[test]
+fn messages_serialized_by_rosbags_decode() {
+    let seed =
+        |name: &str| std::fs::read(format!("{}/fuzz/seeds/ros_msgs/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let c = frames::cloud_frame(&PointCloud2::decode(&seed("cloud_offsets")).unwrap()).unwrap();
+    assert_eq!(
+        (c.x.clone(), c.y.clone(), c.z.clone()),
+        (vec![4., 9., 14., 19.], vec![2., 7., 12., 17.], vec![0., 5., 10., 15.])
+    );
+    let (big, padded) = (seed("image_32fc1_big"), seed("image_16uc1_padded"));
+    let i = Image::decode(&big).unwrap();
+    assert!(i.is_bigendian && i.header.frame_id == "cam" && i.header.stamp == Time { sec: 1, nanosec: 2 });
+    let f = frames::depth_frame(&i, &Pinhole::new(1.0, 1.0, 0.0, 0.0).unwrap(), 1000.0).unwrap();
+    assert_eq!((f.cloud.z[0], f.cloud.z[1], f.cloud.z[3]), (1.0, 2.0, 0.5));
+    let i = Image::decode(&padded).unwrap();
+    assert_eq!((i.width, i.height, i.step, i.data.len()), (4, 3, 10, 30));
+    assert_eq!(Imu::decode(&seed("imu")).unwrap().linear_acceleration, [0.0, -9.8, 0.1]);
+    let info = CameraInfo::decode(&seed("camera_info")).unwrap();
+    assert_eq!((info.width, info.height, info.k), (640, 480, [525.0, 0.0, 319.5, 0.0, 525.0, 239.5, 0.0, 0.0, 1.0]));
+}
