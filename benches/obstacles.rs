@@ -32,6 +32,22 @@ fn bench(c: &mut Criterion) {
         });
         let found = x.extract(&scene, &options).unwrap();
         let mean = ms.iter().sum::<f64>() / ms.len().max(1) as f64;
+        // Each output alone (the shared rotation of the points included).
+        let alone = |o: Options, x: &mut Extractor| {
+            let t = Instant::now();
+            for _ in 0..20 {
+                x.extract(&scene, &o).unwrap();
+            }
+            t.elapsed().as_secs_f64() * 1e3 / 20.0
+        };
+        let parts = [
+            ("points", alone(Options::default(), &mut x)),
+            ("objects", alone(Options { objects: options.objects.clone(), ..Options::default() }, &mut x)),
+            ("scan", alone(Options { scan: options.scan, ..Options::default() }, &mut x)),
+            ("grid", alone(Options { grid: options.grid, ..Options::default() }, &mut x)),
+        ];
+        let parts: Vec<String> = parts.iter().map(|(n, ms)| format!("{n} {ms:.2}")).collect();
+        println!("{}: alone, ms: {}", frame.name, parts.join(", "));
         println!(
             "{}: {} objects, {} scan bins, {}×{} grid in {mean:.2} ms ({:.1} % of cpu-full's {:.1} ms, level frame)",
             frame.name,

@@ -142,6 +142,18 @@ fn a_claimed_length_beyond_the_message_is_refused_before_allocation() {
     assert!(e.contains("fields: 4294967295 elements claimed"), "{e}");
 }
 
+/// What the fuzzer found: a 0-wide image of 922 million rows made the
+/// conversion visit every empty row (10 s); it is refused before any.
+#[test]
+fn fuzz_regressions() {
+    let path = format!("{}/tests/fuzz-regressions/ros-image-zero-width.cdr", env!("CARGO_MANIFEST_DIR"));
+    let bytes = std::fs::read(path).unwrap();
+    let image = Image::decode(&bytes).unwrap();
+    assert_eq!(image.width, 0);
+    let e = frames::depth_frame(&image, &Pinhole::new(1.0, 1.0, 0.0, 0.0).unwrap(), 1000.0).unwrap_err().to_string();
+    assert!(e.contains("is empty"), "{e}");
+}
+
 /// The fuzz seeds were serialized by the Python rosbags package: obsdet
 /// reads them as rosbags wrote them.
 #[test]

@@ -244,6 +244,9 @@ fn nearest(track: &[(i64, [f64; 3])], t: i64, tolerance: i64) -> Option<[f64; 3]
 /// A depth image in metres: `16UC1`/`mono16` raw units over `depth_scale`
 /// (0 = none), `32FC1` metres as they are (REP 118: NaN, ±inf, 0 = none).
 pub fn depth_frame(image: &Image, camera: &Pinhole, depth_scale: f64) -> Result<io::Frame> {
+    // Before any row is visited: a 0-wide image of a billion rows is empty.
+    crate::cloud::pixel_count(image.width, image.height)
+        .map_err(|e| Error::format(format!("{} {}", msgs::IMAGE, image.encoding), e.to_string()))?;
     let big = image.is_bigendian;
     let mut metres = Vec::with_capacity(image.width as usize * image.height as usize);
     match image.encoding.as_str() {
@@ -304,6 +307,7 @@ pub fn cloud_frame(c: &PointCloud2) -> Result<Cloud> {
         Ok(f.offset as usize)
     };
     let offsets = [field("x")?, field("y")?, field("z")?];
+    crate::cloud::pixel_count(c.width, c.height).map_err(|e| Error::format(what(), e.to_string()))?;
     let (w, h, step, row) = (c.width as usize, c.height as usize, c.point_step as usize, c.row_step as usize);
     if w.checked_mul(step).is_none_or(|b| b > row) {
         return Err(Error::format(what(), format!("row_step {row} is less than width × point_step {step}")));
@@ -315,7 +319,7 @@ pub fn cloud_frame(c: &PointCloud2) -> Result<Cloud> {
             format!("{} data bytes, too few for row_step {row} × height {h}", c.data.len()),
         ));
     }
-    let n = crate::cloud::pixel_count(c.width, c.height)?;
+    let n = c.width as usize * c.height as usize;
     let mut xyz = [Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n)];
     for v in 0..h {
         for u in 0..w {
