@@ -136,17 +136,24 @@ impl Extractor {
         Self::default()
     }
 
-    /// One pass over the cloud: every valid point in the scene's frame.
+    /// One pass over the cloud: every valid point in the scene's frame
+    /// (NaN where invalid), blocks of the three arrays in parallel.
     fn points(&mut self, s: &Scene) {
         use rayon::prelude::*;
-        self.pts.resize(s.cloud.len(), [f32::NAN; 3]);
-        // Rows in parallel: the rotation is most of the extraction's work.
-        let w = (s.cloud.width() as usize).max(1);
-        self.pts.par_chunks_mut(w * 16).enumerate().for_each(|(k, chunk)| {
-            for (j, out) in chunk.iter_mut().enumerate() {
-                let i = k * w * 16 + j;
-                let p = s.point(i);
-                *out = if s.cloud.is_valid(i) && p.iter().all(|c| c.is_finite()) { p } else { [f32::NAN; 3] };
+        const BLOCK: usize = 1 << 14;
+        const NONE: [f32; 3] = [f32::NAN; 3];
+        self.pts.resize(s.cloud.len(), NONE);
+        let rotation = (s.frame == Frame::Level).then_some(s.rotation);
+        let c = s.cloud;
+        let blocks = c.x.par_chunks(BLOCK).zip(c.y.par_chunks(BLOCK)).zip(c.z.par_chunks(BLOCK));
+        self.pts.par_chunks_mut(BLOCK).zip(blocks).for_each(|(out, ((x, y), z))| {
+            for (o, ((&x, &y), &z)) in out.iter_mut().zip(x.iter().zip(y).zip(z)) {
+                let q = match rotation {
+                    Some(r) => r.apply([x, y, z]),
+                    None => [x, y, z],
+                };
+                let finite = q[0].is_finite() && q[1].is_finite() && q[2].is_finite();
+                *o = if crate::cloud::is_valid_point(x, y, z) && finite { q } else { NONE };
             }
         });
     }

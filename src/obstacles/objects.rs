@@ -145,40 +145,54 @@ pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Bu
         }
     }
     // Statistics per component, components numbered by their first pixel.
-    for i in 0..n {
-        if b.parent[i] == NONE {
-            continue;
-        }
-        let root = find(&mut b.parent, i as u32) as usize;
-        let k = if root == i {
-            b.acc.push(Acc {
-                points: 0,
-                body: 0,
-                sum: [0.0; 3],
-                min: [f32::INFINITY; 3],
-                max: [f32::NEG_INFINITY; 3],
-                nearest: f64::INFINITY,
-                pixel_box: [u32::MAX, u32::MAX, 0, 0],
-            });
-            b.acc.len() as u32
-        } else {
-            b.labels[root]
-        };
-        b.labels[i] = k;
-        let a = &mut b.acc[k as usize - 1];
-        let p = pts[i];
-        let (u, v) = ((i % w) as u32, (i / w) as u32);
-        a.points += 1;
-        a.pixel_box = [a.pixel_box[0].min(u), a.pixel_box[1].min(v), a.pixel_box[2].max(u), a.pixel_box[3].max(v)];
-        if !s.is_halo(p) {
-            a.body += 1;
-            for axis in 0..3 {
-                a.sum[axis] += p[axis] as f64;
-                a.min[axis] = a.min[axis].min(p[axis]);
-                a.max[axis] = a.max[axis].max(p[axis]);
+    // A parent never follows its child in raster order (links go to
+    // earlier pixels, unions to the smaller root), so one raster pass that
+    // replaces each parent by its parent's (already final) root resolves
+    // every pixel without a search.
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            let parent = b.parent[i];
+            if parent == NONE {
+                continue;
             }
-            a.nearest = a.nearest.min(((p[0] as f64).powi(2) + (p[2] as f64).powi(2)).sqrt());
+            let root = b.parent[parent as usize] as usize;
+            b.parent[i] = root as u32;
+            let k = if root == i {
+                b.acc.push(Acc {
+                    points: 0,
+                    body: 0,
+                    sum: [0.0; 3],
+                    min: [f32::INFINITY; 3],
+                    max: [f32::NEG_INFINITY; 3],
+                    nearest: f64::INFINITY,
+                    pixel_box: [u32::MAX, u32::MAX, 0, 0],
+                });
+                b.acc.len() as u32
+            } else {
+                b.labels[root]
+            };
+            b.labels[i] = k;
+            let a = &mut b.acc[k as usize - 1];
+            let p = pts[i];
+            let (u, v) = (u as u32, v as u32);
+            a.points += 1;
+            a.pixel_box = [a.pixel_box[0].min(u), a.pixel_box[1].min(v), a.pixel_box[2].max(u), a.pixel_box[3].max(v)];
+            if !s.is_halo(p) {
+                a.body += 1;
+                for ((sum, (min, max)), c) in a.sum.iter_mut().zip(a.min.iter_mut().zip(a.max.iter_mut())).zip(p) {
+                    *sum += c as f64;
+                    *min = min.min(c);
+                    *max = max.max(c);
+                }
+                // The squared distance here, its root once per object: the
+                // root is monotonic, so the nearest is the same.
+                a.nearest = a.nearest.min((p[0] as f64).powi(2) + (p[2] as f64).powi(2));
+            }
         }
+    }
+    for a in b.acc.iter_mut() {
+        a.nearest = a.nearest.sqrt();
     }
     // Objects: enough points and a physical body (a component of halo
     // alone is marked floor, not a thing).
