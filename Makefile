@@ -9,10 +9,11 @@ DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 CARGO ?= cargo
 
-# The ROS 2 bag tests check obsdet against the Python rosbags package (not
-# written here), installed from PyPI into target/ros-venv.
+# The ROS 2 bag tests check obsdet against the Python rosbags package, and
+# bench --peer patchwork runs Patchwork++ (pypatchworkpp): neither written
+# here, both installed from PyPI into target/ros-venv.
 VENV := target/ros-venv
-ROSBAGS := rosbags==0.11.9
+PEERS := rosbags==0.11.9 pypatchworkpp==1.4.1
 
 # make install PREFIX=… puts the C API where a robot's build finds it:
 # include/obsdet.h, lib/libobsdet.so.X.Y.Z with its SONAME link
@@ -32,8 +33,8 @@ deps:
 	fi
 
 venv: deps
-	@[ -x $(VENV)/bin/python ] && $(VENV)/bin/python -c "import rosbags" 2>/dev/null || { \
-	  python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet $(ROSBAGS); }
+	@[ -x $(VENV)/bin/python ] && $(VENV)/bin/python -c "import rosbags, pypatchworkpp" 2>/dev/null || { \
+	  python3 -m venv $(VENV) && $(VENV)/bin/pip install --quiet $(PEERS); }
 
 demo: deps
 	$(CARGO) run --release --quiet -- demo

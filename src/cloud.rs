@@ -10,6 +10,9 @@ pub struct Cloud {
     /// False for PCD files with HEIGHT 1 (PCL's unorganized convention):
     /// then neighbourhoods in the image mean nothing.
     organized: bool,
+    /// A scanner that sees all around (a spinning LiDAR): a point is valid
+    /// by its range, not by z > 0 (METHOD-SPEC, "Other sensors").
+    scanner: bool,
     pub x: Vec<f32>,
     pub y: Vec<f32>,
     pub z: Vec<f32>,
@@ -19,6 +22,22 @@ pub struct Cloud {
 #[inline(always)]
 pub fn is_valid_point(x: f32, y: f32, z: f32) -> bool {
     x.is_finite() && y.is_finite() && z.is_finite() && z > 0.0
+}
+
+/// A scanner's rule: finite and `(x·x + y·y) + z·z > 0` (f32, this order).
+#[inline(always)]
+pub fn is_valid_range_point(x: f32, y: f32, z: f32) -> bool {
+    x.is_finite() && y.is_finite() && z.is_finite() && (x * x + y * y) + z * z > 0.0
+}
+
+/// The validity rule of a sensor model: `scanner` by range, else z > 0.
+#[inline(always)]
+pub fn is_valid_for(scanner: bool, x: f32, y: f32, z: f32) -> bool {
+    if scanner {
+        is_valid_range_point(x, y, z)
+    } else {
+        is_valid_point(x, y, z)
+    }
 }
 
 impl Cloud {
@@ -33,23 +52,34 @@ impl Cloud {
                 ));
             }
         }
-        Ok(Cloud { width, height, organized: true, x, y, z })
+        Ok(Cloud { width, height, organized: true, scanner: false, x, y, z })
     }
 
     /// No points: what an empty, unorganized PCD holds (its `WIDTH 0`).
     pub fn empty() -> Self {
-        Cloud { width: 0, height: 1, organized: false, x: vec![], y: vec![], z: vec![] }
+        Cloud { width: 0, height: 1, organized: false, scanner: false, x: vec![], y: vec![], z: vec![] }
     }
 
     /// A cloud of the same size as one already checked.
     pub(crate) fn new_unchecked(width: u32, height: u32, x: Vec<f32>, y: Vec<f32>, z: Vec<f32>) -> Self {
-        Cloud { width, height, organized: true, x, y, z }
+        Cloud { width, height, organized: true, scanner: false, x, y, z }
     }
 
     /// The same points, marked as unorganized (no image neighbourhoods).
     pub fn into_unorganized(mut self) -> Self {
         self.organized = false;
         self
+    }
+
+    /// The same points from a scanner that sees all around: valid by range.
+    pub fn into_scanner(mut self) -> Self {
+        self.scanner = true;
+        self
+    }
+
+    /// Whether validity is by range (a scanner) rather than z > 0.
+    pub fn is_scanner(&self) -> bool {
+        self.scanner
     }
 
     pub fn width(&self) -> u32 {
@@ -75,7 +105,7 @@ impl Cloud {
 
     #[inline(always)]
     pub fn is_valid(&self, i: usize) -> bool {
-        is_valid_point(self.x[i], self.y[i], self.z[i])
+        is_valid_for(self.scanner, self.x[i], self.y[i], self.z[i])
     }
 
     pub fn valid_count(&self) -> usize {
@@ -97,7 +127,7 @@ impl Cloud {
                 .collect()
         };
         let cloud = Cloud::new(w, h, pick(&self.x), pick(&self.y), pick(&self.z))?;
-        Ok(Cloud { organized: self.organized, ..cloud })
+        Ok(Cloud { organized: self.organized, scanner: self.scanner, ..cloud })
     }
 
     /// Back-projects a depth image (metres; 0, negative or non-finite =

@@ -209,6 +209,13 @@ impl Detector {
                 self.backend
             )));
         }
+        if cloud.is_scanner() && policy.is_projected() {
+            return Err(Error::Unsupported(format!(
+                "backend {} uses the paper's {policy} windows, which assume a pinhole image; a scanner's cloud \
+                 (valid by range, all around) takes the full definition only: use cpu-full",
+                self.backend
+            )));
+        }
         let start = Instant::now();
         let used = self.orient(cloud, level)?;
         let rule = Talukder(self.derived.predicate);
@@ -341,8 +348,14 @@ impl Drop for Pipelined<'_> {
     }
 }
 
-/// Eq. (7) of the paper for a cloud.
+/// Eq. (7) of the paper for a cloud. A scanner's points have no pinhole
+/// window (a point behind it has z < 0): each valid point's window is then
+/// every other valid point, the full definition's pairs.
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
+    if cloud.is_scanner() {
+        let v = cloud.valid_count() as u64;
+        return v * v.saturating_sub(1);
+    }
     let k = cloud.width().max(cloud.height());
     (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| derived.window.work(cloud.z[i], k)).sum()
 }

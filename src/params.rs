@@ -16,11 +16,17 @@ pub struct Params {
     pub focal: f64,
 }
 
-/// The rows of the paper's Table I.
+/// The rows of the paper's Table I, and one for spinning LiDARs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preset {
     Kinect,
     Stereo,
+    /// Chosen on the six KITTI scans (docs/lidar.md): H_T 0.15 m (a kerb,
+    /// a low wall or a wheel; less is the street's own unevenness over tens
+    /// of metres), H_max 0.6 m (an HDL-64's rings are 0.4° apart, 14 cm on
+    /// a wall at 20 m: a pair then spans a few rings), θ_T 45°. The focal
+    /// length is unused (scanners take the full definition only).
+    Lidar,
 }
 
 impl std::str::FromStr for Preset {
@@ -29,7 +35,8 @@ impl std::str::FromStr for Preset {
         match s {
             "kinect" => Ok(Preset::Kinect),
             "stereo" => Ok(Preset::Stereo),
-            other => Err(Error::param("preset", format!("unknown preset {other:?} (kinect, stereo)"))),
+            "lidar" => Ok(Preset::Lidar),
+            other => Err(Error::param("preset", format!("unknown preset {other:?} (kinect, stereo, lidar)"))),
         }
     }
 }
@@ -39,6 +46,7 @@ impl Preset {
         match self {
             Preset::Stereo => Params { ht: 0.27, hmax: 0.40, theta_deg: 45.0, focal: 630.0 },
             Preset::Kinect => Params { ht: 0.07, hmax: 0.20, theta_deg: 45.0, focal: 420.0 },
+            Preset::Lidar => Params { ht: 0.15, hmax: 0.60, theta_deg: 45.0, focal: 420.0 },
         }
     }
 }

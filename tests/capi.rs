@@ -127,7 +127,7 @@ fn the_c_example_builds_runs_and_matches_the_rust_api() {
     // The same frame through the Rust API: io::load and a Detector.
     let frame = io::load(
         &root().join("data/milk_cartoon_depth_mm.png"),
-        &io::ImageOptions { camera: Some(camera.clone()), disparity: false },
+        &io::ImageOptions { camera: Some(camera.clone()), disparity: false, ..Default::default() },
     )
     .unwrap();
     let params = obsdet::Params { focal: camera.fy, ..Preset::Kinect.params() };

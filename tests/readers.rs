@@ -31,7 +31,10 @@ fn pcd_binary_compressed_shared_frames() {
     let Some(png) = common::shared("kinect/milk_cartoon_depth_mm.png") else {
         return;
     };
-    let d = io::load(&png, &ImageOptions { camera: Some(common::kinect_camera()), disparity: false }).unwrap().cloud;
+    let d =
+        io::load(&png, &ImageOptions { camera: Some(common::kinect_camera()), disparity: false, ..Default::default() })
+            .unwrap()
+            .cloud;
     let i = 240 * 640 + 320;
     assert!(c.is_valid(i) && (c.z[i] - d.z[i]).abs() < 0.0011, "{} vs {}", c.z[i], d.z[i]);
     assert!((c.x[i] - d.x[i]).abs() < 0.002 && (c.y[i] - d.y[i]).abs() < 0.002);
@@ -135,7 +138,9 @@ fn depth_png_tum_and_tiff_grabber() {
     let img = io::png::read_u16(&tum).unwrap();
     assert_eq!((img.width, img.height), (640, 480));
     let camera = CameraFile { depth_scale: 5000.0, ..common::kinect_camera() };
-    let c = io::load(&tum, &ImageOptions { camera: Some(camera.clone()), disparity: false }).unwrap().cloud;
+    let c = io::load(&tum, &ImageOptions { camera: Some(camera.clone()), disparity: false, ..Default::default() })
+        .unwrap()
+        .cloud;
     let i = img.data.iter().position(|&d| d != 0).unwrap();
     assert_eq!(c.z[i], (img.data[i] as f64 / 5000.0) as f32);
     let (u, v) = ((i % 640) as f64, (i / 640) as f64);
@@ -155,7 +160,7 @@ fn depth_png_tum_and_tiff_grabber() {
     };
     let cam = CameraFile::read(&xml).unwrap();
     assert_eq!((cam.fx, cam.fy, cam.cx, cam.cy, cam.depth_scale), (525.0, 525.0, 320.0, 240.0, 1000.0));
-    let c = io::load(&tiff, &ImageOptions { camera: Some(cam), disparity: false }).unwrap().cloud;
+    let c = io::load(&tiff, &ImageOptions { camera: Some(cam), disparity: false, ..Default::default() }).unwrap().cloud;
     assert_eq!(c.valid_count(), valid);
     // RGB companions read as 8-bit RGB.
     let Some(rgb) = common::shared("kinect/grabber_rgb.tiff") else {
@@ -176,14 +181,19 @@ fn kitti_disparity_to_depth() {
     let img = io::png::read_u16(&path).unwrap();
     assert_eq!((img.width, img.height), (1242, 375));
     let camera = common::kitti_camera();
-    let c = io::load(&path, &ImageOptions { camera: Some(camera.clone()), disparity: true }).unwrap().cloud;
+    let c = io::load(&path, &ImageOptions { camera: Some(camera.clone()), disparity: true, ..Default::default() })
+        .unwrap()
+        .cloud;
     let i = img.data.iter().position(|&d| d != 0).unwrap();
     let expected = 721.5377 * 0.5327 / (img.data[i] as f64 / 256.0);
     assert!((c.z[i] as f64 - expected).abs() < 1e-4);
     assert_eq!(c.valid_count(), img.data.iter().filter(|&&d| d != 0).count());
     // Without a baseline: a named error.
     let no_b = CameraFile { baseline: None, ..camera };
-    format_error(io::load(&path, &ImageOptions { camera: Some(no_b), disparity: true }), "baseline");
+    format_error(
+        io::load(&path, &ImageOptions { camera: Some(no_b), disparity: true, ..Default::default() }),
+        "baseline",
+    );
 }
 
 #[test]
@@ -209,9 +219,12 @@ fn malformed_images_and_camera_files() {
     std::fs::write(&depth, &bytes).unwrap();
     format_error(io::load(&depth, &ImageOptions::default()), "intrinsics");
     let bad = CameraFile { fx: -1.0, ..common::kinect_camera() };
-    format_error(io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false }), "fx");
+    format_error(io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false, ..Default::default() }), "fx");
     let bad = CameraFile { depth_scale: 0.0, ..common::kinect_camera() };
-    format_error(io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false }), "depth-scale");
+    format_error(
+        io::load(&depth, &ImageOptions { camera: Some(bad), disparity: false, ..Default::default() }),
+        "depth-scale",
+    );
     // Camera files.
     let toml = tmp("cam.toml");
     std::fs::write(&toml, "fx = 500\nfy = 501\ncx = 320\ncy = 240\ndepth_scale = 5000\n").unwrap();

@@ -27,7 +27,10 @@ pub fn frames() -> Vec<Frame> {
     all.into_iter()
         .filter(|(name, ..)| wanted.split(',').any(|w| w == *name))
         .filter_map(|(name, file, camera)| {
-            match io::load(&data.join(file), &ImageOptions { camera: Some(camera), disparity: false }) {
+            match io::load(
+                &data.join(file),
+                &ImageOptions { camera: Some(camera), disparity: false, ..Default::default() },
+            ) {
                 Ok(f) if half => Some(Frame {
                     name,
                     cloud: f.cloud.decimated(2).unwrap(),

@@ -3,6 +3,7 @@
 pub mod atomic;
 pub mod camera;
 pub mod depth;
+pub mod lidar;
 pub mod lzf;
 pub mod map;
 pub mod orientations;
@@ -27,6 +28,8 @@ pub struct Frame {
     pub cloud: Cloud,
     /// The camera, when the input was an image (its fy is the default focal).
     pub camera: Option<Pinhole>,
+    /// The sensor model and axes the input was read with.
+    pub model: lidar::Model,
 }
 
 /// How to turn an image file into a cloud.
@@ -35,6 +38,8 @@ pub struct ImageOptions {
     pub camera: Option<CameraFile>,
     /// Read a 16-bit image as KITTI disparity (value / 256 px), not depth.
     pub disparity: bool,
+    /// `--sensor` and `--axes` for point inputs (PCD, KITTI `.bin`).
+    pub lidar: lidar::Wanted,
 }
 
 /// Reads a PCD file, a 16-bit depth or disparity PNG, or a 16-bit or
@@ -48,13 +53,18 @@ pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
 /// ([`depth::scale_warning`]).
 pub fn load_checked(path: &Path, options: &ImageOptions) -> Result<(Frame, Option<String>)> {
     let kind = extension_of(path);
-    if kind == "pcd" {
-        return Ok((Frame { cloud: pcd::read(path)?, camera: None }, None));
+    if kind == "pcd" || kind == "bin" {
+        let (cloud, has_ring) = match kind.as_str() {
+            "bin" => (lidar::read_kitti_bin(path)?, true),
+            _ => pcd::read_with_fields(path).map(|(c, fields)| (c, fields.iter().any(|f| f == "ring")))?,
+        };
+        let model = lidar::decide(&cloud, has_ring, options.lidar);
+        return Ok((Frame { cloud: lidar::apply(cloud, model), camera: None, model }, None));
     }
     if !matches!(kind.as_str(), "png" | "tif" | "tiff") {
         return Err(Error::format(
             path.display().to_string(),
-            format!("unknown input type {kind:?}: expected .pcd, .png, .tif or .tiff"),
+            format!("unknown input type {kind:?}: expected .pcd, .bin (KITTI), .png, .tif or .tiff"),
         ));
     }
     let image = if kind == "png" { depth::Depth::Raw(png::read_u16(path)?) } else { tiff::read_depth(path)? };
@@ -87,7 +97,7 @@ pub fn load_checked(path: &Path, options: &ImageOptions) -> Result<(Frame, Optio
     }
     let warning = if scaled { depth::scale_warning(&metres) } else { None };
     let cloud = Cloud::from_depth(width, height, &metres, &pinhole)?;
-    Ok((Frame { cloud, camera: Some(pinhole) }, warning))
+    Ok((Frame { cloud, camera: Some(pinhole), model: lidar::Model::default() }, warning))
 }
 
 pub fn extension_of(path: &Path) -> String {

@@ -36,7 +36,12 @@ struct Header {
 }
 
 pub fn read(path: &Path) -> Result<Cloud> {
-    parse(&read_file(path)?).map_err(|e| match e {
+    read_with_fields(path).map(|(cloud, _)| cloud)
+}
+
+/// [`read`], with the names of the file's fields (a `ring` says LiDAR).
+pub fn read_with_fields(path: &Path) -> Result<(Cloud, Vec<String>)> {
+    parse_with_fields(&read_file(path)?).map_err(|e| match e {
         Error::Format { what, message } => Error::format(format!("{}: {what}", path.display()), message),
         e => e,
     })
@@ -44,7 +49,12 @@ pub fn read(path: &Path) -> Result<Cloud> {
 
 /// Parses a whole PCD file held in memory.
 pub fn parse(bytes: &[u8]) -> Result<Cloud> {
+    parse_with_fields(bytes).map(|(cloud, _)| cloud)
+}
+
+fn parse_with_fields(bytes: &[u8]) -> Result<(Cloud, Vec<String>)> {
     let header = parse_header(bytes)?;
+    let fields: Vec<String> = header.fields.iter().map(|f| f.name.clone()).collect();
     let n = header.width * header.height;
     let body = &bytes[header.len..];
     let xyz = ["x", "y", "z"].map(|name| header.fields.iter().position(|f| f.name == name));
@@ -66,10 +76,10 @@ pub fn parse(bytes: &[u8]) -> Result<Cloud> {
         Encoding::BinaryCompressed => read_compressed(&header, body, n, [ix, iy, iz])?,
     };
     if n == 0 {
-        return Ok(Cloud::empty());
+        return Ok((Cloud::empty(), fields));
     }
     let cloud = Cloud::new(header.width as u32, header.height as u32, x, y, z)?;
-    Ok(if header.height == 1 { cloud.into_unorganized() } else { cloud })
+    Ok((if header.height == 1 { cloud.into_unorganized() } else { cloud }, fields))
 }
 
 fn bad(message: impl Into<String>) -> Error {

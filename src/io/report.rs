@@ -25,6 +25,12 @@ pub struct Report {
     pub hmax: f64,
     pub theta_deg: f64,
     pub focal: f64,
+    /// The sensor model the input was read with: "camera" or "lidar".
+    #[serde(default)]
+    pub sensor: String,
+    /// The axes of the input's points: "optical" or "rep103".
+    #[serde(default)]
+    pub axes: String,
 }
 
 impl Report {
@@ -45,7 +51,17 @@ impl Report {
             hmax: params.hmax,
             theta_deg: params.theta_deg,
             focal: params.focal,
+            sensor: "camera".into(),
+            axes: "optical".into(),
         }
+    }
+
+    /// The sensor model and axes of the input.
+    pub fn with_model(mut self, model: super::lidar::Model) -> Self {
+        let name = |v: serde_json::Value| v.as_str().unwrap_or_default().to_string();
+        self.sensor = name(serde_json::to_value(model.sensor).expect("an enum serializes"));
+        self.axes = name(serde_json::to_value(model.axes).expect("an enum serializes"));
+        self
     }
 
     pub fn write(&self, path: &Path) -> Result<()> {

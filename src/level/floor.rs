@@ -36,6 +36,23 @@ pub fn tolerance(z: f64) -> f64 {
     0.01 + 0.006 * z * z
 }
 
+/// A scanner's tolerance at horizontal range `r`: a LiDAR measures range
+/// to a few centimetres at any distance, but a street is one plane only
+/// roughly, more so farther out: 3 cm plus 2 mm a metre (9 cm at 30 m).
+pub fn scanner_tolerance(r: f64) -> f64 {
+    0.03 + 0.002 * r
+}
+
+/// The tolerance at camera-frame point `p` for a camera (its depth `z`) or
+/// a scanner (its horizontal range).
+fn tolerance_at(scanner: bool, p: &Vector3<f64>) -> f64 {
+    if scanner {
+        scanner_tolerance((p.x * p.x + p.z * p.z).sqrt())
+    } else {
+        tolerance(p.z.abs())
+    }
+}
+
 impl Plane {
     /// Signed height of a camera-frame point above the plane.
     pub fn height_of(&self, p: [f32; 3]) -> f64 {
@@ -45,7 +62,13 @@ impl Plane {
 
     /// Whether the point lies on the plane, within [`tolerance`].
     pub fn holds(&self, p: [f32; 3]) -> bool {
-        self.height_of(p).abs() <= tolerance(p[2].abs() as f64)
+        self.holds_for(false, p)
+    }
+
+    /// [`Plane::holds`] for a camera or (`scanner`) a LiDAR.
+    pub fn holds_for(&self, scanner: bool, p: [f32; 3]) -> bool {
+        let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        self.height_of(p).abs() <= tolerance_at(scanner, &v)
     }
 
     /// Gravity's direction if the plane is level: minus its normal.
@@ -66,6 +89,7 @@ pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
     if valid.len() < 3 {
         return Err(format!("no floor plane: {} valid points", valid.len()));
     }
+    let scanner = cloud.is_scanner();
     let point = |i: u32| {
         let p = cloud.point(i as usize);
         Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
@@ -84,7 +108,7 @@ pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
         if -n.y < min_cos {
             continue; // not below the camera, or too steep
         }
-        let count = hyp.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance(p.z.abs())).count();
+        let count = hyp.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance_at(scanner, p)).count();
         if best.is_none_or(|(c, _, _)| count > c) {
             best = Some((count, n, d));
         }
@@ -97,7 +121,7 @@ pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
     let refine = sample(REFINE_POINTS);
     for _ in 0..3 {
         let inliers: Vec<&Vector3<f64>> =
-            refine.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance(p.z.abs())).collect();
+            refine.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance_at(scanner, p)).collect();
         if inliers.len() < 3 {
             break;
         }
@@ -108,7 +132,7 @@ pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
         (n, d) = (m, e);
     }
     let plane = Plane { normal: [n.x, n.y, n.z], height_m: d, inliers: 0 };
-    let inliers = valid.iter().filter(|&&i| plane.holds(cloud.point(i as usize))).count();
+    let inliers = valid.iter().filter(|&&i| plane.holds_for(scanner, cloud.point(i as usize))).count();
     let share = inliers as f64 / valid.len() as f64;
     if share < MIN_SHARE {
         return Err(format!(

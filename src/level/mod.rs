@@ -143,11 +143,13 @@ pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
     // Row blocks in parallel: every frame of the level frame pays for this.
     use rayon::prelude::*;
     let block = (cloud.width() as usize).max(1) * 16;
+    let scanner = cloud.is_scanner();
     out.x.par_chunks_mut(block).zip(out.y.par_chunks_mut(block)).zip(out.z.par_chunks_mut(block)).enumerate().for_each(
         |(k, ((x, y), z))| {
             for j in 0..x.len() {
                 let p = cloud.point(k * block + j);
-                let q = if crate::cloud::is_valid_point(p[0], p[1], p[2]) { r.apply(p) } else { [f32::NAN; 3] };
+                let valid = crate::cloud::is_valid_for(scanner, p[0], p[1], p[2]);
+                let q = if valid { r.apply(p) } else { [f32::NAN; 3] };
                 (x[j], y[j], z[j]) = (q[0], q[1], q[2]);
             }
         },

@@ -153,7 +153,7 @@ impl Extractor {
                     None => [x, y, z],
                 };
                 let finite = q[0].is_finite() && q[1].is_finite() && q[2].is_finite();
-                *o = if crate::cloud::is_valid_point(x, y, z) && finite { q } else { NONE };
+                *o = if crate::cloud::is_valid_for(c.is_scanner(), x, y, z) && finite { q } else { NONE };
             }
         });
     }

@@ -167,11 +167,14 @@ impl<'b> FrameTopic<'b> {
     /// Calls `each` for every frame in the order recorded. `depth_scale`
     /// (raw units per metre) applies to 16-bit images; `tolerance_ns`
     /// bounds how far the IMU reading may be from a frame's stamp.
+    /// A cloud's sensor model and axes follow `lidar` (`--sensor`,
+    /// `--axes`), else its fields (a `ring` says LiDAR) and points.
     pub fn frames(
         &self,
         camera: Option<&CameraFile>,
         depth_scale: f64,
         tolerance_ns: i64,
+        lidar: io::lidar::Wanted,
         mut each: impl FnMut(BagFrame) -> Result<()>,
     ) -> Result<()> {
         let pinhole = self.camera(camera)?;
@@ -191,8 +194,12 @@ impl<'b> FrameTopic<'b> {
                 let frame = depth_frame(&image, pinhole, depth_scale)?;
                 (image.header, frame)
             } else {
-                let cloud = PointCloud2::decode(data)?;
-                (cloud.header.clone(), io::Frame { cloud: cloud_frame(&cloud)?, camera: None })
+                let message = PointCloud2::decode(data)?;
+                let has_ring = message.fields.iter().any(|f| f.name == "ring");
+                let cloud = cloud_frame(&message)?;
+                let model = io::lidar::decide(&cloud, has_ring, lidar);
+                let frame = io::Frame { cloud: io::lidar::apply(cloud, model), camera: None, model };
+                (message.header, frame)
             };
             let stamp = stamp_of(&header, log_time);
             let accel = nearest(&self.imu, stamp.nanos(), tolerance_ns);
@@ -279,11 +286,11 @@ pub fn depth_frame(image: &Image, camera: &Pinhole, depth_scale: f64) -> Result<
         }
     }
     let cloud = Cloud::from_depth(image.width, image.height, &metres, camera)?;
-    Ok(io::Frame { cloud, camera: Some(*camera) })
+    Ok(io::Frame { cloud, camera: Some(*camera), model: Default::default() })
 }
 
-/// float32 x, y, z of a `PointCloud2` at their offsets, in the camera's
-/// optical axes (x right, y down, z forward). Organized when `height > 1`.
+/// float32 x, y, z of a `PointCloud2` at their offsets, as the message
+/// holds them (the axes are applied after). Organized when `height > 1`.
 pub fn cloud_frame(c: &PointCloud2) -> Result<Cloud> {
     let what = || format!("{} {}×{}", msgs::POINT_CLOUD2, c.width, c.height);
     let field = |axis: &str| -> Result<usize> {

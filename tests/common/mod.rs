@@ -63,7 +63,7 @@ pub struct RealFrame {
 
 fn image(rel: &str, camera: CameraFile, disparity: bool) -> Option<Cloud> {
     let path = shared(rel)?;
-    Some(io::load(&path, &ImageOptions { camera: Some(camera), disparity }).unwrap().cloud)
+    Some(io::load(&path, &ImageOptions { camera: Some(camera), disparity, ..Default::default() }).unwrap().cloud)
 }
 
 /// Every frame of ../shared/data that is present, as a cloud.

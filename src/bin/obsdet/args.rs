@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 #[derive(Args, Debug, Clone, Default)]
 pub struct MethodArgs {
     /// Table I preset: kinect (H_T 0.07 m, H_max 0.20 m, 45°, f 420 px) or
-    /// stereo (0.27 m, 0.40 m, 45°, 630 px). Default: kinect.
+    /// stereo (0.27 m, 0.40 m, 45°, 630 px); lidar (0.15 m, 0.60 m, 45°) for
+    /// spinning scanners. Default: kinect, or lidar for a LiDAR input.
     #[arg(long, value_parser = parse_preset)]
     pub preset: Option<Preset>,
     /// Minimum obstacle height H_T in metres (overrides the preset).
@@ -54,6 +55,16 @@ pub struct CameraArgs {
     /// Stereo baseline B in metres, for --disparity.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub baseline: Option<f64>,
+    /// The sensor of point inputs (PCD, KITTI .bin): lidar (valid by range,
+    /// all around; the full definition only) or camera. Default: lidar for
+    /// a .bin, a PCD with a ring field or one whose points surround the
+    /// origin; camera otherwise.
+    #[arg(long, value_name = "camera|lidar", value_parser = ["camera", "lidar"])]
+    pub sensor: Option<String>,
+    /// The axes of point inputs: rep103 (x forward, y left, z up; the
+    /// default for LiDAR) or optical (x right, y down, z forward).
+    #[arg(long, value_name = "rep103|optical", value_parser = ["rep103", "optical"])]
+    pub axes: Option<String>,
     /// A folder of camera files named after the frames (STEM.toml, .json or
     /// .xml). Without it or --camera, a depth image uses STEM.toml/.json or
     /// camera.toml/.json beside it.
@@ -72,10 +83,10 @@ pub fn progress(len: usize, hidden: bool) -> indicatif::ProgressBar {
 }
 
 fn is_frame(path: &Path) -> bool {
-    matches!(io::extension_of(path).as_str(), "pcd" | "png" | "tif" | "tiff")
+    matches!(io::extension_of(path).as_str(), "pcd" | "bin" | "png" | "tif" | "tiff")
 }
 
-/// A file, or the frames (.pcd, .png, .tif, .tiff) of a directory in name order.
+/// A file, or the frames (.pcd, .bin, .png, .tif, .tiff) of a directory in name order.
 pub fn frames_in(input: &Path) -> Result<Vec<PathBuf>> {
     if input.is_file() {
         return Ok(vec![input.to_path_buf()]);
@@ -90,7 +101,10 @@ pub fn frames_in(input: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     frames.sort();
     if frames.is_empty() {
-        return Err(Error::format(input.display().to_string(), "no frames (.pcd, .png, .tif, .tiff) in this folder"));
+        return Err(Error::format(
+            input.display().to_string(),
+            "no frames (.pcd, .bin, .png, .tif, .tiff) in this folder",
+        ));
     }
     Ok(frames)
 }
@@ -180,7 +194,7 @@ impl CameraArgs {
 
     /// [`CameraArgs::camera_for`] with the file it came from (None for flags).
     pub fn camera_file_for(&self, path: &Path) -> Result<Option<(Option<PathBuf>, CameraFile)>> {
-        if io::extension_of(path) == "pcd" {
+        if matches!(io::extension_of(path).as_str(), "pcd" | "bin") {
             return Ok(None);
         }
         if let Some(camera) = self.camera()? {
@@ -214,6 +228,15 @@ impl CameraArgs {
         }))
     }
 
+    /// `--sensor` and `--axes`.
+    pub fn lidar(&self) -> io::lidar::Wanted {
+        use io::lidar::{Axes, SensorKind};
+        io::lidar::Wanted {
+            sensor: self.sensor.as_deref().map(|s| if s == "lidar" { SensorKind::Lidar } else { SensorKind::Camera }),
+            axes: self.axes.as_deref().map(|a| if a == "rep103" { Axes::Rep103 } else { Axes::Optical }),
+        }
+    }
+
     /// The flags that describe a depth image, given: they mean nothing for
     /// a PCD, which holds its points.
     pub fn image_flags(&self) -> Vec<&'static str> {
@@ -239,14 +262,15 @@ impl CameraArgs {
 
     /// [`CameraArgs::load`], with why the depth scale looks wrong, if it does.
     pub fn load_checked(&self, path: &Path) -> Result<(io::Frame, Option<String>)> {
-        io::load_checked(path, &ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity })
+        let options = ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity, lidar: self.lidar() };
+        io::load_checked(path, &options)
     }
 
     /// Refuses image flags when every input is a PCD; warns once when
     /// some are (a sequence may mix both).
     pub fn check_applies(&self, frames: &[PathBuf]) -> Result<()> {
         let flags = self.image_flags();
-        let pcds = frames.iter().filter(|f| io::extension_of(f) == "pcd").count();
+        let pcds = frames.iter().filter(|f| matches!(io::extension_of(f).as_str(), "pcd" | "bin")).count();
         if flags.is_empty() || pcds == 0 {
             return Ok(());
         }
@@ -262,7 +286,13 @@ impl CameraArgs {
 impl MethodArgs {
     /// The method parameters for a frame whose camera is `camera`.
     pub fn params(&self, camera: Option<&Pinhole>) -> Result<Params> {
-        let base = self.preset.unwrap_or(Preset::Kinect).params();
+        self.params_for(camera, false)
+    }
+
+    /// [`MethodArgs::params`]; a scanner's frame defaults to the lidar preset.
+    pub fn params_for(&self, camera: Option<&Pinhole>, scanner: bool) -> Result<Params> {
+        let default = if scanner { Preset::Lidar } else { Preset::Kinect };
+        let base = self.preset.unwrap_or(default).params();
         let focal = match (self.focal, self.preset, camera) {
             (Some(f), _, _) => f,
             (None, Some(_), _) | (None, None, None) => base.focal,

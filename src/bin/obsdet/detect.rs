@@ -52,6 +52,15 @@ pub struct DetectArgs {
     pub profile: bool,
     #[command(flatten)]
     pub obstacles: crate::outputs::ObstacleArgs,
+    /// Write one little-endian uint32 per input point, in input order: 0
+    /// ground, 1 obstacle, 2 invalid (for scans: SemanticKITTI's layout).
+    #[arg(long, value_name = "FILE")]
+    pub labels_bin: Option<PathBuf>,
+    /// Write a bird's-eye picture of the level frame: obstacles red, other
+    /// valid points grey, a grid line every metre (every 10 m darker), the
+    /// sensor at the centre, forward up (for scans, which have no image).
+    #[arg(long, value_name = "FILE.png")]
+    pub birdseye: Option<PathBuf>,
     #[command(flatten)]
     pub bags: crate::bags::BagArgs,
 }
@@ -70,6 +79,8 @@ impl DetectArgs {
             ("--scan", &o.scan),
             ("--grid", &o.grid),
             ("--ground", &o.ground),
+            ("--labels-bin", &self.labels_bin),
+            ("--birdseye", &self.birdseye),
         ]
         .into_iter()
         .filter_map(|(flag, path)| path.as_ref().map(|p| (flag, p)))
@@ -228,7 +239,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         job.bar.suspend(|| job.say(crate::bags::summary(topic, stamps.len())));
         let name = topic.bag_path().display().to_string();
         let scale = depth_scale.unwrap_or(io::camera::DEFAULT_DEPTH_SCALE);
-        topic.frames(camera.as_ref(), scale, tolerance, |f| {
+        topic.frames(camera.as_ref(), scale, tolerance, a.camera.lidar(), |f| {
             let stem = f.stamp.to_string();
             job.bar.set_message(format!("{name} {stem}"));
             if f.frame.camera.is_some() && !job.warned {
@@ -311,7 +322,7 @@ impl Job<'_> {
                 ));
             }
         }
-        let params = a.method.params(frame.camera.as_ref())?;
+        let params = a.method.params_for(frame.camera.as_ref(), frame.cloud.is_scanner())?;
         let detector = match &mut self.detector {
             Some(d) => {
                 d.set_params(params)?;
@@ -406,8 +417,14 @@ fn write_outputs(
         crate::outputs::write_points(&output(path, stem), c, d, level, |i| d.mask.data[i] == 0 && c.is_valid(i))?;
     }
     crate::outputs::write(&a.obstacles, &item.name, &found, extractor, &|t| output(t, stem))?;
+    if let Some(path) = &a.labels_bin {
+        io::lidar::write_labels(&output(path, stem), &io::lidar::labels(&frame.cloud, &d.mask))?;
+    }
+    if let Some(path) = &a.birdseye {
+        io::png::write_rgb(&output(path, stem), &crate::outputs::birdseye(&frame.cloud, d))?;
+    }
     if let Some(path) = &a.json {
-        Report::new(&item.name, d, params).write(&output(path, stem))?;
+        Report::new(&item.name, d, params).with_model(frame.model).write(&output(path, stem))?;
     }
     Ok(found)
 }

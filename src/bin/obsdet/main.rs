@@ -1,10 +1,11 @@
-//! The obsdet command line: detect, compare, bench, demo, info.
+//! The obsdet command line: detect, compare, bench, demo, info, eval.
 mod args;
 mod bags;
 mod bench;
 mod compare;
 mod demo;
 mod detect;
+mod eval;
 mod info;
 mod legend;
 mod outputs;
@@ -31,6 +32,7 @@ enum Command {
     Bench(bench::BenchArgs),
     Demo(demo::DemoArgs),
     Info(info::InfoArgs),
+    Eval(eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Info(a) => info::run(a),
+        Command::Eval(a) => eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

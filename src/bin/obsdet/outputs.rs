@@ -196,3 +196,46 @@ pub fn polar(scan: &Scan) -> Rgb {
     }
     Rgb { width: SIDE, height: SIDE, data }
 }
+
+/// A top-down picture of a detection in its level frame (the camera frame
+/// without an orientation): 10 px a metre, at most 80 m across, the sensor
+/// at the centre, forward (z) up, left (−x) to the left; a grid line every
+/// metre, darker every 10 m; valid points grey, obstacles red on top.
+pub fn birdseye(c: &Cloud, d: &Detection) -> Rgb {
+    const PX_PER_M: f64 = 10.0;
+    let r = &d.level.rotation;
+    let level = !d.level.is_camera();
+    let point = |i: usize| if level { r.apply(c.point(i)) } else { c.point(i) };
+    let valid: Vec<usize> = (0..c.len()).filter(|&i| c.is_valid(i)).collect();
+    let reach =
+        valid.iter().map(|&i| point(i)).fold(1.0f64, |m, p| m.max((p[0] as f64).abs()).max((p[2] as f64).abs()));
+    let half = reach.ceil().min(40.0);
+    let side = (2.0 * half * PX_PER_M) as u32 + 1;
+    let mut data = vec![255u8; (side * side * 3) as usize];
+    let centre = side as f64 / 2.0;
+    for k in 0..=(2 * half as i64) {
+        let at = (k as f64 * PX_PER_M) as u32;
+        let shade = if (k - half as i64) % 10 == 0 { 170 } else { 225 };
+        for t in 0..side {
+            for (x, y) in [(at.min(side - 1), t), (t, at.min(side - 1))] {
+                let o = ((y * side + x) * 3) as usize;
+                data[o..o + 3].copy_from_slice(&[shade; 3]);
+            }
+        }
+    }
+    let mut plot = |i: usize, colour: [u8; 3]| {
+        let p = point(i);
+        let (x, y) = (centre + p[0] as f64 * PX_PER_M, centre - p[2] as f64 * PX_PER_M);
+        if x >= 0.0 && y >= 0.0 && x < side as f64 && y < side as f64 {
+            let o = ((y as u32 * side + x as u32) * 3) as usize;
+            data[o..o + 3].copy_from_slice(&colour);
+        }
+    };
+    for &i in valid.iter().filter(|&&i| d.mask.data[i] == 0) {
+        plot(i, [120, 120, 120]);
+    }
+    for &i in valid.iter().filter(|&&i| d.mask.data[i] != 0) {
+        plot(i, [220, 30, 30]);
+    }
+    Rgb { width: side, height: side, data }
+}

@@ -1,6 +1,7 @@
 //! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
 //! over logs of frames, written as Markdown, PNG and JSON.
 mod options;
+mod peer;
 pub(crate) mod plots;
 mod record;
 mod system;
@@ -43,6 +44,13 @@ pub struct BenchArgs {
     pub method: MethodArgs,
     #[command(flatten)]
     pub camera: CameraArgs,
+    /// Run a peer on the same LiDAR scans (KITTI .bin) in this run and set
+    /// it beside obsdet: `patchwork` (Patchwork++, the Python package
+    /// pypatchworkpp of `make venv`): times per scan, and the precision,
+    /// recall and F1 of obsdet's obstacles against its non-ground. Writes
+    /// peer.md.
+    #[arg(long, value_name = "NAME", value_parser = ["patchwork"])]
+    pub peer: Option<String>,
 }
 
 /// A log: a name and its frames in order.
@@ -98,6 +106,9 @@ fn may_drop(backend: Backend, chosen_here: bool) -> bool {
 pub fn run(a: BenchArgs) -> Result<()> {
     if a.repeat == 0 {
         return Err(Error::param("repeat", "must be at least 1"));
+    }
+    if a.peer.is_some() {
+        return peer::run(&a);
     }
     let logs = logs(&a.inputs)?;
     // The report's files never overwrite a frame or a camera file.
