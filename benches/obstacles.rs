@@ -42,7 +42,7 @@ fn bench(c: &mut Criterion) {
         };
         let parts = [
             ("points", alone(Options::default(), &mut x)),
-            ("objects", alone(Options { objects: options.objects.clone(), ..Options::default() }, &mut x)),
+            ("objects", alone(Options { objects: options.objects, ..Options::default() }, &mut x)),
             ("scan", alone(Options { scan: options.scan, ..Options::default() }, &mut x)),
             ("grid", alone(Options { grid: options.grid, ..Options::default() }, &mut x)),
         ];
