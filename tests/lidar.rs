@@ -136,6 +136,7 @@ fn a_tilted_ring_scanner_finds_its_boxes_and_not_its_floor() {
     write_bin(&bin, &pts);
     let labels = dir.join("ring.labels");
     let json = dir.join("ring.json");
+    let objects = dir.join("ring-objects.json");
     let o = obsdet(&[
         "detect",
         bin.to_str().unwrap(),
@@ -143,6 +144,8 @@ fn a_tilted_ring_scanner_finds_its_boxes_and_not_its_floor() {
         labels.to_str().unwrap(),
         "--json",
         json.to_str().unwrap(),
+        "--objects",
+        objects.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let got = lidar::read_labels(&labels).unwrap();
@@ -164,6 +167,20 @@ fn a_tilted_ring_scanner_finds_its_boxes_and_not_its_floor() {
     assert!(floor > 10_000);
     assert!((floor_marked as f64) < 0.02 * floor as f64, "{floor_marked} of {floor} floor points marked");
     assert!(got.iter().all(|&l| l <= 1), "every generated point is valid");
+    // The boxes are the objects, clustered in space (a scan has no image):
+    // tops and footprints as generated (level frame: x right, z forward).
+    let found: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&objects).unwrap()).unwrap();
+    let list = found["objects"].as_array().unwrap();
+    assert_eq!(list.len(), BOXES.len(), "{found}");
+    for b in BOXES {
+        let o = list
+            .iter()
+            .find(|o| (o["height_m"].as_f64().unwrap() - b[4]).abs() < 0.06)
+            .unwrap_or_else(|| panic!("no object {} m high in {found}", b[4]));
+        let extent = |axis: usize| o["max"][axis].as_f64().unwrap() - o["min"][axis].as_f64().unwrap();
+        let (forward, left) = (b[1] - b[0], b[3] - b[2]);
+        assert!((extent(2) - forward).abs() < 0.15 && (extent(0) - left).abs() < 0.15, "box {b:?}: {o}");
+    }
 }
 
 #[test]

@@ -2,8 +2,11 @@
 //! image. Two 8-neighbouring obstacle pixels join when their points are
 //! closer than `gap_m + gap_per_m · z` (z the larger of their camera-frame
 //! depths: the spacing of a range image's points grows with depth, and so
-//! does its noise). Labels are deterministic: each component's root is its
-//! first pixel in raster order, and ids count components in that order.
+//! does its noise). An unorganized cloud has no neighbours in an image:
+//! any two of its obstacle points join under the same rule, with a
+//! scanner's range for z. Labels are deterministic: each component's root
+//! is its first pixel in raster (input) order, and ids count components in
+//! that order.
 use super::Scene;
 use crate::error::Result;
 
@@ -55,6 +58,74 @@ pub struct Buffers {
     pub labels: Vec<u32>,
     acc: Vec<Acc>,
     ids: Vec<u32>,
+    /// Unorganized clouds: (cell key, point) of the obstacle points, sorted.
+    cells: Vec<(u64, u32)>,
+}
+
+/// The depth a point's join distance grows with: its camera-frame z, or a
+/// scanner's range (its points lie all around).
+#[inline(always)]
+fn depth_of(s: &Scene, i: usize) -> f32 {
+    let (x, y, z) = (s.cloud.x[i], s.cloud.y[i], s.cloud.z[i]);
+    if s.cloud.is_scanner() {
+        ((x * x + y * y) + z * z).sqrt()
+    } else {
+        z
+    }
+}
+
+/// Unorganized clouds (a KITTI scan) have no image neighbours: obstacle
+/// points join when closer than the gap at the larger of their depths,
+/// found through a grid of cubes of the median obstacle point's gap. Each
+/// point searches the cubes within its own gap, so every joining pair is
+/// found by its farther point.
+fn link_in_space(s: &Scene, pts: &[[f32; 3]], (g0, g1): (f32, f32), b: &mut Buffers) {
+    let marked: Vec<u32> =
+        (0..pts.len()).filter(|&i| s.mask.data[i] != 0 && !pts[i][0].is_nan()).map(|i| i as u32).collect();
+    if marked.is_empty() {
+        return;
+    }
+    let mut depths: Vec<f32> = marked.iter().map(|&i| depth_of(s, i as usize)).collect();
+    let mid = depths.len() / 2;
+    let median = *depths.select_nth_unstable_by(mid, f32::total_cmp).1;
+    let cell = (g0 + g1 * median).max(1e-3) as f64;
+    const BIAS: i64 = 1 << 20;
+    let coord = |v: f32| ((v as f64 / cell).floor() as i64).clamp(-BIAS + 1, BIAS - 1);
+    let key = |c: [i64; 3]| ((c[0] + BIAS) as u64) << 42 | ((c[1] + BIAS) as u64) << 21 | (c[2] + BIAS) as u64;
+    b.cells.clear();
+    for &i in &marked {
+        let p = pts[i as usize];
+        b.cells.push((key([coord(p[0]), coord(p[1]), coord(p[2])]), i));
+        b.parent[i as usize] = i;
+    }
+    b.cells.sort_unstable();
+    for &i in &marked {
+        let (p, di) = (pts[i as usize], depth_of(s, i as usize));
+        let gap = g0 + g1 * di;
+        let reach = (gap as f64 / cell).ceil() as i64;
+        let c = [coord(p[0]), coord(p[1]), coord(p[2])];
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                for dz in -reach..=reach {
+                    let k = key([c[0] + dx, c[1] + dy, c[2] + dz]);
+                    let from = b.cells.partition_point(|e| e.0 < k);
+                    for &(kk, j) in &b.cells[from..] {
+                        if kk != k {
+                            break;
+                        }
+                        if j == i || depth_of(s, j as usize) > di {
+                            continue; // the farther point of a pair finds it
+                        }
+                        let q = pts[j as usize];
+                        let (ex, ey, ez) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                        if ex * ex + ey * ey + ez * ez < gap * gap {
+                            union(&mut b.parent, i, j);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -110,39 +181,43 @@ pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Bu
         let gap = g0 + g1 * s.cloud.z[i].max(s.cloud.z[j]);
         dx * dx + dy * dy + dz * dz < gap * gap
     };
-    // Raster order, joining each pixel to its already visited neighbours
-    // (left, up-left, up, up-right): the first join links it, later ones
-    // merge components.
-    let marked = |i: usize| s.mask.data[i] != 0 && !pts[i][0].is_nan();
-    for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
-            if !marked(i) {
-                continue;
-            }
-            b.parent[i] = i as u32;
-            let link = |j: usize, parent: &mut Vec<u32>| {
-                if parent[j] != NONE && joins(i, j) {
-                    if parent[i] == i as u32 {
-                        parent[i] = find(parent, j as u32);
-                    } else {
-                        union(parent, i as u32, j as u32);
+    if s.cloud.is_organized() {
+        // Raster order, joining each pixel to its already visited neighbours
+        // (left, up-left, up, up-right): the first join links it, later ones
+        // merge components.
+        let marked = |i: usize| s.mask.data[i] != 0 && !pts[i][0].is_nan();
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                if !marked(i) {
+                    continue;
+                }
+                b.parent[i] = i as u32;
+                let link = |j: usize, parent: &mut Vec<u32>| {
+                    if parent[j] != NONE && joins(i, j) {
+                        if parent[i] == i as u32 {
+                            parent[i] = find(parent, j as u32);
+                        } else {
+                            union(parent, i as u32, j as u32);
+                        }
                     }
-                }
-            };
-            if u > 0 {
-                link(i - 1, &mut b.parent);
-            }
-            if v > 0 {
+                };
                 if u > 0 {
-                    link(i - w - 1, &mut b.parent);
+                    link(i - 1, &mut b.parent);
                 }
-                link(i - w, &mut b.parent);
-                if u + 1 < w {
-                    link(i - w + 1, &mut b.parent);
+                if v > 0 {
+                    if u > 0 {
+                        link(i - w - 1, &mut b.parent);
+                    }
+                    link(i - w, &mut b.parent);
+                    if u + 1 < w {
+                        link(i - w + 1, &mut b.parent);
+                    }
                 }
             }
         }
+    } else {
+        link_in_space(s, pts, (g0, g1), b);
     }
     // Statistics per component, components numbered by their first pixel.
     // A parent never follows its child in raster order (links go to
