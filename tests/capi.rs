@@ -308,7 +308,7 @@ fn bad_calls_return_codes_with_messages_and_never_crash() {
             ObsdetStatus::BadInput,
             "stride 4 need",
         );
-        check(obsdet_params_preset(c"lidar".as_ptr(), &mut kinect()), ObsdetStatus::InvalidArgument, "lidar");
+        check(obsdet_params_preset(c"sonar".as_ptr(), &mut kinect()), ObsdetStatus::InvalidArgument, "sonar");
         check(obsdet_params_preset(std::ptr::null(), &mut kinect()), ObsdetStatus::NullPointer, "name");
     }
     let mut out = std::ptr::dangling_mut();
