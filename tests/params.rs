@@ -31,7 +31,10 @@ fn table_one_presets() {
     assert_eq!((k.ht, k.hmax, k.theta_deg, k.focal), (0.07, 0.20, 45.0, 420.0));
     let s = Preset::Stereo.params();
     assert_eq!((s.ht, s.hmax, s.theta_deg, s.focal), (0.27, 0.40, 45.0, 630.0));
-    assert!("lidar".parse::<Preset>().is_err());
+    let l: Preset = "lidar".parse().unwrap();
+    assert_eq!((l.params().ht, l.params().hmax, l.params().theta_deg), (0.15, 0.60, 45.0));
+    let e = "sonar".parse::<Preset>().unwrap_err().to_string();
+    assert!(e.contains("unknown preset \"sonar\" (kinect, stereo, lidar)"), "{e}");
 }
 
 #[test]
