@@ -146,10 +146,17 @@ fn a_tilted_ring_scanner_finds_its_boxes_and_not_its_floor() {
         json.to_str().unwrap(),
         "--objects",
         objects.to_str().unwrap(),
+        "--birdseye",
+        dir.join("ring.png").to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let got = lidar::read_labels(&labels).unwrap();
     assert_eq!(got.len(), pts.len(), "one label a point, in input order");
+    // The bird's-eye picture: 10 px a metre around the sensor, the 40 m
+    // reach of the generated rays at most.
+    let picture = obsdet::io::png::read_rgb(&dir.join("ring.png")).unwrap();
+    assert!(picture.width == picture.height && picture.width <= 801 && picture.width > 200, "{}", picture.width);
+    assert!(picture.data.chunks(3).any(|p| p == [220, 30, 30]), "obstacles are drawn red");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let height = report["level"]["plane"]["height_m"].as_f64().unwrap();
     assert!((height - 1.6).abs() < 0.02, "sensor height {height}");
