@@ -92,24 +92,27 @@ impl Sensor {
     /// alignment needed).
     pub fn detect_depth_u16_rows(&mut self, data: &[u8], step: usize, scale: f64) -> Result<Detection> {
         depth::check_scale(scale)?;
-        let camera = self.camera()?;
-        let w = self.width as usize;
-        for (v, row) in self.rows(data, step, 2)?.enumerate() {
-            for (m, b) in self.depth_m[v * w..(v + 1) * w].iter_mut().zip(row.chunks_exact(2)) {
-                *m = depth::metres(u16::from_ne_bytes([b[0], b[1]]), scale);
-            }
-        }
-        self.cloud.fill_from_depth(&self.depth_m, &camera)?;
-        self.detector.detect(&self.cloud)
+        self.detect_rows(data, step, 2, |b| depth::metres(u16::from_ne_bytes([b[0], b[1]]), scale))
     }
 
     /// As [`Sensor::detect_depth_u16_rows`] for float32 metres.
     pub fn detect_depth_rows(&mut self, data: &[u8], step: usize) -> Result<Detection> {
+        self.detect_rows(data, step, 4, |b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+    }
+
+    /// A strided image of `bytes`-byte pixels, each `metres` of its bytes.
+    fn detect_rows(
+        &mut self,
+        data: &[u8],
+        step: usize,
+        bytes: usize,
+        metres: impl Fn(&[u8]) -> f32,
+    ) -> Result<Detection> {
         let camera = self.camera()?;
         let w = self.width as usize;
-        for (v, row) in self.rows(data, step, 4)?.enumerate() {
-            for (m, b) in self.depth_m[v * w..(v + 1) * w].iter_mut().zip(row.chunks_exact(4)) {
-                *m = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+        for (v, row) in self.rows(data, step, bytes)?.enumerate() {
+            for (m, b) in self.depth_m[v * w..(v + 1) * w].iter_mut().zip(row.chunks_exact(bytes)) {
+                *m = metres(b);
             }
         }
         self.cloud.fill_from_depth(&self.depth_m, &camera)?;

@@ -272,10 +272,7 @@ fn semantickitti_evaluation_follows_patchworks_protocol() {
 #[test]
 fn the_peer_bench_sets_patchwork_beside_obsdet_on_the_same_scans() {
     let Some(scan) = shared("lidar/000000.bin") else { return };
-    let python = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/ros-venv/bin/python");
-    if !python.exists() {
-        assert!(std::env::var_os("CI").is_none(), "{} missing: `make venv` makes it", python.display());
-        eprintln!("skipped: no Patchwork++ environment; run `make venv`");
+    if common::venv_python().is_none() {
         return;
     }
     let dir = out_dir("lidar-peer");

@@ -15,18 +15,6 @@ const INTRINSICS: [&str; 8] = ["--fx", "525", "--fy", "525", "--cx", "319.5", "-
 const T0: i64 = 1_700_000_000_000_000_000;
 const PERIOD: i64 = 33_333_333;
 
-fn python() -> Option<PathBuf> {
-    let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/ros-venv/bin/python");
-    if python.exists() {
-        return Some(python);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!("{} missing: `make venv` makes it (rosbags from PyPI)", python.display());
-    }
-    eprintln!("skipped: no rosbags environment ({}); run `make venv`", python.display());
-    None
-}
-
 fn script(python: &Path, name: &str, args: &[&Path]) -> String {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/ros").join(name);
     let out = Command::new(python).arg(path).args(args).output().expect("python runs");
@@ -57,7 +45,7 @@ struct Bags {
 
 /// The input bags, written by rosbags, and the frames as 16-bit PNGs.
 fn bags(name: &str) -> Option<(PathBuf, Bags)> {
-    let python = python()?;
+    let python = common::venv_python()?;
     let frames = frames()?;
     let dir = out_dir(name);
     let mut list = vec![];

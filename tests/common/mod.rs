@@ -37,6 +37,21 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
     None
 }
 
+/// The Python of the virtual environment `make venv` makes (rosbags,
+/// pypatchworkpp), or `None` (test skipped) outside CI; in CI a missing
+/// one fails the test.
+pub fn venv_python() -> Option<PathBuf> {
+    let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/ros-venv/bin/python");
+    if python.exists() {
+        return Some(python);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("{} missing: `make venv` makes it (rosbags and pypatchworkpp from PyPI)", python.display());
+    }
+    eprintln!("skipped: no Python environment ({}); run `make venv`", python.display());
+    None
+}
+
 pub fn kinect_camera() -> CameraFile {
     CameraFile { fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5, depth_scale: 1000.0, baseline: None, size: None }
 }
