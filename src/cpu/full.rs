@@ -10,7 +10,7 @@
 //! predicate, so no compatible pair is ever pruned; every pair that is
 //! looked at is decided by the exact f32 predicate. A pivot stops at its
 //! first partner: the relation is symmetric, so the partner finds it too.
-use super::bounds::{abs_range, gap, Reach, SLACK};
+use super::bounds::{Reach, SLACK};
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
@@ -25,12 +25,38 @@ const MAX_CELLS: f64 = (1u64 << 22) as f64;
 /// finite (an f32 overflow of the rotation) is compatible with nothing:
 /// every comparison with an infinite or NaN difference is false.
 pub fn detect(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+    use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
     let grid = Grid::new(cloud, pts, c.hmax as f64 / 3.0);
-    let found: Vec<bool> = grid.order.par_iter().map(|&p| grid.has_partner(pts, c, p as usize)).collect();
-    let mut data = vec![0u8; cloud.len()];
-    for (&p, f) in grid.order.iter().zip(found) {
-        data[p as usize] = f as u8;
-    }
+    let reach = Reach::new(c, grid.cell * SLACK);
+    // Both ends of a compatible pair are obstacles: a pivot found as the
+    // partner of another skips its own search (the relation is symmetric,
+    // so the mask is the same whichever thread finds the pair first).
+    let found: Vec<AtomicBool> = (0..cloud.len()).map(|_| AtomicBool::new(false)).collect();
+    grid.filled.par_iter().for_each(|&k| {
+        let candidates = grid.candidates(&reach, k as usize);
+        for &p in grid.points(k as usize) {
+            let p = p as usize;
+            if found[p].load(Relaxed) {
+                continue;
+            }
+            let pp = pts.point(p);
+            let pf = pp.map(|v| v as f64);
+            'cells: for &j in &candidates {
+                let (lo, hi) = grid.boxes[grid.slot[j] as usize];
+                if !reach.may_match(pf, lo, hi) {
+                    continue;
+                }
+                for &q in grid.points(j) {
+                    if q as usize != p && compatible(c, pp, pts.point(q as usize)) {
+                        found[p].store(true, Relaxed);
+                        found[q as usize].store(true, Relaxed);
+                        break 'cells;
+                    }
+                }
+            }
+        }
+    });
+    let data = found.into_iter().map(|f| f.into_inner() as u8).collect();
     Mask::new(cloud.width(), cloud.height(), data)
 }
 
@@ -55,6 +81,13 @@ struct Grid {
     start: Vec<u32>,
     /// Valid point indices, sorted by cell.
     order: Vec<u32>,
+    /// The cells that hold points, in order.
+    filled: Vec<u32>,
+    /// Cell k's index in `boxes` (u32::MAX when empty).
+    slot: Vec<u32>,
+    /// The tight box (lo, hi) of each filled cell's points: a floor's cells
+    /// are as thin as the floor, so a floor pivot rejects them whole.
+    boxes: Vec<([f64; 3], [f64; 3])>,
 }
 
 impl Grid {
@@ -80,7 +113,17 @@ impl Grid {
             cell *= 2.0;
         }
         let dims = extent(cell).map(|n| n as usize);
-        let mut grid = Grid { min, cell, dims, start: vec![0; dims.iter().product::<usize>() + 1], order: vec![] };
+        let cells = dims.iter().product::<usize>();
+        let mut grid = Grid {
+            min,
+            cell,
+            dims,
+            start: vec![0; cells + 1],
+            order: vec![],
+            filled: vec![],
+            slot: vec![u32::MAX; cells],
+            boxes: vec![],
+        };
         // Counting sort of the valid points by cell.
         let keys: Vec<usize> = valid.iter().map(|&i| grid.key_of(pts.point(i as usize))).collect();
         for &k in &keys {
@@ -95,7 +138,48 @@ impl Grid {
             grid.order[next[k] as usize] = i;
             next[k] += 1;
         }
+        for k in 0..cells {
+            if grid.start[k] == grid.start[k + 1] {
+                continue;
+            }
+            let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+            for &q in grid.points(k) {
+                let p = pts.point(q as usize);
+                for a in 0..3 {
+                    lo[a] = lo[a].min(p[a] as f64);
+                    hi[a] = hi[a].max(p[a] as f64);
+                }
+            }
+            grid.slot[k] = grid.boxes.len() as u32;
+            grid.boxes.push((lo, hi));
+            grid.filled.push(k as u32);
+        }
         grid
+    }
+
+    fn points(&self, k: usize) -> &[u32] {
+        &self.order[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+
+    /// The filled cells that may hold a partner of some point of cell `k`:
+    /// those around it whose tight boxes may match its tight box.
+    fn candidates(&self, reach: &Reach, k: usize) -> Vec<usize> {
+        let (lo, hi) = self.boxes[self.slot[k] as usize];
+        let r = reach.radius(reach.max_dy());
+        let range = |a: usize, lo: f64, hi: f64| self.coord(a, lo)..=self.coord(a, hi);
+        let mut out = vec![];
+        for cz in range(2, lo[2] - r, hi[2] + r) {
+            for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
+                for cx in range(0, lo[0] - r, hi[0] + r) {
+                    let j = (cz * self.dims[1] + cy) * self.dims[0] + cx;
+                    let s = self.slot[j];
+                    if s != u32::MAX && reach.boxes_may_match((lo, hi), self.boxes[s as usize]) {
+                        out.push(j);
+                    }
+                }
+            }
+        }
+        out
     }
 
     fn coord(&self, axis: usize, value: f64) -> usize {
@@ -106,41 +190,5 @@ impl Grid {
     fn key_of(&self, p: [f32; 3]) -> usize {
         let [x, y, z] = [0, 1, 2].map(|a| self.coord(a, p[a] as f64));
         (z * self.dims[1] + y) * self.dims[0] + x
-    }
-
-    /// The span of cell `i` along `axis`, widened by the slack.
-    fn span(&self, axis: usize, i: usize) -> (f64, f64) {
-        let pad = self.cell * SLACK;
-        let lo = self.min[axis] + i as f64 * self.cell;
-        (lo - pad, lo + self.cell + pad)
-    }
-
-    fn has_partner(&self, pts: &Cloud, c: &PredicateConsts, p: usize) -> bool {
-        let pp = pts.point(p);
-        let [xp, yp, zp] = pp.map(|v| v as f64);
-        let reach = Reach::new(c, self.cell * SLACK);
-        for cy in self.coord(1, yp - reach.max_dy())..=self.coord(1, yp + reach.max_dy()) {
-            let (y0, y1) = self.span(1, cy);
-            let (dy_min, dy_max) = abs_range(y0 - yp, y1 - yp);
-            if !reach.band_meets(dy_min, dy_max) {
-                continue;
-            }
-            let r = reach.radius(dy_max);
-            for cz in self.coord(2, zp - r)..=self.coord(2, zp + r) {
-                let dz = gap(self.span(2, cz), zp);
-                for cx in self.coord(0, xp - r)..=self.coord(0, xp + r) {
-                    let dx = gap(self.span(0, cx), xp);
-                    if dx * dx + dz * dz > r * r {
-                        continue;
-                    }
-                    let k = (cz * self.dims[1] + cy) * self.dims[0] + cx;
-                    let cell = &self.order[self.start[k] as usize..self.start[k + 1] as usize];
-                    if cell.iter().any(|&q| q as usize != p && compatible(c, pp, pts.point(q as usize))) {
-                        return true;
-                    }
-                }
-            }
-        }
-        false
     }
 }
