@@ -109,7 +109,10 @@ impl Grid {
         }
         let extent = |cell: f64| [0, 1, 2].map(|a| ((max[a] - min[a]) / cell).floor() + 1.0);
         let mut cell = wanted_cell;
-        while extent(cell).iter().product::<f64>() > MAX_CELLS {
+        // At most two cells a point too: a scan's grid spans 160 m, and
+        // cells beyond that are memory to clear and walk, not pruning.
+        let most = MAX_CELLS.min((2 * valid.len()).max(1 << 12) as f64);
+        while extent(cell).iter().product::<f64>() > most {
             cell *= 2.0;
         }
         let dims = extent(cell).map(|n| n as usize);
