@@ -1,7 +1,7 @@
 //! The Vulkan instance, the choice of device and its one compute queue.
 //! Features and limits are read once into [`DeviceInfo`], a plain struct
 //! the rest of the crate reads instead of querying Vulkan again.
-use super::{vk_err, Messages};
+use super::error::{vk_err, Messages};
 use crate::error::{Error, Result};
 use ash::vk;
 use std::ffi::{c_void, CStr};

@@ -1,8 +1,8 @@
 //! Buffers through gpu-allocator: each [`Buffer`] owns its VkBuffer and its
 //! allocation and is freed by [`Memory::free`], deterministically, before
 //! the device goes.
+use super::error::vk_err;
 use super::fault::Injector;
-use super::vk_err;
 use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};

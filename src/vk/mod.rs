@@ -9,6 +9,7 @@
 //! in flight (`slots`). Unsafe code stays in these files, each block with
 //! the reason it is sound.
 pub mod context;
+pub mod error;
 pub mod fault;
 pub mod kernels;
 pub mod memory;
@@ -24,6 +25,8 @@ use crate::params::Derived;
 use ash::vk;
 pub use context::DeviceInfo;
 use context::{Device, Instance};
+use error::vk_err;
+pub use error::Messages;
 pub use fault::Faults;
 use fault::Injector;
 use gpu_allocator::MemoryLocation;
@@ -33,25 +36,7 @@ use pipeline::{Layout, Push, Shape};
 pub use profile::StageTimes;
 use slots::{Slot, SLOTS};
 use std::mem::ManuallyDrop;
-use std::sync::{Arc, Mutex};
 use upload::PaddedLayout;
-
-pub(crate) fn vk_err(what: &'static str) -> impl Fn(vk::Result) -> Error {
-    move |r| match r {
-        vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(format!("{what} returned {r:?}")),
-        result => Error::VulkanCall { call: what.to_string(), result },
-    }
-}
-
-/// Validation-layer messages collected by the debug messenger.
-#[derive(Clone)]
-pub struct Messages(Arc<Mutex<Vec<String>>>);
-
-impl Messages {
-    pub fn take(&self) -> Vec<String> {
-        self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
-    }
-}
 
 /// How to open the engine.
 #[derive(Clone, Debug, Default)]
@@ -404,7 +389,14 @@ impl Engine {
         let frame = slot.frame.as_mut().expect("a submitted slot has buffers");
         let bytes = frame.readback.mapped()[..(w * h) as usize].to_vec();
         let times = match &slot.profiler {
-            Some(p) => Some(p.read(d, ticket.kernel.passes())?),
+            Some(p) => {
+                let mut names = [""; crate::stages::MAX_DISPATCHES];
+                let passes = ticket.kernel.passes();
+                for (name, pass) in names.iter_mut().zip(passes) {
+                    *name = pass.name;
+                }
+                Some(p.read(d, &names[..passes.len()])?)
+            }
             None => None,
         };
         Ok((Mask::new(w, h, bytes), times))

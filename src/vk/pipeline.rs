@@ -2,7 +2,7 @@
 //! every kernel (cloud, marks, rounding table, scratch), the [`Push`] constants, and
 //! the work-group size and lane count as specialization constants.
 use super::context::DeviceInfo;
-use super::vk_err;
+use super::error::vk_err;
 use crate::error::{Error, Result};
 use ash::vk;
 

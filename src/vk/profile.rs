@@ -3,8 +3,7 @@
 //! with timestampPeriod. The times reach callers in `Detection::stages`;
 //! the library prints nothing (the CLI's `--profile` or
 //! `OBSDET_VK_PROFILE=1` prints them).
-use super::kernels::Pass;
-use super::vk_err;
+use super::error::vk_err;
 use crate::error::Result;
 use ash::vk;
 
@@ -31,9 +30,10 @@ impl Profiler {
         Ok(Some(Profiler { pool, period_ns: period_ns as f64, mask }))
     }
 
-    /// Reads the stamps of the finished frame, whose dispatches were
-    /// `passes` (at most [`MAX_DISPATCHES`], as recorded).
-    pub fn read(&self, device: &ash::Device, passes: &[Pass]) -> Result<StageTimes> {
+    /// Reads the stamps of the finished frame, whose dispatches were named
+    /// `passes` (at most [`MAX_DISPATCHES`], as recorded). Names only: the
+    /// profiler knows nothing of kernels.
+    pub fn read(&self, device: &ash::Device, passes: &[&'static str]) -> Result<StageTimes> {
         let n = passes.len();
         assert!(n <= MAX_DISPATCHES, "{n} dispatches recorded, the pool holds stamps for {MAX_DISPATCHES}");
         let mut t = [0u64; STAMPS as usize];
@@ -56,8 +56,8 @@ impl Profiler {
             dispatch_count: n,
             ..StageTimes::default()
         };
-        for (i, pass) in passes.iter().enumerate() {
-            times.dispatch[i] = (pass.name, ns(i + 1, i + 2));
+        for (i, &name) in passes.iter().enumerate() {
+            times.dispatch[i] = (name, ns(i + 1, i + 2));
         }
         Ok(times)
     }

@@ -3,12 +3,12 @@
 //! the host can stage frame n+1 and read frame n−1 back while the device
 //! works on frame n.
 use super::context::DeviceInfo;
+use super::error::vk_err;
 use super::kernels::{self, FrameBuffers};
 use super::memory::{Buffer, Memory};
 use super::pipeline;
 use super::profile::Profiler;
 use super::upload::PaddedLayout;
-use super::vk_err;
 use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
