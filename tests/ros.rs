@@ -235,6 +235,9 @@ fn info_lists_topics_and_bad_requests_are_one_line() {
         assert!(!o.status.success() && text(&o).contains(message), "{flags:?}: {}", text(&o));
         assert_eq!(String::from_utf8_lossy(&o.stderr).lines().count(), 1, "{}", text(&o));
     }
+    let o = obsdet(&["detect", bag_s, b.images[0].to_str().unwrap(), "--out-bag", "never.mcap"]);
+    assert!(!o.status.success() && text(&o).contains("--out-bag writes the frames of bag inputs"), "{}", text(&o));
+    assert!(!Path::new("never.mcap").exists());
     let o = obsdet(&["detect", b.images[0].to_str().unwrap(), "--topic", "/x"]);
     assert!(
         !o.status.success() && text(&o).contains("--topic names a topic of a bag, and no input is a bag"),

@@ -144,6 +144,12 @@ pub fn run(a: DetectArgs) -> Result<()> {
     for input in plain {
         inputs.files.extend(crate::args::frames_in(input)?);
     }
+    if a.bags.out_bag.is_some() && !inputs.files.is_empty() {
+        return Err(obsdet::Error::param(
+            "out-bag",
+            "--out-bag writes the frames of bag inputs, with their stamps; some inputs here are files, which have none",
+        ));
+    }
     if opened.is_empty() {
         if let Some(flag) = a.bags.bag_only_flags().first() {
             return Err(obsdet::Error::param("topic", format!("{flag} names a topic of a bag, and no input is a bag")));
