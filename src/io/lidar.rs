@@ -17,6 +17,15 @@ pub enum SensorKind {
     Lidar,
 }
 
+impl SensorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SensorKind::Camera => "camera",
+            SensorKind::Lidar => "lidar",
+        }
+    }
+}
+
 /// The axes of an input's points.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -26,6 +35,15 @@ pub enum Axes {
     Optical,
     /// ROS body axes: x forward, y left, z up.
     Rep103,
+}
+
+impl Axes {
+    pub fn name(self) -> &'static str {
+        match self {
+            Axes::Optical => "optical",
+            Axes::Rep103 => "rep103",
+        }
+    }
 }
 
 /// What an input was read as.

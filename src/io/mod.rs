@@ -45,13 +45,18 @@ pub struct ImageOptions {
 /// Reads a PCD file, a 16-bit depth or disparity PNG, or a 16-bit or
 /// float32 (metres) depth TIFF.
 pub fn load(path: &Path, options: &ImageOptions) -> Result<Frame> {
-    let (frame, _) = load_checked(path, options)?;
+    let (frame, _) = read(path, options, false)?;
     Ok(frame)
 }
 
 /// [`load`], with a warning when a 16-bit depth image's scale looks wrong
-/// ([`depth::scale_warning`]).
+/// ([`depth::scale_warning`]: a pass over the depths, so a sequence asks
+/// for it once).
 pub fn load_checked(path: &Path, options: &ImageOptions) -> Result<(Frame, Option<String>)> {
+    read(path, options, true)
+}
+
+fn read(path: &Path, options: &ImageOptions, check_scale: bool) -> Result<(Frame, Option<String>)> {
     let kind = extension_of(path);
     if kind == "pcd" || kind == "bin" {
         let (cloud, has_ring) = match kind.as_str() {
@@ -75,7 +80,7 @@ pub fn load_checked(path: &Path, options: &ImageOptions) -> Result<(Frame, Optio
         ))
     })?;
     let pinhole = camera.pinhole()?;
-    let scaled = matches!(image, depth::Depth::Raw(_)) && !options.disparity;
+    let scaled = check_scale && matches!(image, depth::Depth::Raw(_)) && !options.disparity;
     let (width, height, metres) = match image {
         depth::Depth::Metres { .. } if options.disparity => {
             return Err(Error::Unsupported(format!(

@@ -58,9 +58,8 @@ impl Report {
 
     /// The sensor model and axes of the input.
     pub fn with_model(mut self, model: super::lidar::Model) -> Self {
-        let name = |v: serde_json::Value| v.as_str().unwrap_or_default().to_string();
-        self.sensor = name(serde_json::to_value(model.sensor).expect("an enum serializes"));
-        self.axes = name(serde_json::to_value(model.axes).expect("an enum serializes"));
+        self.sensor = model.sensor.name().into();
+        self.axes = model.axes.name().into();
         self
     }
 

@@ -58,8 +58,10 @@ pub struct Buffers {
     pub labels: Vec<u32>,
     acc: Vec<Acc>,
     ids: Vec<u32>,
-    /// Unorganized clouds: (cell key, point) of the obstacle points, sorted.
-    cells: Vec<(u64, u32)>,
+    /// Unorganized clouds: (cell key, point, depth) of the obstacle points,
+    /// sorted, and their depths for the median.
+    cells: Vec<(u64, u32, f32)>,
+    depths: Vec<f32>,
 }
 
 /// The depth a point's join distance grows with: its camera-frame z, or a
@@ -80,46 +82,48 @@ fn depth_of(s: &Scene, i: usize) -> f32 {
 /// point searches the cubes within its own gap, so every joining pair is
 /// found by its farther point.
 fn link_in_space(s: &Scene, pts: &[[f32; 3]], (g0, g1): (f32, f32), b: &mut Buffers) {
-    let marked: Vec<u32> =
-        (0..pts.len()).filter(|&i| s.mask.data[i] != 0 && !pts[i][0].is_nan()).map(|i| i as u32).collect();
-    if marked.is_empty() {
+    // (cell, point, depth) of each obstacle point, the depth computed once.
+    b.cells.clear();
+    b.depths.clear();
+    for i in (0..pts.len()).filter(|&i| s.mask.data[i] != 0 && !pts[i][0].is_nan()) {
+        let d = depth_of(s, i);
+        b.cells.push((0, i as u32, d));
+        b.depths.push(d);
+    }
+    if b.depths.is_empty() {
         return;
     }
-    let mut depths: Vec<f32> = marked.iter().map(|&i| depth_of(s, i as usize)).collect();
-    let mid = depths.len() / 2;
-    let median = *depths.select_nth_unstable_by(mid, f32::total_cmp).1;
+    let mid = b.depths.len() / 2;
+    let median = *b.depths.select_nth_unstable_by(mid, f32::total_cmp).1;
     let cell = (g0 + g1 * median).max(1e-3) as f64;
     const BIAS: i64 = 1 << 20;
     let coord = |v: f32| ((v as f64 / cell).floor() as i64).clamp(-BIAS + 1, BIAS - 1);
+    let cube = |p: [f32; 3]| [coord(p[0]), coord(p[1]), coord(p[2])];
     let key = |c: [i64; 3]| ((c[0] + BIAS) as u64) << 42 | ((c[1] + BIAS) as u64) << 21 | (c[2] + BIAS) as u64;
-    b.cells.clear();
-    for &i in &marked {
-        let p = pts[i as usize];
-        b.cells.push((key([coord(p[0]), coord(p[1]), coord(p[2])]), i));
-        b.parent[i as usize] = i;
+    for e in b.cells.iter_mut() {
+        e.0 = key(cube(pts[e.1 as usize]));
+        b.parent[e.1 as usize] = e.1;
     }
-    b.cells.sort_unstable();
-    for &i in &marked {
-        let (p, di) = (pts[i as usize], depth_of(s, i as usize));
+    b.cells.sort_unstable_by_key(|e| (e.0, e.1));
+    let (cells, parent) = (&b.cells, &mut b.parent);
+    for &(_, i, di) in cells {
+        let p = pts[i as usize];
         let gap = g0 + g1 * di;
         let reach = (gap as f64 / cell).ceil() as i64;
-        let c = [coord(p[0]), coord(p[1]), coord(p[2])];
+        let c = cube(p);
         for dx in -reach..=reach {
             for dy in -reach..=reach {
                 for dz in -reach..=reach {
                     let k = key([c[0] + dx, c[1] + dy, c[2] + dz]);
-                    let from = b.cells.partition_point(|e| e.0 < k);
-                    for &(kk, j) in &b.cells[from..] {
-                        if kk != k {
-                            break;
-                        }
-                        if j == i || depth_of(s, j as usize) > di {
+                    let from = cells.partition_point(|e| e.0 < k);
+                    for &(_, j, dj) in cells[from..].iter().take_while(|e| e.0 == k) {
+                        if j == i || dj > di {
                             continue; // the farther point of a pair finds it
                         }
                         let q = pts[j as usize];
                         let (ex, ey, ez) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
                         if ex * ex + ey * ey + ez * ez < gap * gap {
-                            union(&mut b.parent, i, j);
+                            union(parent, i, j);
                         }
                     }
                 }

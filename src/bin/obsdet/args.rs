@@ -257,13 +257,16 @@ impl CameraArgs {
 
     /// Reads the frame `path` with its camera.
     pub fn load(&self, path: &Path) -> Result<io::Frame> {
-        self.load_checked(path).map(|(frame, _)| frame)
+        io::load(path, &self.options(path)?)
     }
 
     /// [`CameraArgs::load`], with why the depth scale looks wrong, if it does.
     pub fn load_checked(&self, path: &Path) -> Result<(io::Frame, Option<String>)> {
-        let options = ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity, lidar: self.lidar() };
-        io::load_checked(path, &options)
+        io::load_checked(path, &self.options(path)?)
+    }
+
+    fn options(&self, path: &Path) -> Result<ImageOptions> {
+        Ok(ImageOptions { camera: self.camera_for(path)?, disparity: self.disparity, lidar: self.lidar() })
     }
 
     /// Refuses image flags when every input is a PCD; warns once when

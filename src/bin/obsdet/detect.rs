@@ -107,7 +107,9 @@ struct Item {
     header: Option<obsdet::ros::msgs::Header>,
 }
 
-/// The inputs of a run: frame files, and bags with their frame stamps.
+/// The inputs of a run: frame files, and bags with their frame stamps
+/// (read only when per-frame output paths need them: the read is a pass
+/// over the whole bag).
 struct Inputs<'b> {
     files: Vec<PathBuf>,
     bags: Vec<(obsdet::ros::FrameTopic<'b>, Vec<obsdet::ros::msgs::Time>)>,
@@ -157,11 +159,12 @@ pub fn run(a: DetectArgs) -> Result<()> {
     }
     for bag in &opened {
         let topic = obsdet::ros::FrameTopic::open(bag, &a.bags.topics())?;
-        let stamps = topic.stamps()?;
+        let stamps = if a.outputs().is_empty() { vec![] } else { topic.stamps()? };
         inputs.bags.push((topic, stamps));
     }
     let stems = inputs.stems();
-    let several = stems.len() > 1;
+    let frames = inputs.files.len() + inputs.bags.iter().map(|(t, _)| t.topic.count as usize).sum::<usize>();
+    let several = frames > 1;
     for (flag, path) in a.outputs().into_iter().chain(a.bags.out_bag.iter().map(|p| ("--out-bag", p))) {
         if path == Path::new("-") && (flag != "--mask" || several) {
             return Err(obsdet::Error::param(
@@ -221,19 +224,23 @@ pub fn run(a: DetectArgs) -> Result<()> {
     files.check()?;
     let mut job = Job {
         rgb: a.rgb.as_deref().map(read_rgb).transpose()?,
-        bar: crate::args::progress(stems.len(), !several),
+        bar: crate::args::progress(frames, !several),
         out_bag: a.bags.out_bag.as_deref().map(obsdet::ros::OutBag::create).transpose()?,
         a: &a,
         backend,
         detector: None,
         extractor: obsdet::obstacles::Extractor::new(),
         times: vec![],
-        warned: false,
+        scale_checked: false,
     };
     let wall = Instant::now();
     for path in &inputs.files {
         job.bar.set_message(path.display().to_string());
-        let (frame, warning) = a.camera.load_checked(path)?;
+        // The depth scale is checked on the run's first depth image (a pass
+        // over its depths; the flags are the same for every frame).
+        let (frame, warning) =
+            if job.scale_checked { (a.camera.load(path)?, None) } else { a.camera.load_checked(path)? };
+        job.scale_checked |= frame.camera.is_some();
         job.scale_warning(&path.display().to_string(), warning);
         let level = plan.for_frame(path);
         let name = path.display().to_string();
@@ -241,14 +248,15 @@ pub fn run(a: DetectArgs) -> Result<()> {
     }
     let camera = a.camera.camera()?;
     let depth_scale = a.camera.scale()?.or(camera.as_ref().map(|c| c.depth_scale));
-    for (topic, stamps) in &inputs.bags {
-        job.bar.suspend(|| job.say(crate::bags::summary(topic, stamps.len())));
+    for (topic, _) in &inputs.bags {
+        job.bar.suspend(|| job.say(crate::bags::summary(topic, topic.topic.count as usize)));
         let name = topic.bag_path().display().to_string();
         let scale = depth_scale.unwrap_or(io::camera::DEFAULT_DEPTH_SCALE);
         topic.frames(camera.as_ref(), scale, tolerance, a.camera.lidar(), |f| {
             let stem = f.stamp.to_string();
             job.bar.set_message(format!("{name} {stem}"));
-            if f.frame.camera.is_some() && !job.warned {
+            if f.frame.camera.is_some() && !job.scale_checked {
+                job.scale_checked = true;
                 let z = &f.frame.cloud.z;
                 job.scale_warning(&format!("{name} {stem}"), obsdet::io::depth::scale_warning(z));
             }
@@ -290,8 +298,8 @@ struct Job<'a> {
     extractor: obsdet::obstacles::Extractor,
     out_bag: Option<obsdet::ros::OutBag>,
     times: Vec<f64>,
-    /// Whether a depth-scale warning was printed (once a run).
-    warned: bool,
+    /// Whether the depth scale was checked (on the first depth image).
+    scale_checked: bool,
 }
 
 impl Job<'_> {
@@ -304,9 +312,8 @@ impl Job<'_> {
         }
     }
 
-    fn scale_warning(&mut self, name: &str, warning: Option<String>) {
-        if let Some(w) = warning.filter(|_| !self.warned) {
-            self.warned = true;
+    fn scale_warning(&self, name: &str, warning: Option<String>) {
+        if let Some(w) = warning {
             self.bar.suspend(|| eprintln!("obsdet: warning: {name}: {w}: {}", crate::args::SCALE_FLAGS));
         }
     }

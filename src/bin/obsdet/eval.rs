@@ -5,6 +5,7 @@
 //! 70 left out; every other class non-ground. obsdet's obstacles are its
 //! non-ground.
 use crate::args::{CameraArgs, MethodArgs};
+use crate::bench::peer::Counts;
 use clap::{Args, Subcommand};
 use obsdet::{Backend, Detector, Error, Level, Result};
 use std::path::{Path, PathBuf};
@@ -52,28 +53,16 @@ pub fn truth(label: u32) -> Truth {
     }
 }
 
-/// Counts of one scan or a sequence.
-#[derive(Clone, Copy, Debug, Default)]
-struct Counts {
-    tp: u64,
-    fp: u64,
-    fneg: u64,
-    tn: u64,
-}
-
-impl Counts {
-    fn add(&mut self, o: Counts) {
-        (self.tp, self.fp, self.fneg, self.tn) = (self.tp + o.tp, self.fp + o.fp, self.fneg + o.fneg, self.tn + o.tn);
-    }
-    fn line(&self) -> String {
-        let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-        let (p, r) = (ratio(self.tp, self.tp + self.fp), ratio(self.tp, self.tp + self.fneg));
-        let f1 = if p + r == 0.0 { 0.0 } else { 2.0 * p * r / (p + r) };
-        format!(
-            "precision {p:.3}, recall {r:.3}, F1 {f1:.3} (non-ground; {} points counted)",
-            self.tp + self.fp + self.fneg + self.tn
-        )
-    }
+/// One line of counts: non-ground precision, recall and F1.
+fn line(c: &Counts) -> String {
+    let g = c.agreement();
+    format!(
+        "precision {:.3}, recall {:.3}, F1 {:.3} (non-ground; {} points counted)",
+        g.precision,
+        g.recall,
+        g.f1,
+        c.total()
+    )
 }
 
 pub fn run(a: EvalArgs) -> Result<()> {
@@ -102,19 +91,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
         let d = detector.detect_with(&frame.cloud, Level::Auto)?;
         let mut c = Counts::default();
-        for (&t, &m) in truths.iter().zip(&d.mask.data) {
-            match (t, m != 0) {
-                (Truth::LeftOut, _) => {}
-                (Truth::NonGround, true) => c.tp += 1,
-                (Truth::Ground, true) => c.fp += 1,
-                (Truth::NonGround, false) => c.fneg += 1,
-                (Truth::Ground, false) => c.tn += 1,
-            }
+        for (&t, &m) in truths.iter().zip(&d.mask.data).filter(|(&t, _)| t != Truth::LeftOut) {
+            c.tally(m != 0, t == Truth::NonGround);
         }
-        println!("{}: {:.1} ms, {}", scan.display(), d.ms, c.line());
+        println!("{}: {:.1} ms, {}", scan.display(), d.ms, line(&c));
         all.add(c);
     }
-    println!("{} scans: {}", scans.len(), all.line());
+    println!("{} scans: {}", scans.len(), line(&all));
     Ok(())
 }
 

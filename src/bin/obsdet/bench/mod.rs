@@ -1,7 +1,7 @@
 //! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
 //! over logs of frames, written as Markdown, PNG and JSON.
 mod options;
-mod peer;
+pub(crate) mod peer;
 pub(crate) mod plots;
 mod record;
 mod system;

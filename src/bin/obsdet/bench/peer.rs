@@ -17,20 +17,48 @@ pub struct Agreement {
     pub f1: f64,
 }
 
-pub fn agreement(found: impl Iterator<Item = (bool, bool)>) -> Agreement {
-    let (mut tp, mut fp, mut fneg) = (0u64, 0u64, 0u64);
-    for (f, r) in found {
-        match (f, r) {
-            (true, true) => tp += 1,
-            (true, false) => fp += 1,
-            (false, true) => fneg += 1,
-            (false, false) => {}
+/// Points counted by (found, reference): true and false positives, false
+/// and true negatives.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Counts {
+    pub tp: u64,
+    pub fp: u64,
+    pub fneg: u64,
+    pub tn: u64,
+}
+
+impl Counts {
+    pub fn tally(&mut self, found: bool, reference: bool) {
+        match (found, reference) {
+            (true, true) => self.tp += 1,
+            (true, false) => self.fp += 1,
+            (false, true) => self.fneg += 1,
+            (false, false) => self.tn += 1,
         }
     }
-    let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-    let (precision, recall) = (ratio(tp, tp + fp), ratio(tp, tp + fneg));
-    let f1 = if precision + recall == 0.0 { 0.0 } else { 2.0 * precision * recall / (precision + recall) };
-    Agreement { precision, recall, f1 }
+
+    pub fn add(&mut self, o: Counts) {
+        (self.tp, self.fp, self.fneg, self.tn) = (self.tp + o.tp, self.fp + o.fp, self.fneg + o.fneg, self.tn + o.tn);
+    }
+
+    pub fn total(&self) -> u64 {
+        self.tp + self.fp + self.fneg + self.tn
+    }
+
+    pub fn agreement(&self) -> Agreement {
+        let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        let (precision, recall) = (ratio(self.tp, self.tp + self.fp), ratio(self.tp, self.tp + self.fneg));
+        let f1 = if precision + recall == 0.0 { 0.0 } else { 2.0 * precision * recall / (precision + recall) };
+        Agreement { precision, recall, f1 }
+    }
+}
+
+pub fn agreement(found: impl Iterator<Item = (bool, bool)>) -> Agreement {
+    let mut c = Counts::default();
+    for (f, r) in found {
+        c.tally(f, r);
+    }
+    c.agreement()
 }
 
 /// The Python of the test virtual environment (`make venv`), or
