@@ -11,36 +11,18 @@ layout(local_size_x_id = 0) in;
 // L, the subgroup size the work distribution is rounded for (K3).
 layout(constant_id = 1) const uint LANES = 8;
 
-// Keep in step with `vk::pipeline::Push` (a test compares the two).
-layout(push_constant) uniform Push {
-    uint width;      // image size
-    uint height;
-    uint pitch;      // padded row length, in floats
-    uint pad_x;      // padding left and right of every row, in floats
-    uint plane;      // floats per coordinate plane (x, then y, then z)
-    uint cap;        // K = max(width, height)
-    uint fixed_size; // K1's window side
-    uint pad_top;    // padding rows above row 0 (windows never reach below)
-    float c_lo;
-    float c_hi;
-    float c_h;
-    float c_w;
-    float c_a;
-    float ht;
-    float hmax;
-    float s2;
-    uint level;      // 1: planes 0-2 hold level-frame coordinates
-    uint zplane;     // the plane of the depth that sizes windows (2, or 3)
-} pc;
+// The push-constant block `pc`, the BINDING_* numbers, TILE and the
+// scratch fields: generated from src/vk/layout.rs.
+#include "layout.glsl"
 
 // The cloud: padded planes x, y, z (level-frame ones in the level frame,
 // NaN where the camera-frame point is invalid) and, in the level frame,
 // the camera-frame z; the padding holds a NaN sentinel.
-layout(std430, set = 0, binding = 0) readonly buffer Cloud { float cloud[]; };
+layout(std430, set = 0, binding = BINDING_CLOUD) readonly buffer Cloud { float cloud[]; };
 // One byte a pixel, packed four to a word, set with atomics.
-layout(std430, set = 0, binding = 1) buffer Marks { uint marks[]; };
+layout(std430, set = 0, binding = BINDING_MARKS) buffer Marks { uint marks[]; };
 // K3's row granularity for each window width class (see k3_proper.comp).
-layout(std140, set = 0, binding = 2) uniform Rounding { uvec4 row_step[8]; };
+layout(std140, set = 0, binding = BINDING_ROUNDING) uniform Rounding { uvec4 row_step[ROUNDING_ENTRIES / 4u]; };
 
 bool finite(float v) {
     return (floatBitsToUint(v) & 0x7f800000u) != 0x7f800000u;

@@ -1,27 +1,25 @@
 // vk-fast's shared part: the scratch buffer the passes hand to each other
 // and the conservative tile test. Included after common.glsl.
 //
-// Scratch, in 32-bit words:
-//   [0, 3·W·H)            per pixel: o_lo, o_hi, a (fast_tiles); an
-//                         invalid pixel has o_lo = 1 > o_hi = 0, no window
-//   then 12 per tile      lo.xyz, hi.xyz (float bits), o_lo, o_hi, a, count
-//   then 2 per tile row   the row's largest o_hi and a (fast_rows)
+// Scratch, in 32-bit words (the fields: src/vk/layout.rs, `scratch`):
+//   PIXEL_WORDS per pixel   o_lo, o_hi, a (fast_tiles); an invalid pixel
+//                           has o_lo = 1 > o_hi = 0, no window
+//   then TILE_WORDS a tile  its box lo, hi (float bits), o_lo, o_hi, a, count
+//   then ROW_WORDS a row    the tile row's largest o_hi and a (fast_rows)
 // Tiles are TILE × TILE pixels, row-major, ceil(W/TILE) across.
-layout(std430, set = 0, binding = 3) buffer Scratch { uint scratch[]; };
+layout(std430, set = 0, binding = BINDING_SCRATCH) buffer Scratch { uint scratch[]; };
 
-const uint TILE = 8u;
-const uint TILE_WORDS = 12u;
 const uint EMPTY_O_LO = 0xffffffffu;
 
 uint tiles_across() { return (pc.width + TILE - 1u) / TILE; }
 uint tiles_down() { return (pc.height + TILE - 1u) / TILE; }
-uint tile_base(uint t) { return 3u * pc.width * pc.height + TILE_WORDS * t; }
-uint row_base(uint ty) { return tile_base(tiles_across() * tiles_down()) + 2u * ty; }
+uint tile_base(uint t) { return PIXEL_WORDS * pc.width * pc.height + TILE_WORDS * t; }
+uint row_base(uint ty) { return tile_base(tiles_across() * tiles_down()) + ROW_WORDS * ty; }
 
 // The pixel's window reach (o_lo, o_hi, a); o_lo > o_hi when invalid.
 uvec3 window_of(uint pixel) {
-    uint b = 3u * pixel;
-    return uvec3(scratch[b], scratch[b + 1u], scratch[b + 2u]);
+    uint b = PIXEL_WORDS * pixel;
+    return uvec3(scratch[b + PIXEL_O_LO], scratch[b + PIXEL_O_HI], scratch[b + PIXEL_A]);
 }
 
 // The point of image pixel (u, v) from the padded planes.
@@ -54,14 +52,14 @@ Reach reach() {
 bool may_match(vec3 p, uint t, Reach k) {
     uint b = tile_base(t);
     // y first: the height band rejects most tiles before x and z are read.
-    float y_lo = uintBitsToFloat(scratch[b + 1u]) - p.y - PAD;
-    float y_hi = uintBitsToFloat(scratch[b + 4u]) - p.y + PAD;
+    float y_lo = uintBitsToFloat(scratch[b + TILE_LO_Y]) - p.y - PAD;
+    float y_hi = uintBitsToFloat(scratch[b + TILE_HI_Y]) - p.y + PAD;
     float dy_min = y_lo >= 0.0 ? y_lo : (y_hi <= 0.0 ? -y_hi : 0.0);
     float dy_max = y_lo >= 0.0 ? y_hi : (y_hi <= 0.0 ? -y_lo : max(-y_lo, y_hi));
     // An empty tile (lo = +inf, hi = -inf) fails here.
     if (!(dy_max > k.ht_lo && dy_min < k.hmax_hi)) return false;
     float r = min(dy_max, k.hmax_hi) * k.cone + PAD;
-    float gx = gap(uintBitsToFloat(scratch[b]), uintBitsToFloat(scratch[b + 3u]), p.x);
-    float gz = gap(uintBitsToFloat(scratch[b + 2u]), uintBitsToFloat(scratch[b + 5u]), p.z);
+    float gx = gap(uintBitsToFloat(scratch[b + TILE_LO_X]), uintBitsToFloat(scratch[b + TILE_HI_X]), p.x);
+    float gz = gap(uintBitsToFloat(scratch[b + TILE_LO_Z]), uintBitsToFloat(scratch[b + TILE_HI_Z]), p.z);
     return gx * gx + gz * gz <= r * r;
 }

@@ -10,9 +10,9 @@ void main() {
     uint o_hi = 0u, a = 0u;
     for (uint tx = 0u; tx < tiles_across(); tx++) {
         uint t = tile_base(ty * tiles_across() + tx);
-        o_hi = max(o_hi, scratch[t + 7u]);
-        a = max(a, scratch[t + 8u]);
+        o_hi = max(o_hi, scratch[t + TILE_O_HI]);
+        a = max(a, scratch[t + TILE_A]);
     }
-    scratch[row_base(ty)] = o_hi;
-    scratch[row_base(ty) + 1u] = a;
+    scratch[row_base(ty) + ROW_O_HI] = o_hi;
+    scratch[row_base(ty) + ROW_A] = a;
 }

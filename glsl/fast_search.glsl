@@ -1,4 +1,4 @@
-// vk-fast's two searches, as in the `cpu` backend (src/cpu/fast.rs, where
+// vk-fast's two searches, as in the `cpu` backend (src/cpu/proper.rs, where
 // each pruning step is argued exact): the proper mask holds x iff some
 // compatible y has y ∈ W(x) (upward) or x ∈ W(y) (downward). Each search
 // stops at its first partner and returns it (NONE without one); tiles whose
@@ -47,8 +47,8 @@ uint upward(uint u, uint v, vec3 p) {
 uint downward(uint u, uint v, vec3 p) {
     Reach k = reach();
     for (uint ty = v / TILE; ty < tiles_down(); ty++) {
-        uint row_hi = scratch[row_base(ty)];
-        uint row_a = scratch[row_base(ty) + 1u];
+        uint row_hi = scratch[row_base(ty) + ROW_O_HI];
+        uint row_a = scratch[row_base(ty) + ROW_A];
         uint top = ty * TILE;
         if (top > v + row_hi) continue; // no pivot of this tile row reaches x
         uint c0 = (u >= row_a ? u - row_a : 0u) / TILE;
@@ -61,8 +61,8 @@ uint downward(uint u, uint v, vec3 p) {
             uint right = min(left + TILE - 1u, pc.width - 1u);
             uint gap_u = u < left ? left - u : (u > right ? u - right : 0u);
             // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
-            if (scratch[b + 9u] == 0u || gap_u > scratch[b + 8u] || top > v + scratch[b + 7u] ||
-                bottom < v + scratch[b + 6u] || !may_match(p, t, k)) {
+            if (scratch[b + TILE_COUNT] == 0u || gap_u > scratch[b + TILE_A] || top > v + scratch[b + TILE_O_HI] ||
+                bottom < v + scratch[b + TILE_O_LO] || !may_match(p, t, k)) {
                 continue;
             }
             for (uint uy = left, vy = max(top, v); vy <= bottom;) {

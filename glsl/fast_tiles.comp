@@ -14,22 +14,22 @@ void main() {
     uint o_lo = EMPTY_O_LO, o_hi = 0u, a = 0u, count = 0u;
     for (uint v = ty * TILE; v < min(ty * TILE + TILE, pc.height); v++) {
         for (uint u = tx * TILE; u < min(tx * TILE + TILE, pc.width); u++) {
-            uint b = 3u * (v * pc.width + u);
+            uint b = PIXEL_WORDS * (v * pc.width + u);
             vec3 p = load(padded(u, v));
             if (!valid(p)) {
                 // o_lo > o_hi: no row distance lies in this window.
-                scratch[b] = 1u;
-                scratch[b + 1u] = 0u;
-                scratch[b + 2u] = 0u;
+                scratch[b + PIXEL_O_LO] = 1u;
+                scratch[b + PIXEL_O_HI] = 0u;
+                scratch[b + PIXEL_A] = 0u;
                 continue;
             }
             float z = window_z(padded(u, v));
             uint w_lo = floor_div(pc.c_lo, z);
             uint w_hi = ceil_div(pc.c_hi, z);
             uint w_a = ceil_div(pc.c_a, z);
-            scratch[b] = w_lo;
-            scratch[b + 1u] = w_hi;
-            scratch[b + 2u] = w_a;
+            scratch[b + PIXEL_O_LO] = w_lo;
+            scratch[b + PIXEL_O_HI] = w_hi;
+            scratch[b + PIXEL_A] = w_a;
             lo = min(lo, p);
             hi = max(hi, p);
             o_lo = min(o_lo, w_lo);
@@ -39,14 +39,14 @@ void main() {
         }
     }
     uint t = tile_base(ty * tiles_across() + tx);
-    scratch[t] = floatBitsToUint(lo.x);
-    scratch[t + 1u] = floatBitsToUint(lo.y);
-    scratch[t + 2u] = floatBitsToUint(lo.z);
-    scratch[t + 3u] = floatBitsToUint(hi.x);
-    scratch[t + 4u] = floatBitsToUint(hi.y);
-    scratch[t + 5u] = floatBitsToUint(hi.z);
-    scratch[t + 6u] = o_lo;
-    scratch[t + 7u] = o_hi;
-    scratch[t + 8u] = a;
-    scratch[t + 9u] = count;
+    scratch[t + TILE_LO_X] = floatBitsToUint(lo.x);
+    scratch[t + TILE_LO_Y] = floatBitsToUint(lo.y);
+    scratch[t + TILE_LO_Z] = floatBitsToUint(lo.z);
+    scratch[t + TILE_HI_X] = floatBitsToUint(hi.x);
+    scratch[t + TILE_HI_Y] = floatBitsToUint(hi.y);
+    scratch[t + TILE_HI_Z] = floatBitsToUint(hi.z);
+    scratch[t + TILE_O_LO] = o_lo;
+    scratch[t + TILE_O_HI] = o_hi;
+    scratch[t + TILE_A] = a;
+    scratch[t + TILE_COUNT] = count;
 }

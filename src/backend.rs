@@ -46,8 +46,8 @@ pub enum Backend {
 /// How a backend computes its mask.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
-    /// `cpu::fast`: the proper policy with exact pruning.
-    CpuFast,
+    /// `cpu::proper`: the proper policy with exact pruning.
+    CpuProper,
     /// `cpu::full`: the full policy with a 3-D grid.
     CpuFull,
     /// `cpu::single`: the paper's loops on one thread, any policy.
@@ -89,7 +89,7 @@ pub const TABLE: [Row; 10] = [
     row(
         B::Cpu,
         "cpu",
-        Engine::CpuFast,
+        Engine::CpuProper,
         P::Proper,
         B::Cpu,
         "proper windows, bit-identical to cpu-multi, with exact pruning: the fastest without a GPU",

@@ -3,7 +3,8 @@
 #![cfg(feature = "vulkan")]
 use naga::{AddressSpace, ResourceBinding};
 use obsdet::vk::kernels::Kernel;
-use obsdet::vk::pipeline::{Push, BINDINGS, ROUNDING_ENTRIES};
+use obsdet::vk::layout::{Kind, Scalar, BINDINGS, PUSH_MEMBERS, ROUNDING_ENTRIES};
+use obsdet::vk::pipeline::Push;
 
 fn module(words: &[u32]) -> naga::Module {
     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
@@ -28,32 +29,87 @@ fn every_kernel_validates_and_matches_the_rust_layouts() {
         for (_, var) in m.global_variables.iter() {
             let size = m.types[var.ty].inner.size(gctx);
             match (var.space, &var.binding) {
-                (AddressSpace::Immediate, _) => push = Some(size),
+                (AddressSpace::Immediate, _) => push = Some((size, members(&m, var.ty))),
                 (AddressSpace::Storage { .. }, Some(ResourceBinding { group: 0, binding })) => {
-                    bindings.push((*binding, ash::vk::DescriptorType::STORAGE_BUFFER, size))
+                    bindings.push((*binding, Kind::Storage, size))
                 }
                 (AddressSpace::Uniform, Some(ResourceBinding { group: 0, binding })) => {
-                    bindings.push((*binding, ash::vk::DescriptorType::UNIFORM_BUFFER, size))
+                    bindings.push((*binding, Kind::Uniform, size))
                 }
                 _ => {}
             }
         }
-        assert_eq!(push, Some(std::mem::size_of::<Push>() as u32), "{k:?}: push-constant block size");
+        let (size, members) = push.unwrap_or_else(|| panic!("{k:?}: no push-constant block"));
+        assert_eq!(size, std::mem::size_of::<Push>() as u32, "{k:?}: push-constant block size");
+        // Member by member: offset and type (names are not kept in SPIR-V
+        // without debug info, so order and offset identify them).
+        let rust: Vec<_> = PUSH_MEMBERS.iter().map(|m| (m.offset as u32, m.scalar)).collect();
+        assert_eq!(members, rust, "{k:?}: push-constant members (offset, type) against vk::layout::Push");
         bindings.sort_by_key(|b| b.0);
         let kinds: Vec<_> = bindings.iter().map(|b| (b.0, b.1)).collect();
         // Unused bindings are optimized out (K1/K2 need no rounding table);
         // the rest must be the Rust layout's.
-        assert!(kinds.iter().all(|b| BINDINGS.contains(b)), "{k:?}: descriptor bindings {kinds:?} vs {BINDINGS:?}");
+        let rust: Vec<_> = BINDINGS.iter().map(|b| (b.binding, b.kind)).collect();
+        assert!(kinds.iter().all(|b| rust.contains(b)), "{k:?}: descriptor bindings {kinds:?} vs {rust:?}");
         if *k != Kernel::Fast {
-            assert!(kinds.starts_with(&BINDINGS[..2]), "{k:?}: cloud and marks bindings: {kinds:?}");
+            assert!(kinds.starts_with(&rust[..2]), "{k:?}: cloud and marks bindings: {kinds:?}");
         }
         if *k == Kernel::Fast {
-            assert!(kinds.contains(&BINDINGS[3]), "every vk-fast pass uses the scratch buffer: {kinds:?}");
+            assert!(kinds.contains(&rust[3]), "every vk-fast pass uses the scratch buffer: {kinds:?}");
         }
         if *k == Kernel::K3 {
-            assert_eq!(kinds, BINDINGS[..3].to_vec(), "K3 uses cloud, marks and the rounding table");
+            assert_eq!(kinds, rust[..3].to_vec(), "K3 uses cloud, marks and the rounding table");
             let rounding = bindings.iter().find(|b| b.0 == 2).unwrap().2;
             assert_eq!(rounding as usize, ROUNDING_ENTRIES * 4, "rounding table size");
+        }
+    }
+}
+
+/// The (offset, scalar type) of each member of a push-constant struct.
+fn members(m: &naga::Module, ty: naga::Handle<naga::Type>) -> Vec<(u32, Scalar)> {
+    let naga::TypeInner::Struct { members, .. } = &m.types[ty].inner else {
+        panic!("the push-constant block is not a struct: {:?}", m.types[ty].inner)
+    };
+    members
+        .iter()
+        .map(|member| {
+            let scalar = match m.types[member.ty].inner {
+                naga::TypeInner::Scalar(naga::Scalar { kind: naga::ScalarKind::Uint, width: 4 }) => Scalar::U32,
+                naga::TypeInner::Scalar(naga::Scalar { kind: naga::ScalarKind::Float, width: 4 }) => Scalar::F32,
+                ref other => panic!("push-constant member at {}: unexpected type {other:?}", member.offset),
+            };
+            (member.offset, scalar)
+        })
+        .collect()
+}
+
+/// The generated header is what the shaders were compiled with: every
+/// member, binding and scratch field by name.
+#[test]
+fn the_glsl_header_names_every_layout_field() {
+    let header = obsdet::vk::layout::glsl_header();
+    for m in PUSH_MEMBERS {
+        let ty = if m.scalar == Scalar::U32 { "uint" } else { "float" };
+        assert!(header.contains(&format!("    {ty} {};", m.name)), "{}", m.name);
+    }
+    for b in BINDINGS {
+        assert!(header.contains(&format!("#define BINDING_{} {}\n", b.name, b.binding)), "{}", b.name);
+    }
+    for (name, value) in obsdet::vk::layout::scratch::FIELDS {
+        assert!(header.contains(&format!("const uint {name} = {value}u;")), "{name}");
+    }
+    // No shader restates a scratch offset as a bare number.
+    let glsl = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl");
+    for entry in std::fs::read_dir(glsl).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let bare = line.match_indices("scratch[").any(|(at, _)| {
+                let inside: String = line[at + 8..].chars().take_while(|&c| c != ']').collect();
+                inside.split('+').any(|t| t.trim().trim_end_matches('u').parse::<u32>().is_ok())
+            });
+            assert!(!bare, "{}:{}: a bare scratch offset: {line}", path.display(), i + 1);
+            assert!(!line.contains("binding = ") || line.contains("BINDING_"), "{}:{}: {line}", path.display(), i + 1);
         }
     }
 }

@@ -163,7 +163,7 @@ fn region_copy_upload_keeps_the_sentinel_padding() {
         let cloud = common::scene(w, h, (w * h) as u64);
         d.detect(&cloud).unwrap();
         let engine = d.engine().unwrap();
-        let layout = engine.layout().unwrap();
+        let layout = engine.padded_layout().unwrap();
         assert_eq!(layout, PaddedLayout::new(w, h));
         let device = engine.download_cloud().unwrap();
         assert_eq!(device.len() as u64, PLANES as u64 * layout.plane);
@@ -323,5 +323,28 @@ fn fast_in_the_level_frame_equals_cpu() {
             assert!(camera == cpu(cloud, *params, Backend::Cpu), "{name}: camera frame after the level frame");
             common::assert_no_validation_messages(det);
         }
+    }
+}
+
+/// With VK_EXT_debug_utils (the loader offers it on every Vulkan 1.3
+/// system), pipelines, buffers and frame slots carry names for validation
+/// messages and GPU profilers.
+#[test]
+fn vulkan_objects_carry_names() {
+    let Some(mut d) = common::vk_detector(Backend::VkFast, Preset::Kinect.params()) else { return };
+    d.detect(&common::scene(40, 30, 7)).unwrap();
+    let names = d.engine().unwrap().object_names();
+    if names.is_empty() {
+        // Only a loader without the extension gives no names: say so in CI.
+        assert!(std::env::var_os("CI").is_none(), "no object was named");
+        return;
+    }
+    for kernel in obsdet::vk::kernels::Kernel::ALL {
+        for pass in kernel.passes() {
+            assert!(names.iter().any(|n| n == pass.name), "pipeline {}: {names:?}", pass.name);
+        }
+    }
+    for wanted in ["cloud", "staging", "marks", "readback", "scratch", "rounding table", "frame slot 0 commands"] {
+        assert!(names.iter().any(|n| n == wanted), "{wanted}: {names:?}");
     }
 }

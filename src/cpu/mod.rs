@@ -1,12 +1,12 @@
 //! CPU backends. `single` and `multi` walk the windows of any policy (the
 //! paper's loops); `full` answers the `full` policy exactly with a spatial
-//! grid instead of N² comparisons; `fast` (the `cpu` backend) answers
+//! grid instead of N² comparisons; `proper` (the `cpu` backend) answers
 //! `proper` exactly with tile pruning; `bounds` is their shared pruning test.
 pub mod bounds;
-pub mod fast;
 pub mod full;
 mod lanes;
 pub mod multi;
+pub mod proper;
 pub mod single;
 
 use crate::cloud::Cloud;

@@ -2,6 +2,7 @@
 //! Features and limits are read once into [`DeviceInfo`], a plain struct
 //! the rest of the crate reads instead of querying Vulkan again.
 use super::error::{vk_err, Messages};
+use super::names::Names;
 use crate::error::{Error, Result};
 use ash::vk;
 use std::ffi::{c_void, CStr};
@@ -62,6 +63,8 @@ pub struct Instance {
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// Shared with the messenger, which gets the Mutex's (stable) address.
     messages: Arc<Mutex<Vec<String>>>,
+    /// Whether `VK_EXT_debug_utils` is enabled (object names, regions).
+    pub debug_utils: bool,
 }
 
 impl Instance {
@@ -77,6 +80,15 @@ impl Instance {
             .api_version(vk::API_VERSION_1_3);
         let mut layers = vec![];
         let mut extensions = vec![];
+        // Debug utils whenever the loader offers it (it implements the
+        // extension itself): names cost a call per object at creation.
+        // SAFETY: a plain enumeration call on a loaded entry.
+        let offered = unsafe { entry.enumerate_instance_extension_properties(None) }.unwrap_or_default();
+        let debug_utils =
+            validate || offered.iter().any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
+        if debug_utils {
+            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
         if validate {
             // SAFETY: plain enumeration calls on a loaded entry.
             let available = unsafe { entry.enumerate_instance_layer_properties() }.map_err(vk_err("layers"))?;
@@ -86,7 +98,6 @@ impl Instance {
                 ));
             }
             layers.push(VALIDATION.as_ptr());
-            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
         }
         let sync = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&sync);
@@ -127,7 +138,7 @@ impl Instance {
         } else {
             None
         };
-        Ok(Instance { entry, raw, debug, messages })
+        Ok(Instance { entry, raw, debug, messages, debug_utils })
     }
 
     /// The validation messages seen so far.
@@ -275,6 +286,8 @@ pub struct Device {
     pub queue: vk::Queue,
     pub physical: vk::PhysicalDevice,
     pub info: DeviceInfo,
+    /// Object names and command regions (no-ops without debug utils).
+    pub names: Names,
 }
 
 impl Device {
@@ -291,6 +304,8 @@ impl Device {
         let raw = unsafe { instance.raw.create_device(physical, &create, None) }.map_err(vk_err("vkCreateDevice"))?;
         // SAFETY: the family was created above with one queue.
         let queue = unsafe { raw.get_device_queue(info.queue_family, 0) };
-        Ok(Device { raw, queue, physical, info })
+        let names = Names::new(&instance.raw, &raw, instance.debug_utils);
+        names.object(queue, "obsdet compute queue");
+        Ok(Device { raw, queue, physical, info, names })
     }
 }

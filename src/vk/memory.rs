@@ -3,6 +3,7 @@
 //! the device goes.
 use super::error::vk_err;
 use super::fault::Injector;
+use super::names::Names;
 use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
@@ -26,6 +27,7 @@ pub struct Memory {
     allocator: Allocator,
     device: ash::Device,
     faults: Injector,
+    names: Names,
 }
 
 impl Memory {
@@ -34,6 +36,7 @@ impl Memory {
         device: &ash::Device,
         physical: vk::PhysicalDevice,
         faults: Injector,
+        names: Names,
     ) -> Result<Self> {
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
@@ -44,7 +47,7 @@ impl Memory {
             allocation_sizes: Default::default(),
         })
         .map_err(|e| Error::Vulkan(format!("gpu-allocator: {e}")))?;
-        Ok(Memory { allocator, device: device.clone(), faults })
+        Ok(Memory { allocator, device: device.clone(), faults, names })
     }
 
     /// A buffer of `size` bytes for `usage`, in `location` (host-visible
@@ -61,6 +64,7 @@ impl Memory {
             vk::BufferCreateInfo::default().size(size.max(4)).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: a plain create call on a live device.
         let raw = unsafe { self.device.create_buffer(&info, None) }.map_err(vk_err("vkCreateBuffer"))?;
+        self.names.object(raw, name);
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
         let allocation = self.allocator.allocate(&AllocationCreateDesc {

@@ -1,8 +1,10 @@
 //! The Vulkan compute engine, split by concern: `context` (instance, device
 //! choice, limits), `memory` (gpu-allocator buffers), `upload` (padded SoA,
 //! region copies), `pipeline` (SPIR-V, push and specialization constants),
-//! `kernels` (K1/K2/K3, vk-fast and the frame's commands), `slots` (frames
-//! in flight), `profile` (timestamps).
+//! `layout` (the push block, bindings and scratch fields shared with GLSL),
+//! `kernels` (the catalogue: K1/K2/K3 and vk-fast as passes), `record` (a
+//! frame's commands), `slots` (frames in flight), `profile` (timestamps),
+//! `error` (typed Vulkan errors), `fault` (fault injection).
 //!
 //! The vocabulary: an [`Engine`] owns a device; `run(kernel, cloud)` gives
 //! a mask and its stage times; `submit` and `wait` keep up to three frames
@@ -12,9 +14,12 @@ pub mod context;
 pub mod error;
 pub mod fault;
 pub mod kernels;
+pub mod layout;
 pub mod memory;
+pub mod names;
 pub mod pipeline;
 pub mod profile;
+pub mod record;
 pub mod slots;
 pub mod upload;
 
@@ -32,7 +37,7 @@ use fault::Injector;
 use gpu_allocator::MemoryLocation;
 use kernels::{Grid, Kernel};
 use memory::{Buffer, Memory};
-use pipeline::{Layout, Push, Shape};
+use pipeline::{Layouts, Push, Shape};
 pub use profile::StageTimes;
 use slots::{Slot, SLOTS};
 use std::mem::ManuallyDrop;
@@ -74,7 +79,7 @@ impl Options {
 
 pub struct Engine {
     memory: ManuallyDrop<Memory>,
-    layout: Layout,
+    layouts: Layouts,
     /// Each kernel's passes, in dispatch order.
     pipelines: Vec<(Kernel, Vec<(vk::Pipeline, Grid)>)>,
     shape: Shape,
@@ -115,8 +120,9 @@ impl Engine {
         let instance = Instance::new(options.validate)?;
         let (physical, info) = instance.choose(options.device.as_deref())?;
         let device = Device::new(&instance, physical, info)?;
-        let memory = Memory::new(&instance.raw, &device.raw, physical, Injector::new(options.faults))?;
-        let layout = match Layout::new(&device.raw, &device.info) {
+        let names = device.names.clone();
+        let memory = Memory::new(&instance.raw, &device.raw, physical, Injector::new(options.faults), names)?;
+        let layouts = match Layouts::new(&device.raw, &device.info) {
             Ok(l) => l,
             Err(e) => {
                 drop(memory);
@@ -128,7 +134,7 @@ impl Engine {
         let shape = Shape::for_device(&device.info, options.lanes);
         let mut engine = Engine {
             memory: ManuallyDrop::new(memory),
-            layout,
+            layouts,
             pipelines: vec![],
             shape,
             pool: vk::DescriptorPool::null(),
@@ -148,10 +154,14 @@ impl Engine {
 
     fn init(&mut self) -> Result<()> {
         let d = &self.device.raw;
+        let names = &self.device.names;
+        names.object(self.layouts.set_layout, "obsdet set 0 (cloud, marks, rounding, scratch)");
+        names.object(self.layouts.pipeline_layout, "obsdet pipeline layout");
         for k in Kernel::ALL {
             self.pipelines.push((k, vec![]));
             for pass in k.passes() {
-                let p = pipeline::compute(d, &self.layout, pass.spirv, self.shape)?;
+                let p = pipeline::compute(d, &self.layouts, pass.spirv, self.shape)?;
+                names.object(p, pass.name);
                 self.pipelines.last_mut().expect("pushed above").1.push((p, pass.grid));
             }
         }
@@ -165,7 +175,7 @@ impl Engine {
             self.pool = d
                 .create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(n).pool_sizes(&sizes), None)
                 .map_err(vk_err("vkCreateDescriptorPool"))?;
-            let layouts = [self.layout.set_layout; SLOTS];
+            let layouts = [self.layouts.set_layout; SLOTS];
             let sets = d
                 .allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts),
@@ -186,9 +196,15 @@ impl Engine {
                 .map_err(vk_err("vkAllocateCommandBuffers"))?;
             (sets, cmds)
         };
+        names.object(self.pool, "obsdet descriptor pool");
+        names.object(self.commands, "obsdet command pool");
         let stamps = (self.device.info.timestamp_bits, self.device.info.timestamp_period);
-        for (set, cmd) in sets.into_iter().zip(cmds) {
-            self.slots.push(Slot::new(d, set, cmd, stamps)?);
+        for (i, (set, cmd)) in sets.into_iter().zip(cmds).enumerate() {
+            names.object(set, &format!("frame slot {i} set"));
+            names.object(cmd, &format!("frame slot {i} commands"));
+            let slot = Slot::new(d, set, cmd, stamps)?;
+            names.object(slot.fence, &format!("frame slot {i} fence"));
+            self.slots.push(slot);
         }
         let table = pipeline::rounding_table(self.shape.lanes);
         let mut rounding = self.memory.buffer(
@@ -217,8 +233,8 @@ impl Engine {
     }
 
     /// The padded layout of the last frame submitted, if any.
-    pub fn layout(&self) -> Option<PaddedLayout> {
-        self.last.and_then(|s| self.slots[s].frame.as_ref()).map(|f| f.layout)
+    pub fn padded_layout(&self) -> Option<PaddedLayout> {
+        self.last.and_then(|s| self.slots[s].buffers.as_ref()).map(|f| f.layout)
     }
 
     /// Frames that can be in flight at once.
@@ -304,10 +320,10 @@ impl Engine {
         };
         let rounding = self.rounding.as_ref().expect("made in init");
         let slot = &mut self.slots[index];
-        slot.frame_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h)?;
-        let frame = slot.frame.as_mut().expect("allocated above");
-        let planes = upload::stage(cloud, level, frame.staging.mapped());
-        let l = frame.layout;
+        slot.buffers_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h)?;
+        let buffers = slot.buffers.as_mut().expect("allocated above");
+        let planes = upload::stage(cloud, level, buffers.staging.mapped());
+        let l = buffers.layout;
         let c = derived.window;
         let p = derived.predicate;
         let push = Push {
@@ -341,17 +357,16 @@ impl Engine {
                 &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
             .map_err(vk_err("vkBeginCommandBuffer"))?;
-            kernels::record(
-                d,
-                slot.cmd,
-                frame,
-                &passes,
-                self.layout.pipeline_layout,
-                slot.set,
-                &push,
+            let work = record::Work {
+                kernel,
+                passes: &passes,
+                pipeline_layout: self.layouts.pipeline_layout,
+                set: slot.set,
+                push: &push,
                 planes,
-                slot.profiler.as_ref(),
-            );
+                names: &self.device.names,
+            };
+            record::record(d, slot.cmd, buffers, &work, slot.profiler.as_ref());
             d.end_command_buffer(slot.cmd).map_err(vk_err("vkEndCommandBuffer"))?;
             let cmds = [slot.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
@@ -386,8 +401,8 @@ impl Engine {
             waited.map_err(vk_err("vkWaitForFences"))?;
         }
         let (w, h) = (ticket.width, ticket.height);
-        let frame = slot.frame.as_mut().expect("a submitted slot has buffers");
-        let bytes = frame.readback.mapped()[..(w * h) as usize].to_vec();
+        let buffers = slot.buffers.as_mut().expect("a submitted slot has buffers");
+        let bytes = buffers.readback.mapped()[..(w * h) as usize].to_vec();
         let times = match &slot.profiler {
             Some(p) => {
                 let mut names = [""; crate::stages::MAX_DISPATCHES];
@@ -402,16 +417,23 @@ impl Engine {
         Ok((Mask::new(w, h, bytes), times))
     }
 
+    /// The names given to Vulkan objects (empty without debug utils).
+    #[cfg(feature = "test-hooks")]
+    pub fn object_names(&self) -> Vec<String> {
+        self.device.names.given()
+    }
+
     /// The device's copy of the last frame's cloud (all padded planes),
-    /// for tests of the upload.
+    /// for tests of the upload (feature `test-hooks`).
+    #[cfg(feature = "test-hooks")]
     pub fn download_cloud(&mut self) -> Result<Vec<f32>> {
         let index = self.last.ok_or_else(|| Error::Vulkan("no frame uploaded yet".into()))?;
         let slot = &self.slots[index];
         if slot.busy {
             return Err(Error::Vulkan("the last frame is still in flight".into()));
         }
-        let frame = slot.frame.as_ref().expect("a submitted slot has buffers");
-        let size = frame.cloud.size;
+        let buffers = slot.buffers.as_ref().expect("a submitted slot has buffers");
+        let size = buffers.cloud.size;
         let mut host =
             self.memory.buffer("download", size, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
         let d = &self.device.raw;
@@ -423,7 +445,7 @@ impl Engine {
                     .map_err(vk_err("vkBeginCommandBuffer"))?;
                 d.cmd_copy_buffer(
                     cmd,
-                    frame.cloud.raw,
+                    buffers.cloud.raw,
                     host.raw,
                     &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size }],
                 );
@@ -474,7 +496,7 @@ impl Drop for Engine {
             }
             d.destroy_command_pool(self.commands, None);
             d.destroy_descriptor_pool(self.pool, None);
-            self.layout.destroy(d);
+            self.layouts.destroy(d);
             ManuallyDrop::drop(&mut self.memory);
             self.device.raw.destroy_device(None);
             ManuallyDrop::drop(&mut self.device);

@@ -6,43 +6,16 @@ use super::error::vk_err;
 use crate::error::{Error, Result};
 use ash::vk;
 
-/// The push-constant block of `glsl/common.glsl`, field for field.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Push {
-    pub width: u32,
-    pub height: u32,
-    pub pitch: u32,
-    pub pad_x: u32,
-    pub plane: u32,
-    pub cap: u32,
-    pub fixed_size: u32,
-    pub pad_top: u32,
-    pub c_lo: f32,
-    pub c_hi: f32,
-    pub c_h: f32,
-    pub c_w: f32,
-    pub c_a: f32,
-    pub ht: f32,
-    pub hmax: f32,
-    pub s2: f32,
-    /// 1 in the level frame: planes 0–2 hold level coordinates (NaN where
-    /// invalid) and plane `zplane` the camera-frame z of the windows.
-    pub level: u32,
-    /// The plane whose values size the windows: 2 (z) or 3.
-    pub zplane: u32,
+use super::layout::{Kind, BINDINGS};
+pub use super::layout::{Push, ROUNDING_ENTRIES};
+
+/// The Vulkan descriptor type of a binding kind.
+pub fn descriptor_type(kind: Kind) -> vk::DescriptorType {
+    match kind {
+        Kind::Storage => vk::DescriptorType::STORAGE_BUFFER,
+        Kind::Uniform => vk::DescriptorType::UNIFORM_BUFFER,
+    }
 }
-
-/// Bindings of set 0, as in `glsl/common.glsl`.
-pub const BINDINGS: [(u32, vk::DescriptorType); 4] = [
-    (0, vk::DescriptorType::STORAGE_BUFFER), // cloud
-    (1, vk::DescriptorType::STORAGE_BUFFER), // marks
-    (2, vk::DescriptorType::UNIFORM_BUFFER), // K3 rounding table
-    (3, vk::DescriptorType::STORAGE_BUFFER), // vk-fast scratch
-];
-
-/// Entries of the rounding table (uvec4 row_step[8]).
-pub const ROUNDING_ENTRIES: usize = 32;
 
 /// K3's look-up table for L lanes: the row step that makes an `rw × rh`
 /// block (rw = 4j) a multiple of L cells, indexed by j mod L/4:
@@ -110,12 +83,13 @@ pub fn parse_lanes(text: &str) -> Result<u32> {
     check_lanes(lanes).map_err(|_| bad())
 }
 
-pub struct Layout {
+/// The descriptor set layout and the pipeline layout every kernel shares.
+pub struct Layouts {
     pub set_layout: vk::DescriptorSetLayout,
     pub pipeline_layout: vk::PipelineLayout,
 }
 
-impl Layout {
+impl Layouts {
     pub fn new(device: &ash::Device, info: &DeviceInfo) -> Result<Self> {
         let size = std::mem::size_of::<Push>() as u32;
         if size > info.max_push_constants {
@@ -126,10 +100,10 @@ impl Layout {
         }
         let bindings: Vec<_> = BINDINGS
             .iter()
-            .map(|&(b, ty)| {
+            .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(ty)
+                    .binding(b.binding)
+                    .descriptor_type(descriptor_type(b.kind))
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -143,7 +117,7 @@ impl Layout {
             let layouts = [set_layout];
             let info = vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts).push_constant_ranges(&ranges);
             match device.create_pipeline_layout(&info, None) {
-                Ok(pipeline_layout) => Ok(Layout { set_layout, pipeline_layout }),
+                Ok(pipeline_layout) => Ok(Layouts { set_layout, pipeline_layout }),
                 Err(e) => {
                     device.destroy_descriptor_set_layout(set_layout, None);
                     Err(vk_err("vkCreatePipelineLayout")(e))
@@ -162,7 +136,7 @@ impl Layout {
 }
 
 /// A compute pipeline for one kernel's SPIR-V.
-pub fn compute(device: &ash::Device, layout: &Layout, spirv: &[u32], shape: Shape) -> Result<vk::Pipeline> {
+pub fn compute(device: &ash::Device, layouts: &Layouts, spirv: &[u32], shape: Shape) -> Result<vk::Pipeline> {
     // SAFETY: the SPIR-V was produced by shaderc at build time; create
     // calls with local data; the module is destroyed once the pipeline is.
     unsafe {
@@ -185,7 +159,7 @@ pub fn compute(device: &ash::Device, layout: &Layout, spirv: &[u32], shape: Shap
         if shape.required {
             stage = stage.push_next(&mut subgroup);
         }
-        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.pipeline_layout)];
+        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layouts.pipeline_layout)];
         let result = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
         device.destroy_shader_module(module, None);
         result.map(|p| p[0]).map_err(|(_, e)| vk_err("vkCreateComputePipelines")(e))

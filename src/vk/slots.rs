@@ -4,10 +4,11 @@
 //! works on frame n.
 use super::context::DeviceInfo;
 use super::error::vk_err;
-use super::kernels::{self, FrameBuffers};
+use super::layout;
 use super::memory::{Buffer, Memory};
 use super::pipeline;
 use super::profile::Profiler;
+use super::record::SizedBuffers;
 use super::upload::PaddedLayout;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -22,7 +23,7 @@ pub struct Slot {
     pub cmd: vk::CommandBuffer,
     pub fence: vk::Fence,
     pub profiler: Option<Profiler>,
-    pub frame: Option<FrameBuffers>,
+    pub buffers: Option<SizedBuffers>,
     /// Submitted and not yet waited on.
     pub busy: bool,
 }
@@ -46,12 +47,12 @@ impl Slot {
                 return Err(e);
             }
         };
-        Ok(Slot { set, cmd, fence, profiler, frame: None, busy: false })
+        Ok(Slot { set, cmd, fence, profiler, buffers: None, busy: false })
     }
 
     /// Buffers for a `width × height` frame, reused when the size did not
     /// change. The slot must be idle.
-    pub fn frame_for(
+    pub fn buffers_for(
         &mut self,
         device: &ash::Device,
         memory: &mut Memory,
@@ -60,25 +61,27 @@ impl Slot {
         width: u32,
         height: u32,
     ) -> Result<()> {
-        if self.frame.as_ref().is_some_and(|f| (f.layout.width, f.layout.height) == (width, height)) {
+        if self.buffers.as_ref().is_some_and(|f| (f.layout.width, f.layout.height) == (width, height)) {
             return Ok(());
         }
-        if let Some(old) = self.frame.take() {
-            free_frame(memory, old);
+        if let Some(old) = self.buffers.take() {
+            free_buffers(memory, old);
         }
         let layout = PaddedLayout::new(width, height);
-        let marks = kernels::mark_bytes(width, height);
+        let marks = layout::mark_bytes(width, height);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        // TRANSFER_SRC on cloud and marks: tests read the device copy back
-        // (`download_cloud`), and the marks are copied to the readback buffer.
+        // TRANSFER_SRC on the marks, copied to the readback buffer, and on
+        // the cloud when tests read the device copy back (`download_cloud`).
+        let cloud_usage =
+            if cfg!(feature = "test-hooks") { storage | vk::BufferUsageFlags::TRANSFER_SRC } else { storage };
         let wanted = [
-            ("cloud", layout.device_bytes(), storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
+            ("cloud", layout.device_bytes(), cloud_usage, MemoryLocation::GpuOnly),
             ("staging", layout.staging_bytes(), vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu),
             ("marks", marks, storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
             ("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu),
             (
                 "scratch",
-                kernels::scratch_bytes(width, height),
+                layout::scratch_bytes(width, height),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
             ),
@@ -107,27 +110,31 @@ impl Slot {
             }
         }
         let [cloud, staging, marks, readback, scratch]: [Buffer; 5] = made.try_into().ok().expect("five buffers");
-        let frame = FrameBuffers { layout, cloud, staging, marks, readback, scratch, needs_sentinel: true };
+        let buffers = SizedBuffers { layout, cloud, staging, marks, readback, scratch, needs_sentinel: true };
         let whole = |b: &Buffer| [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: vk::WHOLE_SIZE }];
-        let infos = [whole(&frame.cloud), whole(&frame.marks), whole(rounding), whole(&frame.scratch)];
-        let writes: Vec<_> = pipeline::BINDINGS
+        let infos = [whole(&buffers.cloud), whole(&buffers.marks), whole(rounding), whole(&buffers.scratch)];
+        let writes: Vec<_> = layout::BINDINGS
             .iter()
             .zip(&infos)
-            .map(|(&(b, ty), info)| {
-                vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_type(ty).buffer_info(info)
+            .map(|(b, info)| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.set)
+                    .dst_binding(b.binding)
+                    .descriptor_type(pipeline::descriptor_type(b.kind))
+                    .buffer_info(info)
             })
             .collect();
         // SAFETY: the set is not in use: the slot is idle (its last submit
         // was waited on).
         unsafe { device.update_descriptor_sets(&writes, &[]) };
-        self.frame = Some(frame);
+        self.buffers = Some(buffers);
         Ok(())
     }
 
     /// Frees everything the slot made. The device must be idle.
     pub fn destroy(&mut self, device: &ash::Device, memory: &mut Memory) {
-        if let Some(f) = self.frame.take() {
-            free_frame(memory, f);
+        if let Some(f) = self.buffers.take() {
+            free_buffers(memory, f);
         }
         if let Some(p) = self.profiler.take() {
             p.destroy(device);
@@ -137,7 +144,7 @@ impl Slot {
     }
 }
 
-fn free_frame(memory: &mut Memory, f: FrameBuffers) {
+fn free_buffers(memory: &mut Memory, f: SizedBuffers) {
     for b in [f.cloud, f.staging, f.marks, f.readback, f.scratch] {
         memory.free(b);
     }

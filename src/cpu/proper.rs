@@ -63,7 +63,9 @@ struct TileInfo {
     a: u32,
 }
 
-struct Frame<'a> {
+/// The cloud prepared for the searches: each pixel's window and each
+/// tile's bounds, computed once a frame.
+struct Tiled<'a> {
     /// The coordinates the predicate sees: the cloud, or its level-frame
     /// rotation (validity and windows come from the camera-frame cloud).
     pts: &'a Cloud,
@@ -82,7 +84,7 @@ struct Frame<'a> {
     row_reach: Vec<(u32, u32)>,
 }
 
-impl<'a> Frame<'a> {
+impl<'a> Tiled<'a> {
     fn new(cloud: &Cloud, pts: &'a Cloud, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
         let (w, h) = (cloud.width() as usize, cloud.height() as usize);
         let k = w.max(h) as u32;
@@ -140,7 +142,7 @@ impl<'a> Frame<'a> {
         });
         let row_reach =
             tiles.chunks(across).map(|row| row.iter().fold((0, 0), |(o, a), t| (o.max(t.o_hi), a.max(t.a)))).collect();
-        Frame { pts, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
+        Tiled { pts, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
     }
 
     /// Bit i set when candidate `start + i` is compatible with `p` (and
@@ -302,7 +304,7 @@ impl TilePairs {
     }
 
     #[inline(always)]
-    fn allows(&mut self, f: &Frame, t: usize) -> bool {
+    fn allows(&mut self, f: &Tiled, t: usize) -> bool {
         let s = self.seen[t];
         if s >> 1 == self.generation {
             return s & 1 != 0;
@@ -326,7 +328,7 @@ enum Search {
     Downward,
 }
 
-impl Frame<'_> {
+impl Tiled<'_> {
     #[inline(always)]
     fn search<const AVX2: bool>(&self, x: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
         match search {
@@ -346,7 +348,7 @@ impl Frame<'_> {
 }
 
 /// The searches for this CPU: AVX2 when it has it (checked once per frame).
-fn searcher<'f>(f: &'f Frame<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
+fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
@@ -365,7 +367,7 @@ fn searcher<'f>(f: &'f Frame<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> O
 /// The proper mask of `cloud` with the predicate on `pts` (the cloud
 /// itself, or its level-frame rotation with NaN where invalid).
 pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
-    let f = Frame::new(cloud, pts, consts, c);
+    let f = Tiled::new(cloud, pts, consts, c);
     let (w, h) = (f.w, f.h);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,

@@ -1,0 +1,249 @@
+//! The one source of every layout the shaders share with Rust: the
+//! push-constant block, the descriptor bindings, vk-fast's tile side and the
+//! fields of its scratch buffer. build.rs compiles this file into itself and
+//! writes [`glsl_header`] to `$OUT_DIR/layout.glsl`, which `common.glsl`
+//! includes; nothing in `glsl/` restates a number defined here.
+//! `tests/shaders.rs` checks each push-constant member's offset and type
+//! through naga against [`PUSH_MEMBERS`].
+//!
+//! Plain Rust only (no ash, no crate paths): build.rs includes it as is.
+use std::fmt::Write as _;
+
+/// A push-constant member's scalar type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scalar {
+    /// `u32` / GLSL `uint`.
+    U32,
+    /// `f32` / GLSL `float`.
+    F32,
+}
+
+impl Scalar {
+    fn glsl(self) -> &'static str {
+        match self {
+            Scalar::U32 => "uint",
+            Scalar::F32 => "float",
+        }
+    }
+}
+
+/// One member of the push-constant block: name, type, what it holds.
+#[derive(Clone, Copy, Debug)]
+pub struct Member {
+    /// The field's name in Rust and in GLSL.
+    pub name: &'static str,
+    /// Its type.
+    pub scalar: Scalar,
+    /// Its byte offset in the block.
+    pub offset: usize,
+    /// One line for the generated header.
+    pub doc: &'static str,
+}
+
+macro_rules! scalar {
+    (u32) => {
+        Scalar::U32
+    };
+    (f32) => {
+        Scalar::F32
+    };
+}
+
+/// Defines [`Push`] and [`PUSH_MEMBERS`] from one list, so the two cannot
+/// drift apart.
+macro_rules! push_block {
+    ($($(#[doc = $doc:literal])+ $name:ident: $ty:ident,)+) => {
+        /// The push-constant block every kernel reads (`pc` in GLSL).
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+        pub struct Push {
+            $($(#[doc = $doc])+ pub $name: $ty,)+
+        }
+
+        /// [`Push`]'s members in order, with their offsets.
+        pub const PUSH_MEMBERS: &[Member] = &[
+            $(Member {
+                name: stringify!($name),
+                scalar: scalar!($ty),
+                offset: std::mem::offset_of!(Push, $name),
+                doc: concat!($($doc),+),
+            },)+
+        ];
+    };
+}
+
+push_block! {
+    /// Image width.
+    width: u32,
+    /// Image height.
+    height: u32,
+    /// Padded row length, in floats.
+    pitch: u32,
+    /// Padding left and right of every row, in floats.
+    pad_x: u32,
+    /// Floats per coordinate plane (x, then y, then z).
+    plane: u32,
+    /// K = max(width, height): the cap of every window reach.
+    cap: u32,
+    /// K1's window side.
+    fixed_size: u32,
+    /// Padding rows above row 0 (windows never reach below).
+    pad_top: u32,
+    /// Window constant of o_lo (f·H_T).
+    c_lo: f32,
+    /// Window constant of o_hi (f·H_max).
+    c_hi: f32,
+    /// Window constant of the height, f·(H_max − H_T) (K2's classes).
+    c_h: f32,
+    /// Window constant of the width, 2f·cot θ_T·H_max (K2's classes).
+    c_w: f32,
+    /// Window constant of the half width a: c_w / 2.
+    c_a: f32,
+    /// H_T.
+    ht: f32,
+    /// H_max.
+    hmax: f32,
+    /// sin² θ_T.
+    s2: f32,
+    /// 1: planes 0-2 hold level-frame coordinates (NaN where invalid).
+    level: u32,
+    /// The plane of the camera-frame depth that sizes windows (2 or 3).
+    zplane: u32,
+}
+
+/// What a descriptor binding holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A storage buffer.
+    Storage,
+    /// A uniform buffer.
+    Uniform,
+}
+
+/// One binding of descriptor set 0.
+#[derive(Clone, Copy, Debug)]
+pub struct Binding {
+    /// Its GLSL macro, `BINDING_<NAME>`.
+    pub name: &'static str,
+    /// Its number in set 0.
+    pub binding: u32,
+    /// Storage or uniform.
+    pub kind: Kind,
+}
+
+/// The padded planes of the cloud (`cloud[]`).
+pub const CLOUD: Binding = Binding { name: "CLOUD", binding: 0, kind: Kind::Storage };
+/// One byte a pixel, four to a word (`marks[]`).
+pub const MARKS: Binding = Binding { name: "MARKS", binding: 1, kind: Kind::Storage };
+/// K3's rounding table (`row_step[]`).
+pub const ROUNDING: Binding = Binding { name: "ROUNDING", binding: 2, kind: Kind::Uniform };
+/// vk-fast's scratch words (`scratch[]`).
+pub const SCRATCH: Binding = Binding { name: "SCRATCH", binding: 3, kind: Kind::Storage };
+/// Set 0 in binding order.
+pub const BINDINGS: [Binding; 4] = [CLOUD, MARKS, ROUNDING, SCRATCH];
+
+/// Entries of the rounding table (`uvec4 row_step[8]`).
+pub const ROUNDING_ENTRIES: usize = 32;
+
+/// vk-fast's tile side, in pixels.
+pub const TILE: u32 = 8;
+
+/// vk-fast's scratch buffer, in 32-bit words: per pixel a record of
+/// `PIXEL_*` words, then per tile one of `TILE_*` words (row-major,
+/// ceil(W/TILE) across), then per tile row one of `ROW_*` words.
+pub mod scratch {
+    /// The pixel's o_lo (an invalid pixel has o_lo = 1 > o_hi = 0).
+    pub const PIXEL_O_LO: u32 = 0;
+    /// The pixel's o_hi.
+    pub const PIXEL_O_HI: u32 = 1;
+    /// The pixel's half width a.
+    pub const PIXEL_A: u32 = 2;
+    /// Words per pixel.
+    pub const PIXEL_WORDS: u32 = 3;
+    /// The tile's box of valid points: lowest x, y, z (float bits).
+    pub const TILE_LO_X: u32 = 0;
+    /// See [`TILE_LO_X`].
+    pub const TILE_LO_Y: u32 = 1;
+    /// See [`TILE_LO_X`].
+    pub const TILE_LO_Z: u32 = 2;
+    /// The tile's box: highest x, y, z (float bits).
+    pub const TILE_HI_X: u32 = 3;
+    /// See [`TILE_HI_X`].
+    pub const TILE_HI_Y: u32 = 4;
+    /// See [`TILE_HI_X`].
+    pub const TILE_HI_Z: u32 = 5;
+    /// The least o_lo of its valid pixels.
+    pub const TILE_O_LO: u32 = 6;
+    /// The greatest o_hi.
+    pub const TILE_O_HI: u32 = 7;
+    /// The greatest a.
+    pub const TILE_A: u32 = 8;
+    /// How many valid pixels it has.
+    pub const TILE_COUNT: u32 = 9;
+    /// Words per tile (two unused: 16-byte records).
+    pub const TILE_WORDS: u32 = 12;
+    /// The tile row's greatest o_hi.
+    pub const ROW_O_HI: u32 = 0;
+    /// The tile row's greatest a.
+    pub const ROW_A: u32 = 1;
+    /// Words per tile row.
+    pub const ROW_WORDS: u32 = 2;
+
+    /// The fields, as the generated header names them.
+    pub const FIELDS: [(&str, u32); 18] = [
+        ("PIXEL_O_LO", PIXEL_O_LO),
+        ("PIXEL_O_HI", PIXEL_O_HI),
+        ("PIXEL_A", PIXEL_A),
+        ("PIXEL_WORDS", PIXEL_WORDS),
+        ("TILE_LO_X", TILE_LO_X),
+        ("TILE_LO_Y", TILE_LO_Y),
+        ("TILE_LO_Z", TILE_LO_Z),
+        ("TILE_HI_X", TILE_HI_X),
+        ("TILE_HI_Y", TILE_HI_Y),
+        ("TILE_HI_Z", TILE_HI_Z),
+        ("TILE_O_LO", TILE_O_LO),
+        ("TILE_O_HI", TILE_O_HI),
+        ("TILE_A", TILE_A),
+        ("TILE_COUNT", TILE_COUNT),
+        ("TILE_WORDS", TILE_WORDS),
+        ("ROW_O_HI", ROW_O_HI),
+        ("ROW_A", ROW_A),
+        ("ROW_WORDS", ROW_WORDS),
+    ];
+}
+
+/// Bytes of vk-fast's scratch buffer for a `width × height` image.
+pub fn scratch_bytes(width: u32, height: u32) -> u64 {
+    let (w, h) = (width as u64, height as u64);
+    let (across, down) = (w.div_ceil(TILE as u64), h.div_ceil(TILE as u64));
+    let words = scratch::PIXEL_WORDS as u64 * w * h
+        + scratch::TILE_WORDS as u64 * across * down
+        + scratch::ROW_WORDS as u64 * down;
+    4 * words
+}
+
+/// Bytes of the mark buffer: one per pixel, in whole words.
+pub fn mark_bytes(width: u32, height: u32) -> u64 {
+    (width as u64 * height as u64).div_ceil(4) * 4
+}
+
+/// The GLSL text of everything above: `BINDING_*` macros (layout
+/// qualifiers need literals), the push-constant block as `pc`, `TILE`,
+/// `ROUNDING_ENTRIES` and the scratch fields as `const uint`.
+pub fn glsl_header() -> String {
+    let mut g = String::from("// Generated by build.rs from src/vk/layout.rs: edit that file, not this one.\n");
+    for b in BINDINGS {
+        writeln!(g, "#define BINDING_{} {}", b.name, b.binding).unwrap();
+    }
+    g.push_str("\nlayout(push_constant) uniform Push {\n");
+    for m in PUSH_MEMBERS {
+        writeln!(g, "    {} {}; // {}", m.scalar.glsl(), m.name, m.doc.trim()).unwrap();
+    }
+    g.push_str("} pc;\n\n");
+    writeln!(g, "const uint TILE = {TILE}u;").unwrap();
+    writeln!(g, "const uint ROUNDING_ENTRIES = {ROUNDING_ENTRIES}u;").unwrap();
+    for (name, value) in scratch::FIELDS {
+        writeln!(g, "const uint {name} = {value}u;").unwrap();
+    }
+    g
+}
