@@ -58,7 +58,8 @@ fn shaders(glsl: &Path, sources: &[PathBuf]) {
     for path in sources.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
         let words = compile(&compiler, glsl, path, &header);
         let stem = path.file_stem().unwrap().to_string_lossy().to_uppercase();
-        writeln!(generated, "pub const {stem}: &[u32] = &{words:?};").unwrap();
+        let file = path.file_name().unwrap().to_string_lossy();
+        writeln!(generated, "/// The SPIR-V of `glsl/{file}`.\npub const {stem}: &[u32] = &{words:?};").unwrap();
     }
     std::fs::write(out.join("shaders.rs"), generated).expect("cannot write shaders.rs");
 }

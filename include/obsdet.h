@@ -32,6 +32,9 @@
  * names the problem.
  */
 typedef enum {
+  /**
+   * Success.
+   */
   OBSDET_STATUS_OK = 0,
   /**
    * A required pointer was NULL.
@@ -143,9 +146,21 @@ typedef struct {
  * Pinhole intrinsics, pixels.
  */
 typedef struct {
+  /**
+   * Focal length along x, pixels.
+   */
   double fx;
+  /**
+   * Focal length along y, pixels (the method's default focal).
+   */
   double fy;
+  /**
+   * Principal point column, pixels.
+   */
   double cx;
+  /**
+   * Principal point row, pixels.
+   */
   double cy;
 } ObsdetCamera;
 
@@ -174,7 +189,13 @@ typedef struct {
    * (CPU backends).
    */
   double upload_ms;
+  /**
+   * See `upload_ms`: the dispatches.
+   */
   double compute_ms;
+  /**
+   * See `upload_ms`: the mask's copy back to the host.
+   */
   double readback_ms;
   /**
    * The frame heights were measured in: `OBSDET_LEVEL_CAMERA`, or
@@ -202,6 +223,9 @@ typedef struct {
  * One object (metres, in the frame of its call).
  */
 typedef struct {
+  /**
+   * Label, 1-based, deterministic for a given mask.
+   */
   uint32_t id;
   /**
    * Obstacle points, the halo at its foot included.
@@ -212,7 +236,13 @@ typedef struct {
    * the floor is known).
    */
   double centroid[3];
+  /**
+   * Lowest corner of its axis-aligned box.
+   */
   double min[3];
+  /**
+   * Highest corner of its axis-aligned box.
+   */
   double max[3];
   /**
    * Top above the floor; NaN when the floor is unknown.
@@ -233,11 +263,29 @@ typedef struct {
  * by `angle_increment`, positive to the left; +inf where nothing.
  */
 typedef struct {
+  /**
+   * The frame the angles are measured in.
+   */
   ObsdetObstacleFrame frame;
+  /**
+   * First bin's angle, radians (ROS LaserScan).
+   */
   double angle_min;
+  /**
+   * Last bin's angle, radians.
+   */
   double angle_max;
+  /**
+   * Angle between bins, radians.
+   */
   double angle_increment;
+  /**
+   * Nearest range reported, metres.
+   */
   double range_min;
+  /**
+   * Farthest range reported, metres.
+   */
   double range_max;
   /**
    * Ranges in the scan (what `ranges` must hold).
@@ -252,10 +300,25 @@ typedef struct {
  * forward, y left). Cells: -1 unknown, 0 free, 100 occupied.
  */
 typedef struct {
+  /**
+   * The frame whose ground plane the grid lies in.
+   */
   ObsdetObstacleFrame frame;
+  /**
+   * Metres per cell.
+   */
   double resolution;
+  /**
+   * Cells across.
+   */
   uint64_t width;
+  /**
+   * Cells down.
+   */
   uint64_t height;
+  /**
+   * The lower-left cell's corner [x, y, yaw], as map_server's `origin`.
+   */
   double origin[3];
 } ObsdetGridInfo;
 

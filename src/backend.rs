@@ -11,8 +11,11 @@ use crate::window::{WindowPolicy, FIXED_SIZE};
 /// table stands without the `vulkan` feature.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Kernel {
+    /// The paper's K1: a fixed 64 × 64 window.
     K1,
+    /// The paper's K2: windows of 16, 32 or 64 by the pivot's depth.
     K2,
+    /// The paper's K3: the proper window, rounded for the lanes.
     K3,
     /// The `proper` policy decided per pixel with tile pruning (the GPU
     /// twin of the `cpu` backend): four passes.
@@ -20,6 +23,7 @@ pub enum Kernel {
 }
 
 impl Kernel {
+    /// Every kernel, in the order of the paper.
     pub const ALL: [Kernel; 4] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast];
 
     /// Whether the kernel takes level-frame coordinates (vk-fast); the
@@ -30,16 +34,27 @@ impl Kernel {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// A named backend: one row of the table below.
 pub enum Backend {
+    /// `cpu`: the proper policy with exact pruning (the default).
     Cpu,
+    /// `cpu-full`: the full definition (every pair of the cloud).
     CpuFull,
+    /// `cpu-single`: the paper's proper loops on one thread.
     CpuSingle,
+    /// `cpu-multi`: the paper's proper loops on every core.
     CpuMulti,
+    /// `cpu-k1`: the fixed(64) policy on the CPU (vk-k1's twin).
     CpuK1,
+    /// `cpu-k2`: the classes(16,32,64) policy on the CPU (vk-k2's twin).
     CpuK2,
+    /// `vk-k1`: the paper's K1 on Vulkan.
     VkK1,
+    /// `vk-k2`: the paper's K2 on Vulkan.
     VkK2,
+    /// `vk-k3`: the paper's K3 on Vulkan (the proper policy).
     VkK3,
+    /// `vk-fast`: the proper policy with tile pruning on Vulkan (cpu's twin).
     VkFast,
 }
 
@@ -61,12 +76,17 @@ pub enum Engine {
 /// One backend.
 #[derive(Clone, Copy, Debug)]
 pub struct Row {
+    /// The backend this row describes.
     pub backend: Backend,
+    /// Its name on the command line and in the C API.
     pub name: &'static str,
+    /// What computes its mask.
     pub engine: Engine,
+    /// The window policy its mask follows.
     pub policy: WindowPolicy,
     /// The CPU backend that computes the same mask bit for bit.
     pub twin: Backend,
+    /// One line for `--help`, `obsdet info` and the README.
     pub help: &'static str,
 }
 
@@ -160,9 +180,12 @@ const fn all() -> [Backend; 10] {
 }
 
 impl Backend {
+    /// Every backend, in table order.
     pub const ALL: [Backend; 10] = all();
+    /// The backends that need no GPU.
     pub const CPU: [Backend; 6] =
         [Backend::Cpu, Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
+    /// The Vulkan backends (feature `vulkan`).
     pub const VULKAN: [Backend; 4] = [Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast];
 
     /// This backend's row of [`TABLE`].
@@ -170,14 +193,17 @@ impl Backend {
         &TABLE[self as usize]
     }
 
+    /// Its name, as `--backend` takes it.
     pub fn name(self) -> &'static str {
         self.row().name
     }
 
+    /// The window policy of its mask.
     pub fn policy(self) -> WindowPolicy {
         self.row().policy
     }
 
+    /// What computes its mask.
     pub fn engine(self) -> Engine {
         self.row().engine
     }
@@ -222,6 +248,7 @@ impl Backend {
         Backend::Cpu
     }
 
+    /// Every backend name, comma-separated (for error messages).
     pub fn names() -> String {
         TABLE.map(|r| r.name).join(", ")
     }

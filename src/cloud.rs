@@ -4,6 +4,7 @@ use crate::error::{Error, Result};
 use nalgebra::{Matrix3, Vector3};
 
 #[derive(Clone, Debug, PartialEq)]
+/// Points in struct-of-arrays form, row-major: an organized W × H range image, or an unorganized list (height 1).
 pub struct Cloud {
     width: u32,
     height: u32,
@@ -11,10 +12,13 @@ pub struct Cloud {
     /// then neighbourhoods in the image mean nothing.
     organized: bool,
     /// A scanner that sees all around (a spinning LiDAR): a point is valid
-    /// by its range, not by z > 0 (METHOD-SPEC, "Other sensors").
+    /// by its range, not by z > 0 (docs/method.md, "Scanners that see all around").
     scanner: bool,
+    /// x of every point, metres.
     pub x: Vec<f32>,
+    /// y of every point, metres.
     pub y: Vec<f32>,
+    /// z of every point, metres.
     pub z: Vec<f32>,
 }
 
@@ -82,32 +86,40 @@ impl Cloud {
         self.scanner
     }
 
+    /// Columns (points, when unorganized).
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Rows.
     pub fn height(&self) -> u32 {
         self.height
     }
+    /// Points, valid or not.
     pub fn len(&self) -> usize {
         self.z.len()
     }
+    /// Whether it holds no point.
     pub fn is_empty(&self) -> bool {
         self.z.is_empty()
     }
+    /// Whether image neighbourhoods mean something (not a HEIGHT 1 PCD).
     pub fn is_organized(&self) -> bool {
         self.organized
     }
 
     #[inline(always)]
+    /// Point `i` as [x, y, z].
     pub fn point(&self, i: usize) -> [f32; 3] {
         [self.x[i], self.y[i], self.z[i]]
     }
 
     #[inline(always)]
+    /// Whether point `i` is valid (docs/method.md: finite, and z > 0 or in range for scanners).
     pub fn is_valid(&self, i: usize) -> bool {
         is_valid_for(self.scanner, self.x[i], self.y[i], self.z[i])
     }
 
+    /// How many points are valid.
     pub fn valid_count(&self) -> usize {
         (0..self.len()).filter(|&i| self.is_valid(i)).count()
     }
@@ -196,6 +208,7 @@ pub struct Pinhole {
 }
 
 impl Pinhole {
+    /// A pinhole camera; every value finite, focal lengths positive.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Self> {
         for (name, v) in [("fx", fx), ("fy", fy)] {
             if !(v.is_finite() && v > 0.0) {
@@ -210,15 +223,19 @@ impl Pinhole {
         Ok(Pinhole { k: Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0) })
     }
 
+    /// Focal length along x, pixels.
     pub fn fx(&self) -> f64 {
         self.k[(0, 0)]
     }
+    /// Focal length along y, pixels.
     pub fn fy(&self) -> f64 {
         self.k[(1, 1)]
     }
+    /// Principal point column, pixels.
     pub fn cx(&self) -> f64 {
         self.k[(0, 2)]
     }
+    /// Principal point row, pixels.
     pub fn cy(&self) -> f64 {
         self.k[(1, 2)]
     }

@@ -13,7 +13,9 @@ use std::time::Instant;
 /// A mask with what it cost.
 #[derive(Clone, Debug)]
 pub struct Detection {
+    /// The backend that computed it.
     pub backend: Backend,
+    /// One byte a pixel: 1 where an obstacle.
     pub mask: Mask,
     /// Valid points of the input.
     pub valid: usize,
@@ -39,6 +41,7 @@ impl Detection {
     }
 }
 
+/// A backend chosen once, with its parameters and, for Vulkan, its device: `detect` gives a mask per cloud.
 pub struct Detector {
     backend: Backend,
     params: Params,
@@ -68,6 +71,7 @@ impl Detector {
         Self::with_vulkan(backend, params, &options)
     }
 
+    /// A Vulkan backend on the device and layout `options` choose.
     pub fn with_vulkan(backend: Backend, params: Params, options: &vk::Options) -> Result<Self> {
         params.validate()?;
         backend.policy().check()?;
@@ -97,6 +101,7 @@ impl Detector {
         Ok(())
     }
 
+    /// The frame heights are measured in (camera, a given down vector, or the floor estimate).
     pub fn level(&self) -> Level {
         self.level
     }
@@ -136,9 +141,11 @@ impl Detector {
         Ok(used)
     }
 
+    /// The backend it runs.
     pub fn backend(&self) -> Backend {
         self.backend
     }
+    /// Its parameters.
     pub fn params(&self) -> &Params {
         &self.params
     }

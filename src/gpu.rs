@@ -29,22 +29,26 @@ mod none {
     pub struct Options;
 
     impl Options {
+        /// No environment to read.
         pub fn from_env() -> Result<Self> {
             Ok(Options)
         }
     }
 
     impl Engine {
+        /// Always the error that names the missing feature.
         pub fn new(_: &Options) -> Result<Self> {
             Err(Error::Backend(
                 "this obsdet was built without the `vulkan` feature: no vk backend (use a cpu backend)".into(),
             ))
         }
 
+        /// Unreachable: no engine exists.
         pub fn slots(&self) -> usize {
             match *self {}
         }
 
+        /// Unreachable: no engine exists.
         pub fn run(
             &mut self,
             _: Kernel,
@@ -55,10 +59,12 @@ mod none {
             match *self {}
         }
 
+        /// Unreachable: no engine exists.
         pub fn submit(&mut self, _: Kernel, _: &Cloud, _: Option<&Cloud>, _: &Derived) -> Result<Ticket> {
             match *self {}
         }
 
+        /// Unreachable: no engine exists.
         pub fn wait(&mut self, ticket: Ticket) -> Result<(Mask, Option<StageTimes>)> {
             match ticket {}
         }

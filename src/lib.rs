@@ -3,6 +3,7 @@
 //!
 //! Data flows one way: a reader (`io`) gives a [`Cloud`], a [`Detector`]
 //! (backend chosen once) gives a [`Mask`] with timings, writers save it.
+#![deny(missing_docs)]
 pub mod backend;
 pub mod capi;
 pub mod cloud;

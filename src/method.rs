@@ -6,6 +6,7 @@ use crate::params::PredicateConsts;
 /// A pairwise rule the window framework evaluates for (pivot, candidate).
 /// Implementations must be symmetric: the engines mark both points.
 pub trait PairRule: Sync {
+    /// Whether the pair (p, q) of `cloud`'s points is compatible.
     fn holds(&self, cloud: &Cloud, p: usize, q: usize) -> bool;
 }
 
@@ -37,21 +38,27 @@ impl PairRule for Talukder {
 /// One byte per pixel, row-major: 1 = obstacle, 0 = anything else.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Mask {
+    /// Columns.
     pub width: u32,
+    /// Rows.
     pub height: u32,
+    /// One byte a pixel, row-major: 1 where an obstacle, else 0.
     pub data: Vec<u8>,
 }
 
 impl Mask {
+    /// A mask of `width × height` bytes.
     pub fn new(width: u32, height: u32, data: Vec<u8>) -> Self {
         debug_assert_eq!(data.len(), width as usize * height as usize);
         Mask { width, height, data }
     }
 
+    /// Pixels marked.
     pub fn count(&self) -> usize {
         self.data.iter().filter(|&&m| m != 0).count()
     }
 
+    /// Whether pixel (u, v) is marked.
     pub fn get(&self, u: u32, v: u32) -> bool {
         self.data[(v * self.width + u) as usize] != 0
     }

@@ -19,7 +19,9 @@ pub struct Params {
 /// The rows of the paper's Table I, and one for spinning LiDARs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preset {
+    /// A Kinect-class depth camera indoors.
     Kinect,
+    /// A stereo camera outdoors.
     Stereo,
     /// Chosen on the six KITTI scans (docs/lidar.md): H_T 0.15 m (a kerb,
     /// a low wall or a wheel; less is the street's own unevenness over tens
@@ -42,6 +44,7 @@ impl std::str::FromStr for Preset {
 }
 
 impl Preset {
+    /// The preset's parameters.
     pub fn params(self) -> Params {
         match self {
             Preset::Stereo => Params { ht: 0.27, hmax: 0.40, theta_deg: 45.0, focal: 630.0 },
@@ -54,7 +57,9 @@ impl Preset {
 /// The constants of the compatibility predicate, as the kernels see them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PredicateConsts {
+    /// H_T, metres.
     pub ht: f32,
+    /// H_max, metres.
     pub hmax: f32,
     /// sin²(θ_T).
     pub s2: f32,
@@ -63,7 +68,9 @@ pub struct PredicateConsts {
 /// Everything a backend needs, computed once in f64 and rounded to f32.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Derived {
+    /// The constants that size windows.
     pub window: WindowConsts,
+    /// The constants of the predicate.
     pub predicate: PredicateConsts,
 }
 
@@ -75,6 +82,7 @@ impl Params {
         Ok(p)
     }
 
+    /// Checks every parameter's domain, naming the first one outside it.
     pub fn validate(&self) -> Result<()> {
         let finite = |name, v: f64| {
             if v.is_finite() {

@@ -7,19 +7,27 @@ use crate::method::Mask;
 /// 8-bit RGB, row-major, three bytes a pixel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rgb {
+    /// Columns.
     pub width: u32,
+    /// Rows.
     pub height: u32,
+    /// Row-major r, g, b bytes.
     pub data: Vec<u8>,
 }
 
+/// An obstacle pixel of the overlay.
 pub const OBSTACLE: [u8; 3] = [255, 0, 0];
+/// Marked by both masks of a comparison.
 pub const BOTH: [u8; 3] = [0, 64, 255];
+/// Marked only by the reference mask.
 pub const ONLY_REFERENCE: [u8; 3] = [255, 0, 0];
 /// Never expected for projected policies against `full` (mask ⊆ full).
 pub const ONLY_CANDIDATE: [u8; 3] = [255, 255, 0];
 /// Camera frame against level frame ([`Rgb::frames`]).
 pub const IN_BOTH_FRAMES: [u8; 3] = [200, 0, 200];
+/// Marked only in the camera frame.
 pub const CAMERA_FRAME_ONLY: [u8; 3] = [255, 150, 0];
+/// Marked only in the level frame.
 pub const LEVEL_FRAME_ONLY: [u8; 3] = [0, 200, 255];
 /// Share of a mark's colour in a marked pixel; the rest is the picture
 /// underneath, so its shapes stay visible.

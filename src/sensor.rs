@@ -12,12 +12,25 @@ use crate::params::Params;
 #[derive(Clone, Copy, Debug)]
 pub enum Points<'a> {
     /// Three arrays of one value a pixel.
-    Separate { x: &'a [f32], y: &'a [f32], z: &'a [f32] },
+    Separate {
+        /// x of every pixel.
+        x: &'a [f32],
+        /// y of every pixel.
+        y: &'a [f32],
+        /// z of every pixel.
+        z: &'a [f32],
+    },
     /// One array, `stride` floats a pixel, x y z first (stride 3 for xyz,
     /// 4 for xyzw or PCL's padded PointXYZ, 8 for PointXYZRGBA-like layouts).
-    Interleaved { xyz: &'a [f32], stride: usize },
+    Interleaved {
+        /// The floats, pixel after pixel.
+        xyz: &'a [f32],
+        /// Floats a pixel.
+        stride: usize,
+    },
 }
 
+/// A detector bound to one camera and image size: depth images or points in, masks out.
 pub struct Sensor {
     detector: Detector,
     camera: Option<Pinhole>,
@@ -38,12 +51,15 @@ impl Sensor {
         Ok(Sensor { detector, camera, width, height, depth_m, cloud })
     }
 
+    /// Image columns.
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Image rows.
     pub fn height(&self) -> u32 {
         self.height
     }
+    /// The detector it runs.
     pub fn detector(&mut self) -> &mut Detector {
         &mut self.detector
     }

@@ -8,17 +8,21 @@ pub const MAX_DISPATCHES: usize = 4;
 /// GPU time of each stage of one frame, in nanoseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct StageTimes {
+    /// The padded upload (region copies).
     pub upload_ns: f64,
     /// All dispatches (and the barriers between them).
     pub compute_ns: f64,
+    /// The mask's copy back.
     pub readback_ns: f64,
     /// Each dispatch in order: its pass name and time; the first
     /// `dispatch_count` entries are used.
     pub dispatch: [(&'static str, f64); MAX_DISPATCHES],
+    /// How many `dispatch` entries are used.
     pub dispatch_count: usize,
 }
 
 impl StageTimes {
+    /// All stages, milliseconds.
     pub fn total_ms(&self) -> f64 {
         (self.upload_ns + self.compute_ns + self.readback_ns) / 1e6
     }

@@ -30,6 +30,7 @@ pub use obstacles::*;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ObsdetStatus {
+    /// Success.
     Ok = 0,
     /// A required pointer was NULL.
     NullPointer = 1,
@@ -73,9 +74,13 @@ pub struct ObsdetParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct ObsdetCamera {
+    /// Focal length along x, pixels.
     pub fx: f64,
+    /// Focal length along y, pixels (the method's default focal).
     pub fy: f64,
+    /// Principal point column, pixels.
     pub cx: f64,
+    /// Principal point row, pixels.
     pub cy: f64,
 }
 
@@ -94,7 +99,9 @@ pub struct ObsdetResult {
     /// GPU stage times from timestamps, milliseconds; -1 without them
     /// (CPU backends).
     pub upload_ms: f64,
+    /// See `upload_ms`: the dispatches.
     pub compute_ms: f64,
+    /// See `upload_ms`: the mask's copy back to the host.
     pub readback_ms: f64,
     /// The frame heights were measured in: `OBSDET_LEVEL_CAMERA`, or
     /// `OBSDET_LEVEL_AUTO` (the floor estimate, or the last one kept) or

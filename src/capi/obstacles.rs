@@ -21,13 +21,16 @@ pub enum ObsdetObstacleFrame {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ObsdetObject {
+    /// Label, 1-based, deterministic for a given mask.
     pub id: u32,
     /// Obstacle points, the halo at its foot included.
     pub points: u64,
     /// Mean and bounds of its own points (the foot's halo left out when
     /// the floor is known).
     pub centroid: [f64; 3],
+    /// Lowest corner of its axis-aligned box.
     pub min: [f64; 3],
+    /// Highest corner of its axis-aligned box.
     pub max: [f64; 3],
     /// Top above the floor; NaN when the floor is unknown.
     pub height_m: f64,
@@ -42,11 +45,17 @@ pub struct ObsdetObject {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ObsdetScanInfo {
+    /// The frame the angles are measured in.
     pub frame: ObsdetObstacleFrame,
+    /// First bin's angle, radians (ROS LaserScan).
     pub angle_min: f64,
+    /// Last bin's angle, radians.
     pub angle_max: f64,
+    /// Angle between bins, radians.
     pub angle_increment: f64,
+    /// Nearest range reported, metres.
     pub range_min: f64,
+    /// Farthest range reported, metres.
     pub range_max: f64,
     /// Ranges in the scan (what `ranges` must hold).
     pub count: u64,
@@ -59,10 +68,15 @@ pub struct ObsdetScanInfo {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ObsdetGridInfo {
+    /// The frame whose ground plane the grid lies in.
     pub frame: ObsdetObstacleFrame,
+    /// Metres per cell.
     pub resolution: f64,
+    /// Cells across.
     pub width: u64,
+    /// Cells down.
     pub height: u64,
+    /// The lower-left cell's corner [x, y, yaw], as map_server's `origin`.
     pub origin: [f64; 3],
 }
 

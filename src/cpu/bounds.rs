@@ -22,6 +22,7 @@ pub struct Reach {
 }
 
 impl Reach {
+    /// The bounds of `c`, each widened by the absolute `pad`.
     pub fn new(c: &PredicateConsts, pad: f64) -> Self {
         let s2 = c.s2 as f64;
         Reach {

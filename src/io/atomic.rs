@@ -38,6 +38,7 @@ pub struct Pending {
 }
 
 impl Pending {
+    /// A temporary file beside `path`, renamed onto it by `commit`.
     pub fn create(path: &Path) -> Result<Self> {
         let temp = temporary(path)?;
         let file =

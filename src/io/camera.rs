@@ -12,9 +12,13 @@ pub const DEFAULT_DEPTH_SCALE: f64 = 1000.0;
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
+    /// Focal length along x, pixels.
     pub fx: f64,
+    /// Focal length along y, pixels.
     pub fy: f64,
+    /// Principal point column, pixels.
     pub cx: f64,
+    /// Principal point row, pixels.
     pub cy: f64,
     /// Raw depth value per metre (1000 for mm, 5000 for TUM).
     #[serde(default = "default_scale")]
@@ -33,10 +37,12 @@ fn default_scale() -> f64 {
 }
 
 impl CameraFile {
+    /// The camera's intrinsics, checked.
     pub fn pinhole(&self) -> Result<Pinhole> {
         Pinhole::new(self.fx, self.fy, self.cx, self.cy)
     }
 
+    /// The stereo baseline, metres, or an error naming the file that lacks it.
     pub fn baseline_or_err(&self) -> Result<f64> {
         self.baseline.ok_or_else(|| {
             Error::param("baseline", "a disparity image needs --baseline (metres) or baseline in the camera file")

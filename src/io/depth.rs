@@ -4,16 +4,28 @@ use crate::error::{Error, Result};
 /// A 16-bit single-channel image, row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image16 {
+    /// Columns.
     pub width: u32,
+    /// Rows.
     pub height: u32,
+    /// Row-major values.
     pub data: Vec<u16>,
 }
 
 /// A depth image as read: raw 16-bit units, or metres (float TIFF).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Depth {
+    /// Raw units (a scale turns them into metres).
     Raw(Image16),
-    Metres { width: u32, height: u32, data: Vec<f32> },
+    /// Metres already (32-bit float TIFF); NaN or 0 where invalid.
+    Metres {
+        /// Columns.
+        width: u32,
+        /// Rows.
+        height: u32,
+        /// Row-major metres.
+        data: Vec<f32>,
+    },
 }
 
 /// Depth in metres = value / scale (1000 for millimetres, 5000 for TUM);

@@ -1,4 +1,4 @@
-//! Scanners that see all around (METHOD-SPEC, "Other sensors"): the KITTI
+//! Scanners that see all around (docs/method.md, "Scanners that see all around"): the KITTI
 //! velodyne `.bin` reader, the exact conversion from ROS body axes
 //! (REP 103: x forward, y left, z up) to the camera axes every backend
 //! takes (x right, y down, z forward), and how an input's sensor model is
@@ -13,11 +13,14 @@ use std::path::Path;
 #[serde(rename_all = "lowercase")]
 pub enum SensorKind {
     #[default]
+    /// A camera (pinhole or stereo): valid where z > 0.
     Camera,
+    /// A scanner that sees all around: valid by range.
     Lidar,
 }
 
 impl SensorKind {
+    /// Its name on the command line and in the JSON report.
     pub fn name(self) -> &'static str {
         match self {
             SensorKind::Camera => "camera",
@@ -38,6 +41,7 @@ pub enum Axes {
 }
 
 impl Axes {
+    /// Its name on the command line and in the JSON report.
     pub fn name(self) -> &'static str {
         match self {
             Axes::Optical => "optical",
@@ -49,14 +53,18 @@ impl Axes {
 /// What an input was read as.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Model {
+    /// Camera or scanner.
     pub sensor: SensorKind,
+    /// The axes the input was given in.
     pub axes: Axes,
 }
 
 /// What the flags say (`None`: decided from the input).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Wanted {
+    /// `--sensor`, or detected from the input.
     pub sensor: Option<SensorKind>,
+    /// `--axes`, or the sensor's default.
     pub axes: Option<Axes>,
 }
 
@@ -130,6 +138,7 @@ pub fn read_kitti_bin(path: &Path) -> Result<Cloud> {
     parse_kitti_bin(&path.display().to_string(), &bytes)
 }
 
+/// A KITTI velodyne scan (x, y, z, reflectance as little-endian f32) from its bytes; `name` for errors.
 pub fn parse_kitti_bin(name: &str, bytes: &[u8]) -> Result<Cloud> {
     if bytes.len() % 16 != 0 {
         return Err(Error::format(
@@ -170,11 +179,13 @@ pub fn labels(cloud: &Cloud, mask: &crate::Mask) -> Vec<u32> {
         .collect()
 }
 
+/// Writes one little-endian u32 label a point (0 ground, 1 obstacle, 2 invalid).
 pub fn write_labels(path: &Path, labels: &[u32]) -> Result<()> {
     let bytes: Vec<u8> = labels.iter().flat_map(|l| l.to_le_bytes()).collect();
     super::atomic::write(path, &bytes)
 }
 
+/// Reads a label file `write_labels` wrote (or SemanticKITTI's).
 pub fn read_labels(path: &Path) -> Result<Vec<u32>> {
     let bytes = super::read_file(path)?;
     if bytes.len() % 4 != 0 {

@@ -8,7 +8,9 @@ use crate::error::{Error, Result};
 use crate::obstacles::grid::{self, Grid};
 use std::path::{Path, PathBuf};
 
+/// map_server's `occupied_thresh`: a cell at least this dark is occupied.
 pub const OCCUPIED_THRESH: f64 = 0.65;
+/// map_server's `free_thresh`: a cell at most this dark is free.
 pub const FREE_THRESH: f64 = 0.196;
 
 /// The PGM value of a cell.

@@ -25,6 +25,7 @@ pub const MAX_IMAGE_BYTES: usize = 512 << 20;
 /// An input as the detector sees it, with what the writers need beside it.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// The points, in camera axes.
     pub cloud: Cloud,
     /// The camera, when the input was an image (its fy is the default focal).
     pub camera: Option<Pinhole>,
@@ -35,6 +36,7 @@ pub struct Frame {
 /// How to turn an image file into a cloud.
 #[derive(Clone, Debug, Default)]
 pub struct ImageOptions {
+    /// Intrinsics from `--camera`, else the dataset's defaults.
     pub camera: Option<CameraFile>,
     /// Read a 16-bit image as KITTI disparity (value / 256 px), not depth.
     pub disparity: bool,
@@ -105,6 +107,7 @@ fn read(path: &Path, options: &ImageOptions, check_scale: bool) -> Result<(Frame
     Ok((Frame { cloud, camera: Some(pinhole), model: lidar::Model::default() }, warning))
 }
 
+/// The file's extension in lower case (empty without one).
 pub fn extension_of(path: &Path) -> String {
     path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
 }

@@ -21,6 +21,7 @@ use std::path::Path;
 pub const STAMP_TOLERANCE_S: f64 = 0.05;
 
 #[derive(Clone, Debug, Default)]
+/// Per-frame down vectors from a file, looked up by frame stem or stamp.
 pub struct Orientations {
     entries: Vec<(String, Down)>,
     /// Entries whose key is a number, sorted by it.
@@ -28,6 +29,7 @@ pub struct Orientations {
 }
 
 impl Orientations {
+    /// Reads and checks every line of `path`.
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         Self::parse(&path.display().to_string(), &text)
@@ -89,10 +91,12 @@ impl Orientations {
             .map(|(_, d)| d)
     }
 
+    /// Frames listed.
     pub fn len(&self) -> usize {
         self.entries.len()
     }
 
+    /// Whether no frame is listed.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
     }

@@ -11,9 +11,13 @@ use std::path::Path;
 const MAX_POINTS: usize = crate::cloud::MAX_PIXELS;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A PCD file's DATA encoding.
 pub enum Encoding {
+    /// Text, one point a line.
     Ascii,
+    /// Raw little-endian records.
     Binary,
+    /// LZF-compressed fields (PCL's `binary_compressed`).
     BinaryCompressed,
 }
 
@@ -35,6 +39,7 @@ struct Header {
     len: usize,
 }
 
+/// Reads x, y, z of a PCD file in any encoding and field layout.
 pub fn read(path: &Path) -> Result<Cloud> {
     read_with_fields(path).map(|(cloud, _)| cloud)
 }
@@ -314,10 +319,12 @@ pub fn write_viewpoint(
     super::atomic::write(path, &to_bytes_viewpoint(width, height, xyz, encoding, viewpoint))
 }
 
+/// A PCD file of the given points, with PCL's default viewpoint.
 pub fn to_bytes(width: u32, height: u32, xyz: [&[f32]; 3], encoding: Encoding) -> Vec<u8> {
     to_bytes_viewpoint(width, height, xyz, encoding, &IDENTITY_VIEWPOINT)
 }
 
+/// A PCD file of the given points, with a VIEWPOINT line.
 pub fn to_bytes_viewpoint(
     width: u32,
     height: u32,

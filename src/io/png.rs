@@ -129,6 +129,7 @@ pub fn encode_mask(out: &mut dyn std::io::Write, mask: &crate::Mask) -> std::io:
     encode(out, mask.width, mask.height, png::ColorType::Grayscale, png::BitDepth::Eight, &data)
 }
 
+/// Writes an 8-bit RGB PNG (atomically).
 pub fn write_rgb(path: &Path, image: &Rgb) -> Result<()> {
     write(path, image.width, image.height, png::ColorType::Rgb, &image.data)
 }

@@ -5,13 +5,21 @@ use crate::params::Params;
 use std::path::Path;
 
 #[derive(Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+/// The JSON summary of one detection (`--json`).
 pub struct Report {
+    /// The input file, or the bag and stamp.
     pub input: String,
+    /// The backend's name.
     pub backend: String,
+    /// Image width.
     pub width: u32,
+    /// Image height.
     pub height: u32,
+    /// Valid points.
     pub valid: usize,
+    /// Points marked as obstacles.
     pub obstacles: usize,
+    /// The paper's Eq. (7) work: Σ w(p)·h(p) over valid points.
     pub np: u64,
     /// The detection alone, without file I/O, the orientation included.
     pub ms: f64,
@@ -20,10 +28,15 @@ pub struct Report {
     /// `{"source": "auto"|"given"|"camera", "down": [x, y, z], "pitch_deg",
     /// "roll_deg", "plane": {"inliers", "height_m"} or null, "note"}`.
     pub level: serde_json::Value,
+    /// Valid points per millisecond of `ms` (the paper's throughput unit).
     pub points_per_ms: f64,
+    /// H_T, metres.
     pub ht: f64,
+    /// H_max, metres.
     pub hmax: f64,
+    /// θ_T, degrees.
     pub theta_deg: f64,
+    /// The focal the windows were sized with, pixels.
     pub focal: f64,
     /// The sensor model the input was read with: "camera" or "lidar".
     #[serde(default)]
@@ -34,6 +47,7 @@ pub struct Report {
 }
 
 impl Report {
+    /// The report of detection `d` of `input` with `params`.
     pub fn new(input: &str, d: &Detection, params: &Params) -> Self {
         Report {
             input: input.to_string(),
@@ -63,6 +77,7 @@ impl Report {
         self
     }
 
+    /// Writes it as pretty JSON (atomically).
     pub fn write(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).expect("a report always serializes");
         super::atomic::write(path, (text + "\n").as_bytes())

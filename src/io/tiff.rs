@@ -25,6 +25,7 @@ fn pixels(name: &str, decoder: &mut Decoder<Cursor<Vec<u8>>>) -> Result<Decoding
     decoder.read_image().map_err(|e| Error::format(name, format!("TIFF data is damaged: {e}")))
 }
 
+/// Reads a 16-bit single-channel TIFF.
 pub fn read_u16(path: &Path) -> Result<Image16> {
     decode_u16(&path.display().to_string(), super::read_file(path)?)
 }
@@ -63,6 +64,7 @@ pub fn read_depth(path: &Path) -> Result<Depth> {
     }
 }
 
+/// Reads an 8-bit RGB TIFF (for overlays).
 pub fn read_rgb(path: &Path) -> Result<Rgb> {
     let name = path.display().to_string();
     let name = name.as_str();

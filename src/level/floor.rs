@@ -23,7 +23,9 @@ const SEED: u64 = 0x0b5d_e7f1_00a5_eed5;
 /// `height_m` is the camera's height above it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plane {
+    /// Unit normal in the camera frame, pointing up.
     pub normal: [f64; 3],
+    /// The camera's height above the plane, metres.
     pub height_m: f64,
     /// Valid points of the frame within [`tolerance`] of the plane.
     pub inliers: usize,

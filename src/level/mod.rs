@@ -65,6 +65,7 @@ impl Down {
         Down::new(-2.0 * (x * z - w * y), -2.0 * (y * z + w * x), -(1.0 - 2.0 * (x * x + y * y)))
     }
 
+    /// The unit vector, camera frame.
     pub fn vector(&self) -> [f64; 3] {
         [self.0.x, self.0.y, self.0.z]
     }
@@ -106,6 +107,7 @@ impl Down {
 pub struct Rotation(pub [[f32; 3]; 3]);
 
 impl Rotation {
+    /// No rotation (the camera frame).
     pub const IDENTITY: Rotation = Rotation([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
 
     /// The level coordinates of a camera-frame point: each row as
@@ -175,18 +177,23 @@ pub enum Level {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Source {
+    /// The floor estimate of the frame itself.
     Auto,
+    /// A down vector given by the caller (`--down`, IMU).
     Given,
+    /// None: heights along the camera's y axis.
     Camera,
 }
 
 /// What orientation a detection used, for outputs and callers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Used {
+    /// How it was obtained.
     pub source: Source,
     /// The down vector the rotation was built from (`(0, 1, 0)` in the
     /// camera frame).
     pub down: Down,
+    /// Camera frame → level frame.
     pub rotation: Rotation,
     /// The floor plane this frame's estimate found (`Level::Auto`).
     pub plane: Option<floor::Plane>,
@@ -209,6 +216,7 @@ impl Used {
         }
     }
 
+    /// Whether heights were measured in the camera frame.
     pub fn is_camera(&self) -> bool {
         self.source == Source::Camera
     }

@@ -11,11 +11,15 @@ use crate::error::{Error, Result};
 /// The most cells a grid may have.
 pub const MAX_CELLS: usize = 1 << 26;
 
+/// A cell nothing was seen in (ROS -1).
 pub const UNKNOWN: i8 = -1;
+/// A cell where floor was seen and no obstacle.
 pub const FREE: i8 = 0;
+/// A cell where an obstacle stands.
 pub const OCCUPIED: i8 = 100;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
+/// How to rasterize the occupancy grid.
 pub struct GridOptions {
     /// Cell side, metres.
     pub resolution: f64,
@@ -30,10 +34,15 @@ impl Default for GridOptions {
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
+/// An occupancy grid in the ground plane, as ROS `nav_msgs/OccupancyGrid` holds it.
 pub struct Grid {
+    /// The frame of its ground plane.
     pub frame: Frame,
+    /// Metres per cell.
     pub resolution: f64,
+    /// Cells across.
     pub width: usize,
+    /// Cells down.
     pub height: usize,
     /// [x, y, yaw] of the lower-left cell's corner, map axes.
     pub origin: [f64; 3],
@@ -54,6 +63,7 @@ impl Grid {
         Some((cx as usize, self.height - 1 - cy as usize))
     }
 
+    /// The cell at column `col`, row `row` (row 0 at the top, as in the image file).
     pub fn at(&self, col: usize, row: usize) -> i8 {
         self.cells[row * self.width + col]
     }

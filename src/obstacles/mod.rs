@@ -29,8 +29,11 @@ pub enum Frame {
 
 /// A detection's points as the outputs see them.
 pub struct Scene<'a> {
+    /// The points, in the frame of the detection.
     pub cloud: &'a Cloud,
+    /// Their obstacle mask.
     pub mask: &'a Mask,
+    /// The frame the points are in.
     pub frame: Frame,
     rotation: Rotation,
     /// The floor's y in this frame (y points down): the camera's height
@@ -97,16 +100,22 @@ impl<'a> Scene<'a> {
 /// What to extract, each `None` to skip it.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
+    /// Objects, when wanted.
     pub objects: Option<ObjectOptions>,
+    /// A laser scan, when wanted.
     pub scan: Option<ScanOptions>,
+    /// An occupancy grid, when wanted.
     pub grid: Option<GridOptions>,
 }
 
 /// Objects, scan and grid of one frame.
 #[derive(Clone, Debug, Default)]
 pub struct Obstacles {
+    /// The objects, when asked for.
     pub objects: Option<Vec<Object>>,
+    /// The laser scan, when asked for.
     pub scan: Option<Scan>,
+    /// The occupancy grid, when asked for.
     pub grid: Option<Grid>,
     /// The frame they are given in (none when nothing was asked for).
     pub frame: Option<Frame>,
@@ -132,6 +141,7 @@ pub struct Extractor {
 }
 
 impl Extractor {
+    /// A builder with empty buffers (they grow to the first frame and are reused).
     pub fn new() -> Self {
         Self::default()
     }

@@ -33,6 +33,7 @@ impl Default for ObjectOptions {
 /// One object, in the scene's frame (metres).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Object {
+    /// Label, 1-based, deterministic for a given mask.
     pub id: u32,
     /// Obstacle points of the object, its foot's halo included.
     pub points: usize,
@@ -41,7 +42,9 @@ pub struct Object {
     /// marks around an object's foot) are left out, so the box is the
     /// physical object.
     pub centroid: [f64; 3],
+    /// Lowest corner of its axis-aligned box.
     pub min: [f64; 3],
+    /// Highest corner of its axis-aligned box.
     pub max: [f64; 3],
     /// Top above the floor, when the floor is known.
     pub height_m: Option<f64>,
@@ -55,6 +58,7 @@ pub struct Object {
 #[derive(Default)]
 pub struct Buffers {
     parent: Vec<u32>,
+    /// Each pixel's object id, 0 for none.
     pub labels: Vec<u32>,
     acc: Vec<Acc>,
     ids: Vec<u32>,

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 pub const MAX_BINS: usize = 1 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
+/// How to build the laser scan.
 pub struct ScanOptions {
     /// Heights above the floor counted, metres; `None`: from H_T to 2 m.
     /// Without a known floor every obstacle point counts.
@@ -27,12 +28,19 @@ impl Default for ScanOptions {
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
+/// A laser scan, as ROS `sensor_msgs/LaserScan` holds it.
 pub struct Scan {
+    /// The frame its plane lies in.
     pub frame: Frame,
+    /// First bin's angle, radians, positive to the left.
     pub angle_min: f64,
+    /// Last bin's angle, radians.
     pub angle_max: f64,
+    /// Angle between bins, radians.
     pub angle_increment: f64,
+    /// Nearest range reported, metres.
     pub range_min: f64,
+    /// Farthest range reported, metres.
     pub range_max: f64,
     /// The band used, metres above the floor; `None` when the floor is
     /// unknown (every obstacle point counted).

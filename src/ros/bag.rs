@@ -7,9 +7,11 @@ use std::path::{Path, PathBuf};
 /// One topic of a bag: its name, message type and message count.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Topic {
+    /// Its name, e.g. `/camera/depth/image_raw`.
     pub name: String,
     /// `sensor_msgs/msg/Image` and the like.
     pub kind: String,
+    /// Messages on it.
     pub count: u64,
 }
 
@@ -35,6 +37,7 @@ pub fn is_bag(path: &Path) -> bool {
 }
 
 impl Bag {
+    /// Opens a bag folder (metadata.yaml), a bare `.mcap` or a bare `.db3`.
     pub fn open(path: &Path) -> Result<Bag> {
         let files =
             if path.is_dir() { folder_files(path)? } else { vec![open_file(path, &crate::io::extension_of(path))?] };
@@ -57,6 +60,7 @@ impl Bag {
         Ok(Bag { path: path.to_path_buf(), files, topics })
     }
 
+    /// The path it was opened from.
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -66,6 +70,7 @@ impl Bag {
         &self.topics
     }
 
+    /// The topic named `name`.
     pub fn topic(&self, name: &str) -> Option<&Topic> {
         self.topics.iter().find(|t| t.name == name)
     }

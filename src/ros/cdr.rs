@@ -8,6 +8,7 @@
 //! message is an error naming the field, never a panic or a huge allocation.
 use crate::error::{Error, Result};
 
+/// Reads a CDR (XCDR1) message, each length checked against the bytes left.
 pub struct Reader<'a> {
     buf: &'a [u8],
     pos: usize,
@@ -53,26 +54,33 @@ impl<'a> Reader<'a> {
         Ok(b)
     }
 
+    /// A `uint8`.
     pub fn u8(&mut self, field: &str) -> Result<u8> {
         Ok(self.take(1, field)?[0])
     }
+    /// A `bool` (one byte, 0 or 1).
     pub fn bool(&mut self, field: &str) -> Result<bool> {
         Ok(self.u8(field)? != 0)
     }
+    /// A `uint32`.
     pub fn u32(&mut self, field: &str) -> Result<u32> {
         let b = self.fixed::<4>(field)?;
         Ok(if self.little { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) })
     }
+    /// An `int32`.
     pub fn i32(&mut self, field: &str) -> Result<i32> {
         Ok(self.u32(field)? as i32)
     }
+    /// A `float32`.
     pub fn f32(&mut self, field: &str) -> Result<f32> {
         Ok(f32::from_bits(self.u32(field)?))
     }
+    /// A `float64`.
     pub fn f64(&mut self, field: &str) -> Result<f64> {
         let b = self.fixed::<8>(field)?;
         Ok(f64::from_bits(if self.little { u64::from_le_bytes(b) } else { u64::from_be_bytes(b) }))
     }
+    /// A fixed array of `float64`.
     pub fn f64s<const N: usize>(&mut self, field: &str) -> Result<[f64; N]> {
         let mut out = [0.0; N];
         for v in &mut out {
@@ -91,6 +99,7 @@ impl<'a> Reader<'a> {
         Ok(n)
     }
 
+    /// A `string` (length with its NUL, then the bytes).
     pub fn string(&mut self, field: &str) -> Result<String> {
         let n = self.count(1, field)?;
         let raw = self.take(n, field)?;
@@ -130,6 +139,7 @@ impl Default for Writer {
 }
 
 impl Writer {
+    /// An empty little-endian message (encapsulation header written).
     pub fn new() -> Self {
         Writer { buf: vec![0, 1, 0, 0] }
     }
@@ -140,38 +150,47 @@ impl Writer {
         }
     }
 
+    /// A `uint8`.
     pub fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
+    /// A `uint32`.
     pub fn u32(&mut self, v: u32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// An `int32`.
     pub fn i32(&mut self, v: i32) {
         self.u32(v as u32);
     }
+    /// A `float32`.
     pub fn f32(&mut self, v: f32) {
         self.u32(v.to_bits());
     }
+    /// A `float64`.
     pub fn f64(&mut self, v: f64) {
         self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// A `string`.
     pub fn string(&mut self, s: &str) {
         self.u32(s.len() as u32 + 1);
         self.buf.extend_from_slice(s.as_bytes());
         self.buf.push(0);
     }
+    /// A `uint8[]` sequence.
     pub fn bytes(&mut self, b: &[u8]) {
         self.u32(b.len() as u32);
         self.buf.extend_from_slice(b);
     }
+    /// A `float32[]` sequence.
     pub fn f32s(&mut self, v: &[f32]) {
         self.u32(v.len() as u32);
         for &x in v {
             self.f32(x);
         }
     }
+    /// The message's bytes.
     pub fn finish(self) -> Vec<u8> {
         self.buf
     }

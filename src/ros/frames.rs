@@ -19,8 +19,11 @@ pub struct Topics {
 
 /// One frame of a bag.
 pub struct BagFrame {
+    /// The message's stamp.
     pub stamp: Time,
+    /// The message's frame_id.
     pub frame_id: String,
+    /// The frame as obsdet reads it.
     pub frame: io::Frame,
     /// The IMU's acceleration nearest the stamp within the tolerance.
     pub accel: Option<[f64; 3]>,
@@ -29,9 +32,13 @@ pub struct BagFrame {
 /// The frames of one topic of a bag, with what describes them.
 pub struct FrameTopic<'b> {
     bag: &'b Bag,
+    /// The image or cloud topic.
     pub topic: Topic,
+    /// The camera info topic, if any.
     pub camera_info_topic: Option<String>,
+    /// Its first message.
     pub camera_info: Option<CameraInfo>,
+    /// The IMU topic, if any.
     pub imu_topic: Option<String>,
     imu: Vec<(i64, [f64; 3])>,
 }
@@ -117,6 +124,7 @@ impl<'b> FrameTopic<'b> {
         Ok(FrameTopic { bag, topic, camera_info_topic, camera_info, imu_topic, imu })
     }
 
+    /// The bag the frames come from.
     pub fn bag_path(&self) -> &std::path::Path {
         self.bag.path()
     }

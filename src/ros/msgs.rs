@@ -4,26 +4,36 @@
 use super::cdr::{Reader, Writer};
 use crate::error::{Error, Result};
 
+/// Its type name.
 pub const IMAGE: &str = "sensor_msgs/msg/Image";
+/// Its type name.
 pub const CAMERA_INFO: &str = "sensor_msgs/msg/CameraInfo";
+/// Its type name.
 pub const POINT_CLOUD2: &str = "sensor_msgs/msg/PointCloud2";
+/// Its type name.
 pub const IMU: &str = "sensor_msgs/msg/Imu";
+/// Its type name.
 pub const LASER_SCAN: &str = "sensor_msgs/msg/LaserScan";
 
 /// `builtin_interfaces/Time`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Time {
+    /// Seconds.
     pub sec: i32,
+    /// Nanoseconds, below 10⁹.
     pub nanosec: u32,
 }
 
 impl Time {
+    /// From nanoseconds since the epoch.
     pub fn from_nanos(ns: i64) -> Self {
         Time { sec: ns.div_euclid(1_000_000_000) as i32, nanosec: ns.rem_euclid(1_000_000_000) as u32 }
     }
+    /// As nanoseconds since the epoch.
     pub fn nanos(self) -> i64 {
         self.sec as i64 * 1_000_000_000 + self.nanosec as i64
     }
+    /// Whether it is 0 (no stamp).
     pub fn is_zero(self) -> bool {
         self == Time::default()
     }
@@ -39,7 +49,9 @@ impl std::fmt::Display for Time {
 /// `std_msgs/Header`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Header {
+    /// When the data was taken.
     pub stamp: Time,
+    /// The frame the data is in.
     pub frame_id: String,
 }
 
@@ -65,17 +77,24 @@ fn write_header(w: &mut Writer, h: &Header) {
 /// `sensor_msgs/Image`; `data` borrows the message.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image<'a> {
+    /// Stamp and frame.
     pub header: Header,
+    /// Rows.
     pub height: u32,
+    /// Columns.
     pub width: u32,
+    /// Pixel encoding, e.g. `16UC1`.
     pub encoding: String,
+    /// Whether multi-byte values are big-endian.
     pub is_bigendian: bool,
     /// Bytes per row, padding included.
     pub step: u32,
+    /// The pixels, `step` bytes a row.
     pub data: &'a [u8],
 }
 
 impl<'a> Image<'a> {
+    /// Decodes a serialized message, borrowing its pixels.
     pub fn decode(bytes: &'a [u8]) -> Result<Self> {
         let r = &mut Reader::new(bytes, IMAGE)?;
         Ok(Image {
@@ -89,6 +108,7 @@ impl<'a> Image<'a> {
         })
     }
 
+    /// Serializes it.
     pub fn encode(&self) -> Vec<u8> {
         let mut w = Writer::new();
         write_header(&mut w, &self.header);
@@ -127,14 +147,18 @@ impl<'a> Image<'a> {
 /// What obsdet takes of `sensor_msgs/CameraInfo`: the image size and K.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraInfo {
+    /// Stamp and frame.
     pub header: Header,
+    /// Rows of the calibrated image.
     pub height: u32,
+    /// Columns of the calibrated image.
     pub width: u32,
     /// Row-major 3×3 intrinsics: fx 0 cx / 0 fy cy / 0 0 1.
     pub k: [f64; 9],
 }
 
 impl CameraInfo {
+    /// Decodes a serialized message.
     pub fn decode(bytes: &[u8]) -> Result<Self> {
         let r = &mut Reader::new(bytes, CAMERA_INFO)?;
         let header = header(r)?;
@@ -149,30 +173,44 @@ impl CameraInfo {
 /// `sensor_msgs/PointField`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointField {
+    /// The field's name, e.g. `x`.
     pub name: String,
+    /// Its byte offset in a point.
     pub offset: u32,
     /// 7 = FLOAT32 (1 INT8 … 8 FLOAT64).
     pub datatype: u8,
+    /// Elements.
     pub count: u32,
 }
 
+/// The `datatype` of a float32 field.
 pub const FLOAT32: u8 = 7;
 
 /// `sensor_msgs/PointCloud2`; `data` borrows the message.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointCloud2<'a> {
+    /// Stamp and frame.
     pub header: Header,
+    /// Rows (1 when unorganized).
     pub height: u32,
+    /// Points a row.
     pub width: u32,
+    /// The fields of a point.
     pub fields: Vec<PointField>,
+    /// Whether multi-byte values are big-endian.
     pub is_bigendian: bool,
+    /// Bytes a point.
     pub point_step: u32,
+    /// Bytes a row.
     pub row_step: u32,
+    /// The points.
     pub data: &'a [u8],
+    /// Whether every point is finite.
     pub is_dense: bool,
 }
 
 impl<'a> PointCloud2<'a> {
+    /// Decodes a serialized message, borrowing its points.
     pub fn decode(bytes: &'a [u8]) -> Result<Self> {
         let r = &mut Reader::new(bytes, POINT_CLOUD2)?;
         let header = header(r)?;
@@ -201,6 +239,7 @@ impl<'a> PointCloud2<'a> {
         })
     }
 
+    /// Serializes it.
     pub fn encode(&self) -> Vec<u8> {
         let mut w = Writer::new();
         write_header(&mut w, &self.header);
@@ -225,12 +264,14 @@ impl<'a> PointCloud2<'a> {
 /// What obsdet takes of `sensor_msgs/Imu`: the accelerometer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Imu {
+    /// Stamp and frame.
     pub header: Header,
     /// m/s², in the IMU's frame; at rest it points up (opposite gravity).
     pub linear_acceleration: [f64; 3],
 }
 
 impl Imu {
+    /// Decodes a serialized message.
     pub fn decode(bytes: &[u8]) -> Result<Self> {
         let r = &mut Reader::new(bytes, IMU)?;
         let header = header(r)?;
@@ -245,16 +286,24 @@ impl Imu {
 /// `sensor_msgs/LaserScan`, written by obsdet.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LaserScan {
+    /// Stamp and frame.
     pub header: Header,
+    /// First bin's angle, radians.
     pub angle_min: f32,
+    /// Last bin's angle, radians.
     pub angle_max: f32,
+    /// Angle between bins, radians.
     pub angle_increment: f32,
+    /// Nearest range, metres.
     pub range_min: f32,
+    /// Farthest range, metres.
     pub range_max: f32,
+    /// A range a bin, +inf where nothing.
     pub ranges: Vec<f32>,
 }
 
 impl LaserScan {
+    /// Serializes it.
     pub fn encode(&self) -> Vec<u8> {
         let mut w = Writer::new();
         write_header(&mut w, &self.header);

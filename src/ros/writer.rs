@@ -9,11 +9,16 @@ use crate::method::Mask;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The mask, mono8 (255 where an obstacle).
 pub const MASK_TOPIC: &str = "/obsdet/mask";
+/// The obstacle points, PointCloud2.
 pub const OBSTACLES_TOPIC: &str = "/obsdet/obstacles";
+/// The ground points, PointCloud2.
 pub const GROUND_TOPIC: &str = "/obsdet/ground";
+/// The laser scan, LaserScan.
 pub const SCAN_TOPIC: &str = "/obsdet/scan";
 
+/// An output bag, written beside its target and renamed when finished.
 pub struct OutBag {
     writer: mcap::Writer<Pending>,
     mask: u16,
@@ -26,15 +31,20 @@ pub struct OutBag {
 
 /// One frame's results, in the camera frame its `header.frame_id` names.
 pub struct Results<'a> {
+    /// The input message's stamp and frame, kept.
     pub header: &'a Header,
+    /// The mask.
     pub mask: &'a Mask,
     /// x, y, z of the obstacle points, then of the ground points.
     pub obstacles: &'a [[f32; 3]],
+    /// Valid points not marked.
     pub ground: &'a [[f32; 3]],
+    /// The laser scan, when one was asked for.
     pub scan: Option<&'a LaserScan>,
 }
 
 impl OutBag {
+    /// Starts a bag for `path` (refused when it exists).
     pub fn create(path: &Path) -> Result<Self> {
         let err = |e| mcap_error(path, e);
         let file = Pending::create(path)?;

@@ -11,21 +11,31 @@ use std::sync::{Arc, Mutex};
 /// What obsdet needs to know about a device, read once.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DeviceInfo {
+    /// Its index among the loader's devices.
     pub index: usize,
+    /// The driver's device name.
     pub name: String,
+    /// discrete gpu, integrated gpu, cpu…
     pub kind: String,
+    /// The driver's name and version.
     pub driver: String,
+    /// The Vulkan version it supports.
     pub api_version: String,
     /// The default subgroup size.
     pub subgroup_size: u32,
     /// The range VK_EXT_subgroup_size_control / Vulkan 1.3 allows to require.
     pub subgroup_min: u32,
+    /// See `subgroup_min`.
     pub subgroup_max: u32,
     /// Whether a compute pipeline may require a subgroup size.
     pub subgroup_control: bool,
+    /// The most invocations a work-group may have.
     pub max_workgroup_invocations: u32,
+    /// The widest work-group along x.
     pub max_workgroup_size_x: u32,
+    /// The most work-groups a dispatch may have, per dimension.
     pub max_workgroup_count: [u32; 3],
+    /// Bytes of push constants it takes.
     pub max_push_constants: u32,
     /// The largest storage buffer a descriptor may cover, bytes.
     pub max_storage_buffer_range: u32,
@@ -33,6 +43,7 @@ pub struct DeviceInfo {
     pub timestamp_period: f32,
     /// Valid bits of compute-queue timestamps (0 = no timestamps).
     pub timestamp_bits: u32,
+    /// The queue family obsdet computes on.
     pub queue_family: u32,
 }
 
@@ -58,7 +69,9 @@ const VALIDATION: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 /// An instance, with its debug messenger when validating.
 pub struct Instance {
+    /// The loaded Vulkan loader.
     pub entry: ash::Entry,
+    /// The instance.
     pub raw: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// Shared with the messenger, which gets the Mutex's (stable) address.
@@ -68,6 +81,7 @@ pub struct Instance {
 }
 
 impl Instance {
+    /// An instance, with validation and its messenger when `validate`.
     pub fn new(validate: bool) -> Result<Self> {
         // SAFETY: loading the system Vulkan loader runs its initializers;
         // the entry is kept alive as long as the instance (same struct).
@@ -282,15 +296,20 @@ unsafe extern "system" fn on_message(
 
 /// The logical device with its compute queue.
 pub struct Device {
+    /// The logical device.
     pub raw: ash::Device,
+    /// Its compute queue.
     pub queue: vk::Queue,
+    /// The physical device it was made from.
     pub physical: vk::PhysicalDevice,
+    /// What it can do.
     pub info: DeviceInfo,
     /// Object names and command regions (no-ops without debug utils).
     pub names: Names,
 }
 
 impl Device {
+    /// A device with one compute queue (subgroup size control when it has it).
     pub fn new(instance: &Instance, physical: vk::PhysicalDevice, info: DeviceInfo) -> Result<Self> {
         let priorities = [1.0];
         let queues =

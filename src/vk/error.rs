@@ -19,6 +19,7 @@ pub(crate) fn vk_err(what: &'static str) -> impl Fn(vk::Result) -> Error {
 pub struct Messages(pub(crate) Arc<Mutex<Vec<String>>>);
 
 impl Messages {
+    /// The messages seen since the last call, emptied.
     pub fn take(&self) -> Vec<String> {
         self.0.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
     }

@@ -8,8 +8,11 @@ use crate::error::{Error, Result};
 use ash::vk;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Faults to inject: the n-th allocation fails, or the n-th submit loses the device.
 pub struct Faults {
+    /// The allocation (1-based) that fails as out of memory.
     pub out_of_memory_at: Option<u64>,
+    /// The queue submit (1-based) that fails with a lost device.
     pub device_lost_at: Option<u64>,
 }
 

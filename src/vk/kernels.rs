@@ -9,9 +9,13 @@ pub use crate::backend::Kernel;
 /// kernels), or one invocation per tile, tile row or pixel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Grid {
+    /// One work-group a pixel (the paper's kernels).
     GroupPerPixel,
+    /// One invocation a tile.
     PerTile,
+    /// One invocation a tile row.
     PerTileRow,
+    /// One invocation a pixel.
     PerPixel,
 }
 
@@ -41,8 +45,11 @@ const _: () = {
 /// SPIR-V and its grid.
 #[derive(Clone, Copy, Debug)]
 pub struct Pass {
+    /// Its shader's file stem in glsl/.
     pub name: &'static str,
+    /// Its SPIR-V, compiled by build.rs.
     pub spirv: &'static [u32],
+    /// What its dispatch covers.
     pub grid: Grid,
 }
 

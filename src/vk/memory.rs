@@ -9,8 +9,11 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc};
 use gpu_allocator::MemoryLocation;
 
+/// A VkBuffer with its own allocation.
 pub struct Buffer {
+    /// The Vulkan handle.
     pub raw: vk::Buffer,
+    /// Bytes.
     pub size: u64,
     allocation: Option<Allocation>,
 }
@@ -23,6 +26,7 @@ impl Buffer {
     }
 }
 
+/// The allocator of every buffer of an engine.
 pub struct Memory {
     allocator: Allocator,
     device: ash::Device,

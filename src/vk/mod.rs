@@ -77,6 +77,7 @@ impl Options {
     }
 }
 
+/// A Vulkan device with every kernel's pipelines and up to three frames in flight.
 pub struct Engine {
     memory: ManuallyDrop<Memory>,
     layouts: Layouts,
@@ -113,6 +114,7 @@ pub fn devices() -> Result<Vec<DeviceInfo>> {
 }
 
 impl Engine {
+    /// Opens the device `options` choose and builds every pipeline.
     pub fn new(options: &Options) -> Result<Self> {
         if let Some(l) = options.lanes {
             pipeline::check_lanes(l)?;
@@ -218,6 +220,7 @@ impl Engine {
         Ok(())
     }
 
+    /// What the device can do.
     pub fn info(&self) -> &DeviceInfo {
         &self.device.info
     }

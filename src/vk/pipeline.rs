@@ -41,7 +41,9 @@ pub fn rounding_table(lanes: u32) -> [u32; ROUNDING_ENTRIES] {
 /// How a kernel is laid out on a device: work-group size and lanes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shape {
+    /// Invocations a work-group.
     pub workgroup: u32,
+    /// The lane count K3's rounding and the work-group follow.
     pub lanes: u32,
     /// Whether the pipeline requires `lanes` as its subgroup size.
     pub required: bool,
@@ -85,11 +87,14 @@ pub fn parse_lanes(text: &str) -> Result<u32> {
 
 /// The descriptor set layout and the pipeline layout every kernel shares.
 pub struct Layouts {
+    /// Set 0's layout.
     pub set_layout: vk::DescriptorSetLayout,
+    /// Set 0 and the push block.
     pub pipeline_layout: vk::PipelineLayout,
 }
 
 impl Layouts {
+    /// Both layouts, once the push block is known to fit the device.
     pub fn new(device: &ash::Device, info: &DeviceInfo) -> Result<Self> {
         let size = std::mem::size_of::<Push>() as u32;
         if size > info.max_push_constants {
@@ -126,6 +131,7 @@ impl Layouts {
         }
     }
 
+    /// Destroys both (no pipeline using them may be alive).
     pub fn destroy(&self, device: &ash::Device) {
         // SAFETY: no pipeline using them is alive (destroyed first).
         unsafe {

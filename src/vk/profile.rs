@@ -11,7 +11,9 @@ pub use crate::stages::{StageTimes, MAX_DISPATCHES};
 /// Start, after the upload, after each dispatch, after the readback.
 pub const STAMPS: u32 = MAX_DISPATCHES as u32 + 3;
 
+/// A timestamp query pool for one frame slot.
 pub struct Profiler {
+    /// Its query pool.
     pub pool: vk::QueryPool,
     period_ns: f64,
     mask: u64,
@@ -62,6 +64,7 @@ impl Profiler {
         Ok(times)
     }
 
+    /// Destroys the pool (the device must be idle).
     pub fn destroy(&self, device: &ash::Device) {
         // SAFETY: no pending command buffer uses the pool (device idle).
         unsafe { device.destroy_query_pool(self.pool, None) };

@@ -11,10 +11,15 @@ use ash::vk;
 
 /// A slot's buffers for one image size (made again when the size changes).
 pub struct SizedBuffers {
+    /// The padded planes' layout.
     pub layout: PaddedLayout,
+    /// The padded cloud on the device.
     pub cloud: Buffer,
+    /// The host's copy the region copies read.
     pub staging: Buffer,
+    /// The marks on the device.
     pub marks: Buffer,
+    /// The host's copy of the marks.
     pub readback: Buffer,
     /// vk-fast's windows and tile bounds.
     pub scratch: Buffer,
@@ -36,11 +41,15 @@ fn barrier(
 /// What one frame runs: a kernel's pipelines with their work-group counts,
 /// the bindings and constants they read, and the planes uploaded.
 pub struct Work<'a> {
+    /// The kernel whose passes run.
     pub kernel: Kernel,
     /// `kernel`'s pipelines and work-group counts, pass by pass.
     pub passes: &'a [(vk::Pipeline, [u32; 3])],
+    /// The layout the pipelines were made with.
     pub pipeline_layout: vk::PipelineLayout,
+    /// The slot's descriptor set.
     pub set: vk::DescriptorSet,
+    /// The frame's constants.
     pub push: &'a Push,
     /// Coordinate planes in the staging buffer (3, or 4 in the level frame).
     pub planes: u32,

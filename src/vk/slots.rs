@@ -18,11 +18,17 @@ use gpu_allocator::MemoryLocation;
 /// readback of three consecutive frames).
 pub const SLOTS: usize = 3;
 
+/// One frame in flight: its commands, fence, bindings and buffers.
 pub struct Slot {
+    /// Its descriptor set.
     pub set: vk::DescriptorSet,
+    /// Its command buffer.
     pub cmd: vk::CommandBuffer,
+    /// Signalled when its frame is done.
     pub fence: vk::Fence,
+    /// Its timestamps, when the queue has them.
     pub profiler: Option<Profiler>,
+    /// Its buffers for the last image size.
     pub buffers: Option<SizedBuffers>,
     /// Submitted and not yet waited on.
     pub busy: bool,

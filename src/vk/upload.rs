@@ -20,7 +20,9 @@ pub const PLANES: u32 = 4;
 /// Where each pixel of each plane lives in the padded device buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PaddedLayout {
+    /// Image columns.
     pub width: u32,
+    /// Image rows.
     pub height: u32,
     /// Columns of padding left and right of the image.
     pub pad_x: u32,

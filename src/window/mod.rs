@@ -25,8 +25,11 @@ pub struct WindowConsts {
 /// Window sizes of one pivot, in pixels, each capped at K = max(W, H).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PivotSizes {
+    /// The nearest row distance of the window.
     pub o_lo: u32,
+    /// The farthest row distance of the window.
     pub o_hi: u32,
+    /// The half width, in columns.
     pub a: u32,
     /// Eq. (2) width.
     pub w: u32,

@@ -9,6 +9,7 @@ pub const FIXED_SIZE: u32 = 64;
 pub const CLASS_SIZES: [u32; 3] = [16, 32, 64];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// How a pivot's window is sized: the paper's kernels, one policy each.
 pub enum WindowPolicy {
     /// Every pixel of the image: the O(N²) reference.
     Full,
@@ -34,9 +35,13 @@ impl std::fmt::Display for WindowPolicy {
 /// An inclusive pixel rectangle; empty when `u0 > u1` or `v0 > v1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Rect {
+    /// First column.
     pub u0: i64,
+    /// Last column.
     pub u1: i64,
+    /// First row.
     pub v0: i64,
+    /// Last row.
     pub v1: i64,
 }
 
@@ -51,10 +56,12 @@ impl Rect {
         }
     }
 
+    /// Whether it holds no pixel.
     pub fn is_empty(&self) -> bool {
         self.u0 > self.u1 || self.v0 > self.v1
     }
 
+    /// Whether pixel (u, v) lies in it.
     pub fn contains(&self, u: i64, v: i64) -> bool {
         (self.u0..=self.u1).contains(&u) && (self.v0..=self.v1).contains(&v)
     }
