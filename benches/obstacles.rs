@@ -19,7 +19,10 @@ fn bench(c: &mut Criterion) {
         group.sample_size(20).warm_up_time(Duration::from_millis(100)).measurement_time(Duration::from_secs(2));
         let mut detector = Detector::new(Backend::CpuFull, frame.params).unwrap();
         let d = detector.detect_with(&frame.cloud, Level::Auto).unwrap();
-        let scene = Scene::new(&frame.cloud, &d, frame.params.ht, None).unwrap();
+        let scene = Scene::new(&frame.cloud, &d, frame.params.ht, None)
+            .unwrap()
+            .with_level_cloud(detector.level_cloud())
+            .unwrap();
         let mut x = Extractor::new();
         let mut ms = vec![];
         group.bench_with_input(BenchmarkId::from_parameter("objects+scan+grid"), &scene, |b, scene| {
@@ -41,7 +44,7 @@ fn bench(c: &mut Criterion) {
             t.elapsed().as_secs_f64() * 1e3 / 20.0
         };
         let parts = [
-            ("points", alone(Options::default(), &mut x)),
+            ("points (none: the detector's level-frame cloud)", alone(Options::default(), &mut x)),
             ("objects", alone(Options { objects: options.objects, ..Options::default() }, &mut x)),
             ("scan", alone(Options { scan: options.scan, ..Options::default() }, &mut x)),
             ("grid", alone(Options { grid: options.grid, ..Options::default() }, &mut x)),

@@ -54,6 +54,9 @@ pub struct Detector {
     last_auto: Option<Down>,
     /// The level-frame coordinates of the current frame, reused.
     leveled: Cloud,
+    /// Whether `leveled` holds the last detection's points (it was not in
+    /// the camera frame).
+    leveled_current: bool,
     /// The threads of this detector's parallel work, when bounded
     /// ([`Detector::set_threads`]); otherwise rayon's global pool.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
@@ -89,6 +92,7 @@ impl Detector {
             level: Level::Camera,
             last_auto: None,
             leveled,
+            leveled_current: false,
         })
     }
 
@@ -99,6 +103,15 @@ impl Detector {
         self.check_level(level)?;
         self.level = level;
         Ok(())
+    }
+
+    /// The last detection's points in the level frame (NaN where the
+    /// camera-frame point is invalid), `None` when it was in the camera
+    /// frame: the objects, scan and grid of that detection take them
+    /// ([`crate::obstacles::Scene::with_level_cloud`]) instead of rotating
+    /// the cloud again.
+    pub fn level_cloud(&self) -> Option<&Cloud> {
+        self.leveled_current.then_some(&self.leveled)
     }
 
     /// The frame heights are measured in (camera, a given down vector, or the floor estimate).
@@ -134,8 +147,10 @@ impl Detector {
                 },
             },
         };
+        self.leveled_current = false;
         if !used.is_camera() {
             level::rotate_into(cloud, &used.rotation, &mut self.leveled)?;
+            self.leveled_current = true;
         }
         used.ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(used)

@@ -69,6 +69,12 @@ impl Sensor {
         &self.cloud
     }
 
+    /// The last frame's points in the level frame, if it was detected in it
+    /// ([`Detector::level_cloud`]).
+    pub fn level_cloud(&self) -> Option<&Cloud> {
+        self.detector.level_cloud()
+    }
+
     /// The orientation of the next frames ([`Detector::set_level`]): set
     /// it before each frame for a moving robot (an IMU's down vector).
     pub fn set_level(&mut self, level: crate::level::Level) -> Result<()> {

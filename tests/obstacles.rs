@@ -227,3 +227,39 @@ fn every_shared_frame_end_to_end() {
         eprintln!("{stem}: {} objects ({})", list.len(), objects["frame"]);
     }
 }
+
+/// The detector's level-frame points, handed to the scene, give the very
+/// outputs the extractor gets by rotating the cloud itself; a level cloud
+/// of another size is refused, and one given in the camera frame is not used.
+#[test]
+fn the_detectors_level_cloud_gives_the_same_outputs() {
+    let s = level_scene(320, 240, 262.5, 30.0, 5.0, &boxes(), None);
+    let params = Params { focal: 262.5, ..Preset::Kinect.params() };
+    let mut detector = Detector::new(Backend::CpuFull, params).unwrap();
+    let d = detector.detect_with(&s.cloud, Level::Auto).unwrap();
+    let level_cloud = detector.level_cloud().expect("a level-frame detection keeps its points");
+    let options = Options {
+        objects: Some(ObjectOptions { min_points: 5, ..ObjectOptions::default() }),
+        scan: Some(ScanOptions::default()),
+        grid: Some(GridOptions::default()),
+    };
+    let own = Scene::new(&s.cloud, &d, params.ht, None).unwrap();
+    let given = Scene::new(&s.cloud, &d, params.ht, None).unwrap().with_level_cloud(Some(level_cloud)).unwrap();
+    let (mut a, mut b) = (Extractor::new(), Extractor::new());
+    let (from_own, from_given) = (a.extract(&own, &options).unwrap(), b.extract(&given, &options).unwrap());
+    assert!(from_own.objects.as_ref().is_some_and(|o| !o.is_empty()), "{from_own:?}");
+    assert_eq!(from_own.objects, from_given.objects);
+    assert_eq!(from_own.scan, from_given.scan);
+    assert_eq!(from_own.grid, from_given.grid);
+    assert_eq!(a.labels(), b.labels());
+
+    let small = level_scene(32, 24, 26.25, 30.0, 5.0, &boxes(), None).cloud;
+    let e = Scene::new(&s.cloud, &d, params.ht, None).unwrap().with_level_cloud(Some(&small)).err().unwrap();
+    assert!(e.to_string().contains("32×24") && e.to_string().contains("320×240"), "{e}");
+
+    let camera = detector.detect_with(&s.cloud, Level::Camera).unwrap();
+    assert!(detector.level_cloud().is_none(), "a camera-frame detection has no level cloud");
+    let plain = Scene::new(&s.cloud, &camera, params.ht, None).unwrap();
+    let ignored = Scene::new(&s.cloud, &camera, params.ht, None).unwrap().with_level_cloud(Some(&s.cloud)).unwrap();
+    assert_eq!(a.extract(&plain, &options).unwrap().grid, b.extract(&ignored, &options).unwrap().grid);
+}

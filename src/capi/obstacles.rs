@@ -114,7 +114,9 @@ fn with_scene<T>(
         .as_ref()
         .ok_or_else(|| Fail(ObsdetStatus::BadInput, "no frame yet: call an obsdet_detect_* function first".into()))?;
     let ht = sensor.detector().params().ht;
-    let scene = Scene::new(sensor.cloud(), last, ht, *camera_height)?;
+    // `last` is the detector's last detection, so its level-frame points
+    // are the ones the detector holds.
+    let scene = Scene::new(sensor.cloud(), last, ht, *camera_height)?.with_level_cloud(sensor.level_cloud())?;
     // On the detector's threads (obsdet_detector_set_threads), as detection.
     let found = sensor.install(|| extractor.extract(&scene, options))?;
     then(extractor, &scene, found)

@@ -5,7 +5,7 @@
 //! point stands, free where the floor was seen (a valid point that is not
 //! an obstacle, within H_T of the floor when it is known, or the halo the
 //! definition marks at an object's foot), unknown elsewhere.
-use super::{Frame, Scene};
+use super::{Frame, Pts, Scene};
 use crate::error::{Error, Result};
 
 /// The most cells a grid may have.
@@ -75,16 +75,16 @@ pub fn map_xy(p: [f32; 3]) -> (f64, f64) {
     (p[2] as f64, -(p[0] as f64))
 }
 
-/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
-pub(crate) fn grid(s: &Scene, pts: &[[f32; 3]], o: &GridOptions) -> Result<Grid> {
+/// `pts`: every pixel's point in the scene's frame.
+pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     if !(o.resolution.is_finite() && o.resolution > 0.0) {
         return Err(Error::param("grid resolution", format!("{} m must be > 0", o.resolution)));
     }
     let max2 = o.max_range.map_or(f32::INFINITY, |m| (m * m) as f32);
-    let keep = |p: &[f32; 3]| !p[0].is_nan() && p[0] * p[0] + p[2] * p[2] <= max2;
+    let kept = |i: usize| pts.get(i).filter(|p| p[0] * p[0] + p[2] * p[2] <= max2);
     // Bounds of what was seen, the camera included.
     let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
-    for p in pts.iter().filter(|p| keep(p)) {
+    for p in (0..pts.len()).filter_map(kept) {
         lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
         hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
     }
@@ -100,10 +100,8 @@ pub(crate) fn grid(s: &Scene, pts: &[[f32; 3]], o: &GridOptions) -> Result<Grid>
         ));
     }
     let mut g = Grid { frame: s.frame, resolution: r, width, height, origin, cells: vec![UNKNOWN; width * height] };
-    for (i, &p) in pts.iter().enumerate() {
-        if !keep(&p) {
-            continue;
-        }
+    for i in 0..pts.len() {
+        let Some(p) = kept(i) else { continue };
         let (x, y) = map_xy(p);
         // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
         // where truncation is the floor; the bounds above hold every point.

@@ -42,6 +42,8 @@ pub struct Scene<'a> {
     /// H_T: points this close above the floor are the halo the definition
     /// marks at an object's foot.
     pub ht: f64,
+    /// The detector's level-frame points of this frame, when given.
+    level_cloud: Option<&'a Cloud>,
 }
 
 impl<'a> Scene<'a> {
@@ -70,7 +72,30 @@ impl<'a> Scene<'a> {
             Frame::Level => level.plane.map(|p| p.height_m).or(camera_height),
             Frame::Camera => None,
         };
-        Ok(Scene { cloud, mask: &detection.mask, frame, rotation: level.rotation, floor_y, ht })
+        Ok(Scene { cloud, mask: &detection.mask, frame, rotation: level.rotation, floor_y, ht, level_cloud: None })
+    }
+
+    /// The detection's level-frame points ([`crate::Detector::level_cloud`]
+    /// right after the detection), so that the outputs read them instead of
+    /// rotating the cloud again. Ignored in the camera frame; `None` changes
+    /// nothing. They must be that detection's: only their size is checked.
+    pub fn with_level_cloud(mut self, level_cloud: Option<&'a Cloud>) -> Result<Self> {
+        if let Some(l) = level_cloud {
+            if (l.width(), l.height()) != (self.cloud.width(), self.cloud.height()) {
+                return Err(Error::format(
+                    "obstacles",
+                    format!(
+                        "the level-frame cloud is {}×{}, the cloud {}×{}",
+                        l.width(),
+                        l.height(),
+                        self.cloud.width(),
+                        self.cloud.height()
+                    ),
+                ));
+            }
+        }
+        self.level_cloud = level_cloud.filter(|_| self.frame == Frame::Level);
+        Ok(self)
     }
 
     /// Point `i` in this scene's frame.
@@ -94,6 +119,40 @@ impl<'a> Scene<'a> {
     #[inline(always)]
     pub fn is_halo(&self, p: [f32; 3]) -> bool {
         self.height(p).is_some_and(|h| h < self.ht)
+    }
+}
+
+/// Every pixel's point in the scene's frame, as three arrays, with the
+/// rule that says which are valid: the camera-frame cloud itself (valid by
+/// the sensor's rule), or level-frame coordinates (NaN where the camera
+/// point is invalid, so valid where all three are finite: a valid point
+/// whose rotation overflows counts for no output either).
+#[derive(Clone, Copy)]
+pub(crate) struct Pts<'a> {
+    pub x: &'a [f32],
+    pub y: &'a [f32],
+    pub z: &'a [f32],
+    /// The camera frame: validity by `cloud::is_valid_for`.
+    camera: bool,
+    scanner: bool,
+}
+
+impl Pts<'_> {
+    /// Point `i`, when valid.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Option<[f32; 3]> {
+        let p = [self.x[i], self.y[i], self.z[i]];
+        let valid = if self.camera {
+            crate::cloud::is_valid_for(self.scanner, p[0], p[1], p[2])
+        } else {
+            p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
+        };
+        valid.then_some(p)
+    }
+
+    /// Points.
+    pub fn len(&self) -> usize {
+        self.x.len()
     }
 }
 
@@ -134,9 +193,8 @@ impl Obstacles {
 #[derive(Default)]
 pub struct Extractor {
     pub(crate) objects: objects::Buffers,
-    /// Every pixel's point in the scene's frame (NaN where invalid),
-    /// computed once per frame for all three outputs.
-    pts: Vec<[f32; 3]>,
+    /// The level-frame points, when the scene brings none.
+    leveled: Option<Cloud>,
     scan: scan::Buffers,
 }
 
@@ -146,32 +204,26 @@ impl Extractor {
         Self::default()
     }
 
-    /// One pass over the cloud: every valid point in the scene's frame
-    /// (NaN where invalid), blocks of the three arrays in parallel.
-    fn points(&mut self, s: &Scene) {
-        use rayon::prelude::*;
-        const BLOCK: usize = 1 << 14;
-        const NONE: [f32; 3] = [f32::NAN; 3];
-        self.pts.resize(s.cloud.len(), NONE);
-        let rotation = (s.frame == Frame::Level).then_some(s.rotation);
-        let c = s.cloud;
-        let blocks = c.x.par_chunks(BLOCK).zip(c.y.par_chunks(BLOCK)).zip(c.z.par_chunks(BLOCK));
-        self.pts.par_chunks_mut(BLOCK).zip(blocks).for_each(|(out, ((x, y), z))| {
-            for (o, ((&x, &y), &z)) in out.iter_mut().zip(x.iter().zip(y).zip(z)) {
-                let q = match rotation {
-                    Some(r) => r.apply([x, y, z]),
-                    None => [x, y, z],
-                };
-                let finite = q[0].is_finite() && q[1].is_finite() && q[2].is_finite();
-                *o = if crate::cloud::is_valid_for(c.is_scanner(), x, y, z) && finite { q } else { NONE };
+    /// The scene's points: the cloud in the camera frame, the scene's
+    /// level-frame cloud, else the cloud rotated here (once per frame, into
+    /// a buffer kept for the next).
+    fn points<'s>(leveled: &'s mut Option<Cloud>, s: &Scene<'s>) -> Result<Pts<'s>> {
+        let c = match (s.frame, s.level_cloud) {
+            (Frame::Camera, _) => s.cloud,
+            (Frame::Level, Some(l)) => l,
+            (Frame::Level, None) => {
+                let buffer = leveled.get_or_insert_with(|| Cloud::new_unchecked(0, 0, vec![], vec![], vec![]));
+                crate::level::rotate_into(s.cloud, &s.rotation, buffer)?;
+                buffer
             }
-        });
+        };
+        Ok(Pts { x: &c.x, y: &c.y, z: &c.z, camera: s.frame == Frame::Camera, scanner: s.cloud.is_scanner() })
     }
 
     /// Everything `options` asks for, from one scene.
     pub fn extract(&mut self, scene: &Scene, options: &Options) -> Result<Obstacles> {
-        self.points(scene);
-        let (pts, objects_buffers, scan_buffers) = (&self.pts, &mut self.objects, &mut self.scan);
+        let pts = Self::points(&mut self.leveled, scene)?;
+        let (objects_buffers, scan_buffers) = (&mut self.objects, &mut self.scan);
         // The objects on one core, the scan and the grid on the other.
         let (objects, (scan, grid)) = rayon::join(
             || options.objects.as_ref().map(|o| objects::objects(scene, pts, o, objects_buffers)).transpose(),
@@ -193,8 +245,8 @@ impl Extractor {
 
     /// The objects of a scene; `labels()` then holds their label image.
     pub fn objects(&mut self, scene: &Scene, options: &ObjectOptions) -> Result<Vec<Object>> {
-        self.points(scene);
-        objects::objects(scene, &self.pts, options, &mut self.objects)
+        let pts = Self::points(&mut self.leveled, scene)?;
+        objects::objects(scene, pts, options, &mut self.objects)
     }
 
     /// The label of every pixel from the last [`Extractor::objects`]: 0 =

@@ -7,7 +7,7 @@
 //! scanner's range for z. Labels are deterministic: each component's root
 //! is its first pixel in raster (input) order, and ids count components in
 //! that order.
-use super::Scene;
+use super::{Pts, Scene};
 use crate::error::Result;
 
 /// How obstacle pixels join into objects.
@@ -85,11 +85,11 @@ fn depth_of(s: &Scene, i: usize) -> f32 {
 /// found through a grid of cubes of the median obstacle point's gap. Each
 /// point searches the cubes within its own gap, so every joining pair is
 /// found by its farther point.
-fn link_in_space(s: &Scene, pts: &[[f32; 3]], (g0, g1): (f32, f32), b: &mut Buffers) {
+fn link_in_space(s: &Scene, pts: Pts, (g0, g1): (f32, f32), b: &mut Buffers) {
     // (cell, point, depth) of each obstacle point, the depth computed once.
     b.cells.clear();
     b.depths.clear();
-    for i in (0..pts.len()).filter(|&i| s.mask.data[i] != 0 && !pts[i][0].is_nan()) {
+    for i in (0..pts.len()).filter(|&i| s.mask.data[i] != 0 && pts.get(i).is_some()) {
         let d = depth_of(s, i);
         b.cells.push((0, i as u32, d));
         b.depths.push(d);
@@ -104,14 +104,15 @@ fn link_in_space(s: &Scene, pts: &[[f32; 3]], (g0, g1): (f32, f32), b: &mut Buff
     let coord = |v: f32| ((v as f64 / cell).floor() as i64).clamp(-BIAS + 1, BIAS - 1);
     let cube = |p: [f32; 3]| [coord(p[0]), coord(p[1]), coord(p[2])];
     let key = |c: [i64; 3]| ((c[0] + BIAS) as u64) << 42 | ((c[1] + BIAS) as u64) << 21 | (c[2] + BIAS) as u64;
+    let at = |i: u32| [pts.x[i as usize], pts.y[i as usize], pts.z[i as usize]];
     for e in b.cells.iter_mut() {
-        e.0 = key(cube(pts[e.1 as usize]));
+        e.0 = key(cube(at(e.1)));
         b.parent[e.1 as usize] = e.1;
     }
     b.cells.sort_unstable_by_key(|e| (e.0, e.1));
     let (cells, parent) = (&b.cells, &mut b.parent);
     for &(_, i, di) in cells {
-        let p = pts[i as usize];
+        let p = at(i);
         let gap = g0 + g1 * di;
         let reach = (gap as f64 / cell).ceil() as i64;
         let c = cube(p);
@@ -124,7 +125,7 @@ fn link_in_space(s: &Scene, pts: &[[f32; 3]], (g0, g1): (f32, f32), b: &mut Buff
                         if j == i || dj > di {
                             continue; // the farther point of a pair finds it
                         }
-                        let q = pts[j as usize];
+                        let q = at(j);
                         let (ex, ey, ez) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
                         if ex * ex + ey * ey + ez * ez < gap * gap {
                             union(parent, i, j);
@@ -168,8 +169,25 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
     }
 }
 
-/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
-pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Buffers) -> Result<Vec<Object>> {
+/// The next marked pixel of `mask` in `from..end` (`end` without one):
+/// eight mask bytes at a time, since most of a frame is not obstacle.
+#[inline(always)]
+fn next_marked(mask: &[u8], mut from: usize, end: usize) -> usize {
+    while from + 8 <= end {
+        let word = u64::from_le_bytes(mask[from..from + 8].try_into().expect("eight bytes"));
+        if word != 0 {
+            return from + (word.trailing_zeros() / 8) as usize;
+        }
+        from += 8;
+    }
+    while from < end && mask[from] == 0 {
+        from += 1;
+    }
+    from
+}
+
+/// `pts`: every pixel's point in the scene's frame.
+pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -> Result<Vec<Object>> {
     for (name, v) in [("gap", o.gap_m), ("gap per metre", o.gap_per_m)] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(crate::Error::param("objects", format!("{name} {v} must be a finite number ≥ 0")));
@@ -177,51 +195,55 @@ pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Bu
     }
     let (w, h) = (s.cloud.width() as usize, s.cloud.height() as usize);
     let n = s.cloud.len();
+    let mask = &s.mask.data[..n];
     b.parent.clear();
     b.parent.resize(n, NONE);
     b.labels.clear();
     b.labels.resize(n, 0);
     b.acc.clear();
     let (g0, g1) = (o.gap_m as f32, o.gap_per_m as f32);
-    let joins = |i: usize, j: usize| {
-        let (p, q) = (pts[i], pts[j]);
-        let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
-        let gap = g0 + g1 * s.cloud.z[i].max(s.cloud.z[j]);
-        dx * dx + dy * dy + dz * dz < gap * gap
-    };
+    let (x, y, z, cz) = (pts.x, pts.y, pts.z, &s.cloud.z[..n]);
     if s.cloud.is_organized() {
         // Raster order, joining each pixel to its already visited neighbours
         // (left, up-left, up, up-right): the first join links it, later ones
-        // merge components.
-        let marked = |i: usize| s.mask.data[i] != 0 && !pts[i][0].is_nan();
+        // merge components. Only marked pixels are visited.
+        let parent = &mut b.parent;
         for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                if !marked(i) {
-                    continue;
-                }
-                b.parent[i] = i as u32;
-                let link = |j: usize, parent: &mut Vec<u32>| {
-                    if parent[j] != NONE && joins(i, j) {
-                        if parent[i] == i as u32 {
-                            parent[i] = find(parent, j as u32);
-                        } else {
-                            union(parent, i as u32, j as u32);
+            let (row, end) = (v * w, v * w + w);
+            let mut i = next_marked(mask, row, end);
+            while i < end {
+                if pts.get(i).is_some() {
+                    let u = i - row;
+                    parent[i] = i as u32;
+                    let (px, py, pz, zi) = (x[i], y[i], z[i], cz[i]);
+                    let link = |j: usize, parent: &mut Vec<u32>| {
+                        if parent[j] == NONE {
+                            return;
+                        }
+                        let (dx, dy, dz) = (px - x[j], py - y[j], pz - z[j]);
+                        let gap = g0 + g1 * zi.max(cz[j]);
+                        if dx * dx + dy * dy + dz * dz < gap * gap {
+                            if parent[i] == i as u32 {
+                                parent[i] = find(parent, j as u32);
+                            } else {
+                                union(parent, i as u32, j as u32);
+                            }
+                        }
+                    };
+                    if u > 0 {
+                        link(i - 1, parent);
+                    }
+                    if v > 0 {
+                        if u > 0 {
+                            link(i - w - 1, parent);
+                        }
+                        link(i - w, parent);
+                        if u + 1 < w {
+                            link(i - w + 1, parent);
                         }
                     }
-                };
-                if u > 0 {
-                    link(i - 1, &mut b.parent);
                 }
-                if v > 0 {
-                    if u > 0 {
-                        link(i - w - 1, &mut b.parent);
-                    }
-                    link(i - w, &mut b.parent);
-                    if u + 1 < w {
-                        link(i - w + 1, &mut b.parent);
-                    }
-                }
+                i = next_marked(mask, i + 1, end);
             }
         }
     } else {
@@ -233,45 +255,47 @@ pub(crate) fn objects(s: &Scene, pts: &[[f32; 3]], o: &ObjectOptions, b: &mut Bu
     // replaces each parent by its parent's (already final) root resolves
     // every pixel without a search.
     for v in 0..h {
-        for u in 0..w {
-            let i = v * w + u;
+        let (row, end) = (v * w, v * w + w);
+        let mut i = next_marked(mask, row, end);
+        while i < end {
             let parent = b.parent[i];
-            if parent == NONE {
-                continue;
-            }
-            let root = b.parent[parent as usize] as usize;
-            b.parent[i] = root as u32;
-            let k = if root == i {
-                b.acc.push(Acc {
-                    points: 0,
-                    body: 0,
-                    sum: [0.0; 3],
-                    min: [f32::INFINITY; 3],
-                    max: [f32::NEG_INFINITY; 3],
-                    nearest: f64::INFINITY,
-                    pixel_box: [u32::MAX, u32::MAX, 0, 0],
-                });
-                b.acc.len() as u32
-            } else {
-                b.labels[root]
-            };
-            b.labels[i] = k;
-            let a = &mut b.acc[k as usize - 1];
-            let p = pts[i];
-            let (u, v) = (u as u32, v as u32);
-            a.points += 1;
-            a.pixel_box = [a.pixel_box[0].min(u), a.pixel_box[1].min(v), a.pixel_box[2].max(u), a.pixel_box[3].max(v)];
-            if !s.is_halo(p) {
-                a.body += 1;
-                for ((sum, (min, max)), c) in a.sum.iter_mut().zip(a.min.iter_mut().zip(a.max.iter_mut())).zip(p) {
-                    *sum += c as f64;
-                    *min = min.min(c);
-                    *max = max.max(c);
+            if parent != NONE {
+                let root = b.parent[parent as usize] as usize;
+                b.parent[i] = root as u32;
+                let k = if root == i {
+                    b.acc.push(Acc {
+                        points: 0,
+                        body: 0,
+                        sum: [0.0; 3],
+                        min: [f32::INFINITY; 3],
+                        max: [f32::NEG_INFINITY; 3],
+                        nearest: f64::INFINITY,
+                        pixel_box: [u32::MAX, u32::MAX, 0, 0],
+                    });
+                    b.acc.len() as u32
+                } else {
+                    b.labels[root]
+                };
+                b.labels[i] = k;
+                let a = &mut b.acc[k as usize - 1];
+                let p = [x[i], y[i], z[i]];
+                let (u, v) = ((i - row) as u32, v as u32);
+                a.points += 1;
+                a.pixel_box =
+                    [a.pixel_box[0].min(u), a.pixel_box[1].min(v), a.pixel_box[2].max(u), a.pixel_box[3].max(v)];
+                if !s.is_halo(p) {
+                    a.body += 1;
+                    for ((sum, (min, max)), c) in a.sum.iter_mut().zip(a.min.iter_mut().zip(a.max.iter_mut())).zip(p) {
+                        *sum += c as f64;
+                        *min = min.min(c);
+                        *max = max.max(c);
+                    }
+                    // The squared distance here, its root once per object: the
+                    // root is monotonic, so the nearest is the same.
+                    a.nearest = a.nearest.min((p[0] as f64).powi(2) + (p[2] as f64).powi(2));
                 }
-                // The squared distance here, its root once per object: the
-                // root is monotonic, so the nearest is the same.
-                a.nearest = a.nearest.min((p[0] as f64).powi(2) + (p[2] as f64).powi(2));
             }
+            i = next_marked(mask, i + 1, end);
         }
     }
     for a in b.acc.iter_mut() {

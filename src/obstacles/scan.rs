@@ -3,7 +3,7 @@
 //! points whose height above the floor lies in a band. Angles turn about
 //! the vertical axis from the camera's heading (+z), positive to the left
 //! (−x), as REP 103 has it; `+inf` where a bin has no obstacle.
-use super::{Frame, Scene};
+use super::{Frame, Pts, Scene};
 use crate::error::{Error, Result};
 
 /// The most bins a scan may have.
@@ -102,8 +102,8 @@ pub struct Buffers {
     returns: Vec<(f32, f32)>,
 }
 
-/// `pts`: every pixel's point in the scene's frame, NaN where invalid.
-pub(crate) fn scan(s: &Scene, pts: &[[f32; 3]], o: &ScanOptions, b: &mut Buffers) -> Result<Scan> {
+/// `pts`: every pixel's point in the scene's frame.
+pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Result<Scan> {
     if !(o.increment_deg.is_finite() && o.increment_deg > 0.0) {
         return Err(Error::param("scan", format!("angle increment {}° must be > 0", o.increment_deg)));
     }
@@ -119,18 +119,16 @@ pub(crate) fn scan(s: &Scene, pts: &[[f32; 3]], o: &ScanOptions, b: &mut Buffers
     // The returns: obstacle points in the band.
     b.returns.clear();
     let (mut lo, mut hi, mut far) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f32);
-    for (i, p) in pts.iter().enumerate() {
-        if s.mask.data[i] == 0 || p[0].is_nan() {
-            continue;
-        }
-        if let (Some([blo, bhi]), Some(h)) = (band, s.height(*p)) {
+    for (i, _) in s.mask.data.iter().enumerate().filter(|(_, &m)| m != 0) {
+        let Some(p) = pts.get(i) else { continue };
+        if let (Some([blo, bhi]), Some(h)) = (band, s.height(p)) {
             if !(h >= blo && h <= bhi) {
                 continue;
             }
         }
         let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
         if r.is_finite() && r as f64 >= o.range_min {
-            let a = angle_of(*p);
+            let a = angle_of(p);
             (lo, hi) = (lo.min(a), hi.max(a));
             b.returns.push((a, r));
         }
@@ -139,9 +137,9 @@ pub(crate) fn scan(s: &Scene, pts: &[[f32; 3]], o: &ScanOptions, b: &mut Buffers
     // column of valid points (the field of view; each return's own angle
     // is inside the span by construction).
     let w = s.cloud.width().max(1) as usize;
-    for row in pts.chunks(w).step_by(8) {
-        for p in row.iter().step_by(8).filter(|p| !p[0].is_nan()) {
-            let a = angle_of(*p);
+    for row in (0..pts.len()).step_by(w).step_by(8) {
+        for p in (row..(row + w).min(pts.len())).step_by(8).filter_map(|i| pts.get(i)) {
+            let a = angle_of(p);
             (lo, hi) = (lo.min(a), hi.max(a));
             far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());
         }

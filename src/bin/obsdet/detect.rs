@@ -363,8 +363,16 @@ impl Job<'_> {
         if let Some(stages) = d.stages.filter(|_| profile) {
             self.bar.suspend(|| self.say(format!("{} GPU stages: {stages}", d.backend)));
         }
-        let found =
-            write_outputs(a, &item, &d, &params, self.rgb.as_ref(), &mut self.extractor, self.out_bag.is_some())?;
+        let level_cloud = self.detector.as_ref().and_then(|d| d.level_cloud());
+        let found = write_outputs(
+            a,
+            &item,
+            (&d, level_cloud),
+            &params,
+            self.rgb.as_ref(),
+            &mut self.extractor,
+            self.out_bag.is_some(),
+        )?;
         if let (Some(bag), Some(header)) = (&mut self.out_bag, &item.header) {
             let (obstacles, ground) = crate::bags::split(&frame.cloud, &d);
             let scan = found.scan.as_ref().map(|s| crate::bags::laser_scan(header, s));
@@ -392,7 +400,7 @@ fn output(template: &Path, stem: &str) -> PathBuf {
 fn write_outputs(
     a: &DetectArgs,
     item: &Item,
-    d: &Detection,
+    (d, level_cloud): (&Detection, Option<&obsdet::Cloud>),
     params: &Params,
     rgb: Option<&Rgb>,
     extractor: &mut obsdet::obstacles::Extractor,
@@ -409,7 +417,7 @@ fn write_outputs(
         Some(path) => io::png::write_mask(&output(path, stem), &d.mask)?,
         None => {}
     }
-    let found = crate::outputs::extract(&a.obstacles, &frame.cloud, d, params, extractor, scan_for_bag)?;
+    let found = crate::outputs::extract(&a.obstacles, &frame.cloud, level_cloud, d, params, extractor, scan_for_bag)?;
     if let Some(path) = &a.overlay {
         let base = match rgb {
             Some(rgb) => rgb.clone(),

@@ -53,10 +53,12 @@ fn parse_pair(s: &str) -> std::result::Result<(f64, f64), String> {
     crate::args::parse_numbers::<2>(s).map(|[lo, hi]| (lo, hi))
 }
 
-/// What the flags ask for, from one detection.
+/// What the flags ask for, from one detection (`level_cloud`: the
+/// detector's level-frame points of it, when it has them).
 pub fn extract(
     a: &ObstacleArgs,
     cloud: &Cloud,
+    level_cloud: Option<&Cloud>,
     d: &Detection,
     params: &Params,
     x: &mut Extractor,
@@ -75,7 +77,7 @@ pub fn extract(
     if options.objects.is_none() && options.scan.is_none() && options.grid.is_none() {
         return Ok(Obstacles::default());
     }
-    let scene = Scene::new(cloud, d, params.ht, a.camera_height)?;
+    let scene = Scene::new(cloud, d, params.ht, a.camera_height)?.with_level_cloud(level_cloud)?;
     x.extract(&scene, &options)
 }
 
