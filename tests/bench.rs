@@ -266,3 +266,36 @@ fn a_failing_vk_backend_is_dropped_unless_it_was_asked_for() {
     assert!(!o.status.success(), "a listed backend that fails fails the bench: {}", text(&o));
     assert!(text(&o).contains("device lost"), "{}", text(&o));
 }
+
+/// `--scaling` renders one scene at four sizes and fits the exponent of
+/// time against valid points for each backend and frame.
+#[test]
+fn scaling_renders_four_sizes_and_fits_an_exponent() {
+    let dir = out_dir("scaling");
+    let out = dir.join("report");
+    let o = obsdet(&["bench", "--scaling", "--backends", "cpu-full", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let md = std::fs::read_to_string(out.join("scaling.md")).unwrap();
+    let header = md.lines().find(|l| l.starts_with("| backend")).unwrap();
+    for size in ["320×240", "640×480", "1280×960", "1920×1080"] {
+        assert!(header.contains(size), "{header}");
+    }
+    let rows = rows(&md);
+    // Valid points grow with the pixels (rendered, not resampled).
+    let valid: Vec<f64> = rows[0][1..5].iter().map(|c| num(c)).collect();
+    assert!(valid.windows(2).all(|w| w[1] > 1.5 * w[0]), "{valid:?}");
+    assert!(valid[3] > 20.0 * valid[0], "{valid:?}");
+    let names: Vec<&str> = rows[1..].iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["cpu-full (camera)", "cpu-full (level)"], "{md}");
+    for r in &rows[1..] {
+        let ms: Vec<f64> = r[1..5].iter().map(|c| num(c)).collect();
+        assert!(ms.iter().all(|m| *m > 0.0), "{r:?}");
+        // Time grows with the points; the fit lies between constant and quadratic.
+        let b = num(&r[5]);
+        assert!(ms[3] > ms[0] && b > 0.3 && b < 2.5, "{r:?}");
+    }
+    assert!(out.join("scaling.png").exists() || text(&o).contains("no plot"), "{}", text(&o));
+    // No logs with --scaling.
+    let o = obsdet(&["bench", "--scaling", "x.pcd"]);
+    assert!(!o.status.success() && text(&o).contains("cannot be used with"), "{}", text(&o));
+}

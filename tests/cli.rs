@@ -268,6 +268,11 @@ fn detect_runs_a_sequence_with_per_frame_outputs_and_a_summary() {
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("4 frames: mean") && t.contains("frames/s"), "{t}");
+    if cfg!(target_os = "linux") {
+        let summary = t.lines().find(|l| l.contains("frames: mean")).expect(&t);
+        let cpu = summary.split(", ").find_map(|p| p.strip_suffix(" ms of CPU time per frame")).expect(&t);
+        assert!(cpu.trim().parse::<f64>().is_ok_and(|ms| ms >= 0.0), "{t}");
+    }
     assert_eq!(
         String::from_utf8_lossy(&o.stdout).matches(" obstacles, cpu-full in ").count(),
         4,

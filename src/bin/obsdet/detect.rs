@@ -234,6 +234,7 @@ pub fn run(a: DetectArgs) -> Result<()> {
         scale_checked: false,
     };
     let wall = Instant::now();
+    let cpu = cpu_ms();
     for path in &inputs.files {
         job.bar.set_message(path.display().to_string());
         // The depth scale is checked on the run's first depth image (a pass
@@ -277,14 +278,32 @@ pub fn run(a: DetectArgs) -> Result<()> {
         let mean = times.iter().sum::<f64>() / times.len() as f64;
         let max = times.iter().copied().fold(0.0, f64::max);
         let wall = wall.elapsed().as_secs_f64();
+        // CPU time of every thread over the run, per frame (Linux only).
+        let cpu = match (cpu, cpu_ms()) {
+            (Some(start), Some(end)) => format!(", {:.1} ms of CPU time per frame", (end - start) / times.len() as f64),
+            _ => String::new(),
+        };
         println!(
-            "{} frames: mean {mean:.2} ms, max {max:.2} ms per detection ({:.2} frames/s); {:.2} frames/s with reading and writing",
+            "{} frames: mean {mean:.2} ms, max {max:.2} ms per detection ({:.2} frames/s); {:.2} frames/s with reading and writing{cpu}",
             times.len(),
             1e3 / mean,
             times.len() as f64 / wall
         );
     }
     Ok(())
+}
+
+/// The process's CPU time so far (user + system, every thread), from
+/// /proc/self/stat in the kernel's USER_HZ ticks (100 a second on Linux);
+/// `None` elsewhere.
+fn cpu_ms() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name's closing parenthesis: state is the
+    // 3rd field of the line, utime the 14th and stime the 15th.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let (utime, stime): (f64, f64) = (fields.get(11)?.parse().ok()?, fields.get(12)?.parse().ok()?);
+    Some((utime + stime) * 10.0)
 }
 
 /// What a run keeps from frame to frame.

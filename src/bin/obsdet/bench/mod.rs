@@ -4,6 +4,7 @@ mod options;
 pub(crate) mod peer;
 pub(crate) mod plots;
 mod record;
+pub(crate) mod scaling;
 mod system;
 mod tables;
 
@@ -25,7 +26,7 @@ use std::time::Instant;
 pub struct BenchArgs {
     /// Frames (.pcd, 16-bit .png/.tif/.tiff) or directories. A directory is a
     /// log whose frames run in name order; a file is a log of one frame.
-    #[arg(required = true, value_name = "INPUT")]
+    #[arg(required_unless_present = "scaling", value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
     /// Backends to time, comma-separated. Default: every backend but
     /// cpu-full, with the vk ones only on a GPU (not on a CPU device).
@@ -51,6 +52,14 @@ pub struct BenchArgs {
     /// peer.md.
     #[arg(long, value_name = "NAME", value_parser = ["patchwork"])]
     pub peer: Option<String>,
+    /// Cost growth instead of logs: one indoor scene rendered at 320×240,
+    /// 640×480, 1280×960 and 1920×1080 (the same field of view), each
+    /// backend timed at each size (camera frame, and level frame where it
+    /// takes it), with the fitted exponent of time against valid points.
+    /// Default backends: cpu, cpu-full (and vk-fast on a GPU). Writes
+    /// scaling.md and scaling.png.
+    #[arg(long, conflicts_with_all = ["inputs", "peer", "reference"])]
+    pub scaling: bool,
 }
 
 /// A log: a name and its frames in order.
@@ -109,6 +118,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if a.peer.is_some() {
         return peer::run(&a);
+    }
+    if a.scaling {
+        return scaling::run(&a);
     }
     let logs = logs(&a.inputs)?;
     // The report's files never overwrite a frame or a camera file.

@@ -150,6 +150,11 @@ pub fn points(path: &Path, r: &Record) -> Result<()> {
         })
         .filter(|(_, pts)| !pts.is_empty())
         .collect();
+    log_log(path, "Time per frame against the work np (Eq. 7)", "np (points)", &series)
+}
+
+/// ms against `x_desc`, log–log, one line per named series.
+pub fn log_log(path: &Path, caption: &str, x_desc: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
     draw(path, |root| {
         // The legend has its own column right of the plot: it never hides data.
         let (root, side) = root.split_horizontally(SIZE.0 - 170);
@@ -157,7 +162,7 @@ pub fn points(path: &Path, r: &Record) -> Result<()> {
         let x = decades(all().map(|p| p.0));
         let y = decades(all().map(|p| p.1));
         let mut chart = ChartBuilder::on(&root)
-            .caption("Time per frame against the work np (Eq. 7)", ("sans-serif", 24))
+            .caption(caption, ("sans-serif", 24))
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(70)
@@ -165,7 +170,7 @@ pub fn points(path: &Path, r: &Record) -> Result<()> {
             .map_err(failed(path))?;
         chart
             .configure_mesh()
-            .x_desc("np (points)")
+            .x_desc(x_desc)
             .y_desc("ms per frame")
             .x_label_formatter(&|v| format!("{v:.0e}"))
             .y_label_formatter(&|v| tick(*v))

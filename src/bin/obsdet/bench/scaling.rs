@@ -1,0 +1,213 @@
+//! `obsdet bench --scaling`: how each backend's cost grows with the image.
+//! One indoor scene (a floor, a back wall, boxes; a camera 1 m up, pitched
+//! 15° down) is rendered by ray casting at 320×240, 640×480, 1280×960 and
+//! 1920×1080 with the same horizontal field of view (f = 0.82·width, a
+//! Kinect's), so every size sees the same scene with more points: not
+//! resampled masks.
+//! Each backend is timed at each size (the best of `--repeat`), in the
+//! camera frame and, for backends that take it, in the level frame (the
+//! floor estimate); the exponent b of ms ≈ a·valid^b is fitted by least
+//! squares on the logarithms. Writes scaling.md and scaling.png.
+use super::BenchArgs;
+use obsdet::{Backend, Cloud, Detector, Error, Level, Params, Result};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// The rendered sizes.
+pub const SIZES: [(u32, u32); 4] = [(320, 240), (640, 480), (1280, 960), (1920, 1080)];
+
+/// The focal length at `width` (a Kinect's 525 px at 640).
+fn focal(width: u32) -> f64 {
+    0.8203125 * width as f64
+}
+
+/// An axis-aligned box standing on the floor (level frame: y down, the
+/// floor at y = 0, the camera above it).
+struct Block {
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+const CAMERA_HEIGHT: f64 = 1.0;
+const PITCH_DEG: f64 = 15.0;
+const WALL_Z: f64 = 6.0;
+
+fn blocks() -> [Block; 4] {
+    let b = |x0: f64, x1: f64, z0: f64, z1: f64, h: f64| Block { lo: [x0, -h, z0], hi: [x1, 0.0, z1] };
+    [b(-1.2, -0.7, 2.0, 2.5, 0.4), b(-0.2, 0.3, 2.8, 3.2, 0.8), b(0.8, 1.4, 2.2, 2.6, 0.3), b(-2.0, 2.0, 4.8, 5.0, 0.9)]
+}
+
+/// Where the ray o + t·d first meets the box, t > 0.
+fn hit(b: &Block, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if o[k] < b.lo[k] || o[k] > b.hi[k] {
+                return None;
+            }
+            continue;
+        }
+        let (a, c) = ((b.lo[k] - o[k]) / d[k], (b.hi[k] - o[k]) / d[k]);
+        t0 = t0.max(a.min(c));
+        t1 = t1.min(a.max(c));
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+/// The scene at `width × height`, camera-frame points (x right, y down,
+/// z forward), depth-quantized like a 1 mm depth image.
+pub fn scene(width: u32, height: u32) -> Cloud {
+    let f = focal(width);
+    let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+    let (s, c) = PITCH_DEG.to_radians().sin_cos();
+    // Camera → level: a rotation about x by the pitch (the camera looks down).
+    let to_level = |p: [f64; 3]| [p[0], c * p[1] + s * p[2], -s * p[1] + c * p[2]];
+    let origin = [0.0, -CAMERA_HEIGHT, 0.0];
+    let blocks = blocks();
+    let n = (width * height) as usize;
+    let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
+    for v in 0..height {
+        for u in 0..width {
+            let ray = [(u as f64 - cx) / f, (v as f64 - cy) / f, 1.0];
+            let d = to_level(ray);
+            let mut t = f64::INFINITY;
+            if d[1] > 1e-9 {
+                t = CAMERA_HEIGHT / d[1]; // the floor, y = 0
+            }
+            if d[2] > 1e-9 {
+                t = t.min((WALL_Z - origin[2]) / d[2]);
+            }
+            for b in &blocks {
+                if let Some(tb) = hit(b, origin, d) {
+                    t = t.min(tb);
+                }
+            }
+            // Depth along the camera's z, quantized to millimetres; beyond
+            // 8 m nothing returns (as a Kinect).
+            let depth = (t * 1000.0).round() / 1000.0;
+            if depth.is_finite() && depth < 8.0 {
+                let i = (v * width + u) as usize;
+                (x[i], y[i], z[i]) = ((ray[0] * depth) as f32, (ray[1] * depth) as f32, depth as f32);
+            }
+        }
+    }
+    Cloud::new(width, height, x, y, z).expect("a rendered cloud is well formed")
+}
+
+/// The exponent b of y ≈ a·x^b, least squares on ln x, ln y.
+pub fn exponent(points: &[(f64, f64)]) -> f64 {
+    let logs: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x.ln(), y.ln())).collect();
+    let n = logs.len() as f64;
+    let (mx, my) = (logs.iter().map(|p| p.0).sum::<f64>() / n, logs.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// One timed series: a backend in one frame.
+struct Series {
+    name: String,
+    /// (valid points, best ms) per size.
+    points: Vec<(f64, f64)>,
+}
+
+pub fn run(a: &BenchArgs) -> Result<()> {
+    let backends: Vec<Backend> = match &a.backends {
+        Some(named) => named.iter().map(|b| b.0).collect(),
+        None => {
+            let mut b = vec![Backend::Cpu, Backend::CpuFull];
+            b.extend(crate::demo::vulkan_backends().into_iter().filter(|b| *b == Backend::VkFast));
+            b
+        }
+    };
+    if backends.is_empty() {
+        return Err(Error::param("backends", "the list is empty"));
+    }
+    let mut files = crate::paths::Run::default();
+    for name in ["scaling.md", "scaling.png"] {
+        files.output("--out", &a.out.join(name));
+    }
+    files.check()?;
+    let clouds: Vec<Cloud> = SIZES.iter().map(|&(w, h)| scene(w, h)).collect();
+    let base = a.method.params(None)?;
+    let mut series = vec![];
+    for &b in &backends {
+        let frames: &[(Level, &str)] = if b.takes_level() {
+            &[(Level::Camera, "camera"), (Level::Auto, "level")]
+        } else {
+            &[(Level::Camera, "camera")]
+        };
+        for &(level, frame) in frames {
+            let mut detector: Option<Detector> = None;
+            let mut points = vec![];
+            for (cloud, &(w, _)) in clouds.iter().zip(&SIZES) {
+                let params = Params { focal: focal(w), ..base };
+                let d = match &mut detector {
+                    Some(d) => {
+                        d.set_params(params)?;
+                        d
+                    }
+                    None => detector.insert(Detector::new(b, params)?),
+                };
+                let mut best = f64::INFINITY;
+                for _ in 0..a.repeat {
+                    let t = Instant::now();
+                    d.detect_with(cloud, level)?;
+                    best = best.min(t.elapsed().as_secs_f64() * 1e3);
+                }
+                points.push((cloud.valid_count() as f64, best));
+                println!(
+                    "obsdet bench --scaling: {b} ({frame} frame) {}×{}: {best:.2} ms",
+                    cloud.width(),
+                    cloud.height()
+                );
+            }
+            series.push(Series { name: format!("{b} ({frame})"), points });
+        }
+    }
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    obsdet::io::atomic::write(&a.out.join("scaling.md"), table(&clouds, &series, &base).as_bytes())?;
+    let plotted: Vec<(String, Vec<(f64, f64)>)> = series.iter().map(|s| (s.name.clone(), s.points.clone())).collect();
+    match super::plots::font() {
+        Ok(()) => super::plots::log_log(
+            &a.out.join("scaling.png"),
+            "Time per frame against valid points (one scene, four sizes)",
+            "valid points",
+            &plotted,
+        )?,
+        Err(why) => println!("obsdet bench --scaling: no plot: {why}"),
+    }
+    println!("obsdet bench --scaling: wrote {}", a.out.join("scaling.md").display());
+    Ok(())
+}
+
+fn table(clouds: &[Cloud], series: &[Series], p: &Params) -> String {
+    let mut t = String::from("# Cost growth: one rendered scene at four sizes\n\n");
+    let _ = writeln!(
+        t,
+        "Ray-cast floor, wall and boxes, camera {CAMERA_HEIGHT} m up pitched {PITCH_DEG}° down, f = 0.82·width \
+         (the same field of view); H_T {} m, H_max {} m, θ_T {}°. Best of the repeats; the exponent b fits \
+         ms ≈ a·valid^b by least squares on the logarithms.\n",
+        p.ht, p.hmax, p.theta_deg
+    );
+    t.push_str("| backend (frame) |");
+    for c in clouds {
+        let _ = write!(t, " {}×{} ms |", c.width(), c.height());
+    }
+    t.push_str(" exponent b |\n|---|");
+    t.push_str(&"---:|".repeat(clouds.len() + 1));
+    t.push('\n');
+    t.push_str("| valid points |");
+    for c in clouds {
+        let _ = write!(t, " {} |", c.valid_count());
+    }
+    t.push_str(" — |\n");
+    for s in series {
+        let _ = write!(t, "| {} |", s.name);
+        for (_, ms) in &s.points {
+            let _ = write!(t, " {ms:.2} |");
+        }
+        let _ = writeln!(t, " {:.2} |", exponent(&s.points));
+    }
+    t
+}
