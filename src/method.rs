@@ -1,13 +1,12 @@
 //! The Talukder et al. (2002) obstacle definition: the compatibility
 //! predicate, and the mask it induces through a window policy.
-use crate::cloud::Cloud;
 use crate::params::PredicateConsts;
 
 /// A pairwise rule the window framework evaluates for (pivot, candidate).
 /// Implementations must be symmetric: the engines mark both points.
 pub trait PairRule: Sync {
-    /// Whether the pair (p, q) of `cloud`'s points is compatible.
-    fn holds(&self, cloud: &Cloud, p: usize, q: usize) -> bool;
+    /// Whether the pair of points (p, q) is compatible.
+    fn holds(&self, p: [f32; 3], q: [f32; 3]) -> bool;
 }
 
 /// Condition 2 of the paper without the square root, every operation one
@@ -30,8 +29,8 @@ pub struct Talukder(pub PredicateConsts);
 
 impl PairRule for Talukder {
     #[inline(always)]
-    fn holds(&self, cloud: &Cloud, p: usize, q: usize) -> bool {
-        compatible(&self.0, cloud.point(p), cloud.point(q))
+    fn holds(&self, p: [f32; 3], q: [f32; 3]) -> bool {
+        compatible(&self.0, p, q)
     }
 }
 

@@ -13,30 +13,75 @@ use crate::cloud::Cloud;
 use crate::method::PairRule;
 use crate::window::{WindowConsts, WindowPolicy};
 
-/// The inner two loops of the paper: every valid candidate `q` in the
-/// window of the valid pivot `p`; `mark` gets both ends of each pair that
-/// the rule accepts. Validity and windows come from the camera-frame
-/// `cloud`; the rule sees `pts`, the coordinates of the chosen frame (the
-/// cloud itself, or its level-frame rotation: docs/method.md).
+/// What the paper's loops read, laid out as plain loops want it: the
+/// chosen frame's coordinates as three contiguous arrays and every pixel's
+/// camera-frame validity computed once a frame (not once per visit).
+pub(crate) struct Planes<'a> {
+    x: &'a [f32],
+    y: &'a [f32],
+    z: &'a [f32],
+    /// The camera-frame depth that sizes each pivot's window.
+    window_z: &'a [f32],
+    valid: Vec<bool>,
+    pub w: usize,
+    pub h: usize,
+}
+
+impl<'a> Planes<'a> {
+    /// Validity and windows from the camera-frame `cloud`; the rule sees
+    /// `pts`, the coordinates of the chosen frame (the cloud itself, or its
+    /// level-frame rotation: docs/method.md).
+    pub fn new(cloud: &'a Cloud, pts: &'a Cloud) -> Self {
+        Planes {
+            x: &pts.x,
+            y: &pts.y,
+            z: &pts.z,
+            window_z: &cloud.z,
+            valid: (0..cloud.len()).map(|i| cloud.is_valid(i)).collect(),
+            w: cloud.width() as usize,
+            h: cloud.height() as usize,
+        }
+    }
+
+    /// Whether pixel `p` is valid.
+    #[inline(always)]
+    pub fn is_valid(&self, p: usize) -> bool {
+        self.valid[p]
+    }
+}
+
+/// The inner two loops of the paper for the valid pivot at (u, v): every
+/// pixel of its window is visited (no pruning, no early exit), each valid
+/// candidate `q` the rule accepts goes to `mark`, and the result says
+/// whether any did (the pivot is then marked once). Each window row is one
+/// contiguous run of the four arrays, zipped: no bounds check and no call
+/// in the loop. The pivot meets itself in its window: dy = 0 is never
+/// compatible (0 < H_T), so it needs no test.
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn walk_window(
-    cloud: &Cloud,
-    pts: &Cloud,
+    f: &Planes,
     policy: WindowPolicy,
     consts: &WindowConsts,
     rule: &impl PairRule,
-    p: usize,
-    mut mark: impl FnMut(usize, usize),
-) {
-    let w = cloud.width() as usize;
-    let r = policy.window(consts, (p % w) as u32, (p / w) as u32, cloud.z[p], w as u32, cloud.height());
+    (u, v): (usize, usize),
+    mut mark: impl FnMut(usize),
+) -> bool {
+    let p = v * f.w + u;
+    let r = policy.window(consts, u as u32, v as u32, f.window_z[p], f.w as u32, f.h as u32);
+    if r.is_empty() {
+        return false;
+    }
+    let pivot = [f.x[p], f.y[p], f.z[p]];
+    let mut hit = false;
     for vq in r.v0..=r.v1 {
-        for uq in r.u0..=r.u1 {
-            let q = vq as usize * w + uq as usize;
-            if q != p && cloud.is_valid(q) && rule.holds(pts, p, q) {
-                mark(p, q);
+        let (a, b) = (vq as usize * f.w + r.u0 as usize, vq as usize * f.w + r.u1 as usize + 1);
+        let run = f.x[a..b].iter().zip(&f.y[a..b]).zip(&f.z[a..b]).zip(&f.valid[a..b]);
+        for (k, (((&x, &y), &z), &valid)) in run.enumerate() {
+            if valid && rule.holds(pivot, [x, y, z]) {
+                mark(a + k);
+                hit = true;
             }
         }
     }
+    hit
 }

@@ -9,17 +9,17 @@ use crate::window::{WindowConsts, WindowPolicy};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 
-/// `pts`: the coordinates the predicate sees (see `walk_window`).
+/// `pts`: the coordinates the predicate sees (see [`super::Planes`]).
 pub fn detect(cloud: &Cloud, pts: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
-    let (w, h) = (cloud.width() as usize, cloud.height() as usize);
+    let f = super::Planes::new(cloud, pts);
+    let (w, h) = (f.w, f.h);
     let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
     (0..h).into_par_iter().with_max_len(1).for_each(|v| {
-        for p in v * w..(v + 1) * w {
-            if cloud.is_valid(p) {
-                super::walk_window(cloud, pts, policy, consts, rule, p, |p, q| {
-                    marks[p].store(1, Relaxed);
-                    marks[q].store(1, Relaxed);
-                });
+        for u in 0..w {
+            if f.is_valid(v * w + u)
+                && super::walk_window(&f, policy, consts, rule, (u, v), |q| marks[q].store(1, Relaxed))
+            {
+                marks[v * w + u].store(1, Relaxed);
             }
         }
     });

@@ -5,20 +5,16 @@ use crate::cloud::Cloud;
 use crate::method::{Mask, PairRule};
 use crate::window::{WindowConsts, WindowPolicy};
 
-/// `pts`: the coordinates the predicate sees (see `walk_window`).
+/// `pts`: the coordinates the predicate sees (see [`super::Planes`]).
 pub fn detect(cloud: &Cloud, pts: &Cloud, policy: WindowPolicy, consts: &WindowConsts, rule: &impl PairRule) -> Mask {
-    let (w, h) = (cloud.width() as usize, cloud.height() as usize);
-    let mut marks = vec![0u8; w * h];
-    for v in 0..h {
-        for u in 0..w {
-            let p = v * w + u;
-            if cloud.is_valid(p) {
-                super::walk_window(cloud, pts, policy, consts, rule, p, |p, q| {
-                    marks[p] = 1;
-                    marks[q] = 1;
-                });
+    let f = super::Planes::new(cloud, pts);
+    let mut marks = vec![0u8; f.w * f.h];
+    for v in 0..f.h {
+        for u in 0..f.w {
+            if f.is_valid(v * f.w + u) && super::walk_window(&f, policy, consts, rule, (u, v), |q| marks[q] = 1) {
+                marks[v * f.w + u] = 1;
             }
         }
     }
-    Mask::new(w as u32, h as u32, marks)
+    Mask::new(f.w as u32, f.h as u32, marks)
 }
