@@ -5,7 +5,7 @@
 
 DEBIAN_PACKAGES := libshaderc-dev glslang-dev spirv-tools \
                    libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools \
-                   fonts-dejavu-core python3 python3-venv pkg-config binutils
+                   fonts-dejavu-core python3 python3-venv pkg-config binutils g++
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 CARGO ?= cargo
 

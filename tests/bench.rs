@@ -299,3 +299,40 @@ fn scaling_renders_four_sizes_and_fits_an_exponent() {
     let o = obsdet(&["bench", "--scaling", "x.pcd"]);
     assert!(!o.status.success() && text(&o).contains("cannot be used with"), "{}", text(&o));
 }
+
+/// `--cxx` builds the independent C++ loops and runs them beside
+/// cpu-single and cpu-multi on the same frames: the masks are identical.
+#[test]
+fn cxx_loops_give_the_same_mask_beside_the_fair_baselines() {
+    if Command::new("g++").arg("--version").output().is_err() {
+        assert!(std::env::var_os("CI").is_none(), "CI lacks g++ (the Makefile installs it)");
+        return;
+    }
+    let dir = out_dir("cxx");
+    let mut frames = vec![];
+    for (k, (w, h)) in [(64u32, 48u32), (37, 23)].into_iter().enumerate() {
+        let c = common::scene(w, h, k as u64 + 3);
+        let path = dir.join(format!("f{k}.pcd"));
+        obsdet::io::pcd::write(&path, w, h, [&c.x, &c.y, &c.z], obsdet::io::pcd::Encoding::Binary).unwrap();
+        frames.push(path);
+    }
+    let out = dir.join("report");
+    let mut args = vec!["bench", "--cxx", "--repeat", "2", "--out", out.to_str().unwrap()];
+    args.extend(frames.iter().map(|p| p.to_str().unwrap()));
+    let o = obsdet(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let md = std::fs::read_to_string(out.join("cxx.md")).unwrap();
+    let rows = rows(&md);
+    assert_eq!(rows.len(), 2, "{md}");
+    for r in &rows {
+        assert_eq!(r[7], "identical", "{md}");
+        for c in [1, 2, 4, 5] {
+            assert!(num(&r[c]) >= 0.0, "{md}");
+        }
+        for c in [3, 6] {
+            assert!(num(&r[c]) > 0.0, "{md}");
+        }
+    }
+    let o = obsdet(&["bench", "--cxx", "--scaling"]);
+    assert!(!o.status.success() && text(&o).contains("cannot be used with"), "{}", text(&o));
+}

@@ -1,5 +1,6 @@
 //! `obsdet bench`: the paper's evaluation (Tables II and IV, Figs. 10–14)
 //! over logs of frames, written as Markdown, PNG and JSON.
+mod cxx;
 mod options;
 pub(crate) mod peer;
 pub(crate) mod plots;
@@ -60,6 +61,13 @@ pub struct BenchArgs {
     /// scaling.md and scaling.png.
     #[arg(long, conflicts_with_all = ["inputs", "peer", "reference"])]
     pub scaling: bool,
+    /// The fair baselines against an independent C++ version of the same
+    /// loops (tools/paper_loops.cpp, built here with g++ -O3 -march=native
+    /// -ffp-contract=off -fopenmp): cpu-single and cpu-multi against its
+    /// single-threaded and OpenMP runs on each frame, masks checked bit for
+    /// bit. Writes cxx.md.
+    #[arg(long, conflicts_with_all = ["scaling", "peer", "reference", "backends"])]
+    pub cxx: bool,
 }
 
 /// A log: a name and its frames in order.
@@ -121,6 +129,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if a.scaling {
         return scaling::run(&a);
+    }
+    if a.cxx {
+        return cxx::run(&a);
     }
     let logs = logs(&a.inputs)?;
     // The report's files never overwrite a frame or a camera file.
