@@ -39,13 +39,19 @@ run)
     # where the packed layout matches (data/ and shared/data/ side by side).
     ./vulkan-tests --test-threads 1 2>&1 || echo "vulkan tests FAILED"
     ./faults-tests --test-threads 1 2>&1 || echo "fault tests FAILED"
-    for b in vk-k1 vk-k2 vk-k3 vk-fast cpu-multi cpu; do
+    for b in vk-k1 vk-k2 vk-k3 vk-fast vk-full cpu-multi cpu cpu-full; do
         OBSDET_VK_PROFILE=1 ./obsdet detect data/milk_cartoon_depth_mm.png --camera data/cameras/milk_cartoon_depth_mm.toml \
             --backend "$b" --profile
     done
     k=shared/data/kinect
     ./obsdet bench "$k/milk_cartoon_depth_mm.png" "$k/tum_depth.png" "$k/grabber_depth_mm.tiff" \
-        --cameras data/cameras --backends cpu-multi,cpu,vk-k1,vk-k2,vk-k3,vk-fast --repeat 3 --out bench-out
+        --cameras data/cameras --backends cpu-multi,cpu,cpu-full,vk-k1,vk-k2,vk-k3,vk-fast,vk-full --repeat 3 --out bench-out
+    # The full definition on the LiDAR scans, GPU against CPU.
+    for s in shared/data/lidar/*.bin; do
+        for b in cpu-full vk-full; do
+            OBSDET_VK_PROFILE=1 ./obsdet detect "$s" --backend "$b" --profile
+        done
+    done
     ;;
 *)
     echo "usage: device-check.sh pack|run DIR" >&2

@@ -20,16 +20,18 @@ pub enum Kernel {
     /// The `proper` policy decided per pixel with tile pruning (the GPU
     /// twin of the `cpu` backend): four passes.
     Fast,
+    /// The `full` policy over cpu-full's grid (its GPU twin): one pass.
+    Full,
 }
 
 impl Kernel {
     /// Every kernel, in the order of the paper.
-    pub const ALL: [Kernel; 4] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast];
+    pub const ALL: [Kernel; 5] = [Kernel::K1, Kernel::K2, Kernel::K3, Kernel::Fast, Kernel::Full];
 
-    /// Whether the kernel takes level-frame coordinates (vk-fast); the
-    /// paper's K1–K3 stay in the camera frame.
+    /// Whether the kernel takes level-frame coordinates (vk-fast,
+    /// vk-full); the paper's K1–K3 stay in the camera frame.
     pub fn takes_level(self) -> bool {
-        self == Kernel::Fast
+        matches!(self, Kernel::Fast | Kernel::Full)
     }
 }
 
@@ -56,6 +58,8 @@ pub enum Backend {
     VkK3,
     /// `vk-fast`: the proper policy with tile pruning on Vulkan (cpu's twin).
     VkFast,
+    /// `vk-full`: the full definition over cpu-full's grid on Vulkan (cpu-full's twin).
+    VkFull,
 }
 
 /// How a backend computes its mask.
@@ -105,7 +109,7 @@ use Backend as B;
 use WindowPolicy as P;
 
 /// Every backend, in `Backend`'s order.
-pub const TABLE: [Row; 10] = [
+pub const TABLE: [Row; 11] = [
     row(
         B::Cpu,
         "cpu",
@@ -158,6 +162,14 @@ pub const TABLE: [Row; 10] = [
         "the paper's K3 on Vulkan (proper windows rounded for the lanes)",
     ),
     row(B::VkFast, "vk-fast", Engine::Vulkan(Kernel::Fast), P::Proper, B::Cpu, "the cpu backend's search on Vulkan"),
+    row(
+        B::VkFull,
+        "vk-full",
+        Engine::Vulkan(Kernel::Full),
+        P::Full,
+        B::CpuFull,
+        "the definition itself on Vulkan: cpu-full's grid, searched per point",
+    ),
 ];
 
 // Row i describes variant i.
@@ -169,8 +181,8 @@ const _: () = {
     }
 };
 
-const fn all() -> [Backend; 10] {
-    let mut out = [Backend::Cpu; 10];
+const fn all() -> [Backend; 11] {
+    let mut out = [Backend::Cpu; 11];
     let mut i = 0;
     while i < TABLE.len() {
         out[i] = TABLE[i].backend;
@@ -181,12 +193,12 @@ const fn all() -> [Backend; 10] {
 
 impl Backend {
     /// Every backend, in table order.
-    pub const ALL: [Backend; 10] = all();
+    pub const ALL: [Backend; 11] = all();
     /// The backends that need no GPU.
     pub const CPU: [Backend; 6] =
         [Backend::Cpu, Backend::CpuFull, Backend::CpuSingle, Backend::CpuMulti, Backend::CpuK1, Backend::CpuK2];
     /// The Vulkan backends (feature `vulkan`).
-    pub const VULKAN: [Backend; 4] = [Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast];
+    pub const VULKAN: [Backend; 5] = [Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast, Backend::VkFull];
 
     /// This backend's row of [`TABLE`].
     pub fn row(self) -> &'static Row {

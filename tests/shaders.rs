@@ -51,7 +51,9 @@ fn every_kernel_validates_and_matches_the_rust_layouts() {
         // the rest must be the Rust layout's.
         let rust: Vec<_> = BINDINGS.iter().map(|b| (b.binding, b.kind)).collect();
         assert!(kinds.iter().all(|b| rust.contains(b)), "{k:?}: descriptor bindings {kinds:?} vs {rust:?}");
-        if *k != Kernel::Fast {
+        if *k == Kernel::Full {
+            assert_eq!(kinds, [rust[1], rust[4]], "vk-full reads its tables and writes marks only");
+        } else if *k != Kernel::Fast {
             assert!(kinds.starts_with(&rust[..2]), "{k:?}: cloud and marks bindings: {kinds:?}");
         }
         if *k == Kernel::Fast {

@@ -4,7 +4,7 @@
 #![cfg(feature = "vulkan")]
 mod common;
 use obsdet::vk::upload::{PaddedLayout, PLANES, SENTINEL};
-use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
+use obsdet::{Backend, Cloud, Detector, Down, Level, Mask, Params, Preset};
 
 fn cpu(cloud: &Cloud, params: Params, b: Backend) -> Mask {
     Detector::new(b, params).unwrap().detect(cloud).unwrap().mask
@@ -96,7 +96,11 @@ fn every_kernel_laid_out_for_32_and_64_lanes() {
     let mut s = scenes();
     s[0].1 = s[0].1.decimated(2).unwrap();
     for lanes in [32, 64] {
-        check_laid_out(&[Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast], &s, Some(lanes));
+        check_laid_out(
+            &[Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast, Backend::VkFull],
+            &s,
+            Some(lanes),
+        );
     }
 }
 
@@ -288,7 +292,7 @@ fn pipelined_stream_equals_one_shot_calls_and_survives_size_changes() {
 /// scenes under a tilt, laid out for the device's lanes and for 32 and 64.
 #[test]
 fn fast_in_the_level_frame_equals_cpu() {
-    use obsdet::level::{floor, Down, Level};
+    use obsdet::level::floor;
     let k = Preset::Kinect.params();
     let tilt = Level::Given(Down::from_pitch_roll(35.0, -10.0).unwrap());
     let mut cases: Vec<(String, Cloud, Params, Level)> = vec![];
@@ -347,4 +351,77 @@ fn vulkan_objects_carry_names() {
     for wanted in ["cloud", "staging", "marks", "readback", "scratch", "rounding table", "frame slot 0 commands"] {
         assert!(names.iter().any(|n| n == wanted), "{wanted}: {names:?}");
     }
+}
+
+/// vk-full's mask against cpu-full's, bit for bit, in `level`: one detector
+/// of each per parameter set, both fed the same frames in the same order
+/// (a frame without a floor keeps the last estimate).
+fn check_full(cases: &[(String, Cloud, Params, Level)]) {
+    let mut pairs: Vec<(Params, Detector, Detector)> = vec![];
+    for (name, cloud, params, level) in cases {
+        if !pairs.iter().any(|(p, ..)| p == params) {
+            let Some(d) = common::vk_detector(Backend::VkFull, *params) else { return };
+            pairs.push((*params, d, Detector::new(Backend::CpuFull, *params).unwrap()));
+        }
+        let (_, d, reference) = pairs.iter_mut().find(|(p, ..)| p == params).unwrap();
+        let got = d.detect_with(cloud, *level).unwrap();
+        let want = reference.detect_with(cloud, *level).unwrap();
+        assert_eq!(got.level.rotation, want.level.rotation, "{name}: the same orientation");
+        assert!(
+            got.mask == want.mask,
+            "{name}: vk-full vs cpu-full differ at {:?} ({} vs {})",
+            got.mask.first_differences(&want.mask, 5),
+            got.mask.count(),
+            want.mask.count()
+        );
+        common::assert_no_validation_messages(d);
+    }
+}
+
+/// vk-full is cpu-full on the GPU: generated and adversarial scenes (and
+/// the all-pairs definition on small ones), every shared frame in the camera
+/// and the level frame, tilted scenes.
+#[test]
+fn full_equals_cpu_full_in_both_frames() {
+    let k = Preset::Kinect.params();
+    let mut cases = vec![];
+    for (name, cloud, params) in scenes() {
+        cases.push((name.clone(), cloud.clone(), params, Level::Camera));
+        cases.push((format!("{name}, level"), cloud, params, Level::Auto));
+    }
+    for (name, cloud) in common::adversarial_scenes() {
+        for params in [k, Preset::Stereo.params(), Params { theta_deg: 80.0, ..k }, Params { theta_deg: 5.0, ..k }] {
+            cases.push((format!("{name} θ {}", params.theta_deg), cloud.clone(), params, Level::Camera));
+        }
+    }
+    for (pitch, roll) in [(30.0, 0.0), (45.0, 12.0)] {
+        let s = common::level_scene(320, 240, 262.5, pitch, roll, &[], Some(3));
+        let down = Level::Given(Down::from_pitch_roll(pitch, roll).unwrap());
+        cases.push((format!("tilted {pitch}/{roll}"), s.cloud, Params { focal: 262.5, ..k }, down));
+    }
+    for (name, cloud, params) in real(true) {
+        cases.push((name.clone(), cloud.clone(), params, Level::Camera));
+        cases.push((format!("{name}, level"), cloud, params, Level::Auto));
+    }
+    check_full(&cases);
+    // Small clouds against the definition itself (every pair).
+    let Some(mut d) = common::vk_detector(Backend::VkFull, k) else { return };
+    for (w, h, seed) in [(23u32, 17u32, 11u64), (40, 9, 12)] {
+        let c = common::scene(w, h, seed);
+        let all = obsdet::cpu::full::brute_force(&c, &c, &k.derived().predicate);
+        assert!(d.detect(&c).unwrap().mask == all, "{w}×{h}: vk-full vs all pairs");
+    }
+}
+
+/// The six KITTI scans (unorganized, 360°, valid by range) in the level
+/// frame of the floor estimate, lidar preset: vk-full equals cpu-full.
+#[test]
+fn full_on_the_lidar_scans_equals_cpu_full() {
+    let mut cases = vec![];
+    for i in 0..6 {
+        let Some(scan) = common::shared(&format!("lidar/{i:06}.bin")) else { return };
+        let f = obsdet::io::load(&scan, &Default::default()).unwrap();
+        cases.push((format!("scan {i}"), f.cloud, Preset::Lidar.params(), Level::Auto));
+    }
+    check_full(&cases);
 }

@@ -60,6 +60,43 @@ pub fn detect(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
     Mask::new(cloud.width(), cloud.height(), data)
 }
 
+/// The grid of [`detect`] as flat tables for a GPU search (vk-full): the
+/// valid points sorted by cell, each filled cell's range, candidate cells
+/// and tight box, and each point's cell. The pruning is [`detect`]'s: the
+/// candidates of a cell are the cells whose boxes may match its box.
+pub struct Tables {
+    /// Per sorted point: x, y, z (the predicate's frame) and its pixel.
+    pub points: Vec<([f32; 3], u32)>,
+    /// Per sorted point: its cell's index in `cells`.
+    pub point_cell: Vec<u32>,
+    /// Per filled cell: first point, point count, first candidate, candidate
+    /// count, and its box (lo, hi).
+    pub cells: Vec<([u32; 4], [f32; 3], [f32; 3])>,
+    /// The candidate cells (indices in `cells`) of every cell, one run each.
+    pub candidates: Vec<u32>,
+}
+
+/// [`Tables`] of `cloud` (validity) with `pts` (the predicate's frame).
+pub fn tables(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Tables {
+    let grid = Grid::new(cloud, pts, c.hmax as f64 / 3.0);
+    let reach = Reach::new(c, grid.cell * SLACK);
+    let per_cell: Vec<Vec<usize>> = grid.filled.par_iter().map(|&k| grid.candidates(&reach, k as usize)).collect();
+    let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![] };
+    for (slot, (&k, candidates)) in grid.filled.iter().zip(&per_cell).enumerate() {
+        let members = grid.points(k as usize);
+        let (lo, hi) = grid.boxes[slot];
+        let range = [t.points.len() as u32, members.len() as u32, t.candidates.len() as u32, candidates.len() as u32];
+        // The box is the min and max of f32 values: exact in f32.
+        t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
+        t.candidates.extend(candidates.iter().map(|&j| grid.slot[j]));
+        for &q in members {
+            t.points.push((pts.point(q as usize), q));
+            t.point_cell.push(slot as u32);
+        }
+    }
+    t
+}
+
 /// The definition itself, every pair: O(N²), for tests on small clouds.
 pub fn brute_force(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
     let n = cloud.len();

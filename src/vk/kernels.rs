@@ -54,6 +54,12 @@ pub struct Pass {
 }
 
 impl Kernel {
+    /// Whether its shaders read the padded cloud (vk-full reads the grid
+    /// tables the host writes instead).
+    pub const fn reads_cloud(self) -> bool {
+        !matches!(self, Kernel::Full)
+    }
+
     /// The passes in dispatch order.
     pub const fn passes(self) -> &'static [Pass] {
         use crate::shaders::*;
@@ -67,6 +73,8 @@ impl Kernel {
                 Pass { name: "fast_up", spirv: FAST_UP, grid: Grid::PerPixel },
                 Pass { name: "fast_down", spirv: FAST_DOWN, grid: Grid::PerPixel },
             ],
+            // One invocation per valid point (at most one per pixel).
+            Kernel::Full => &[Pass { name: "full_search", spirv: FULL_SEARCH, grid: Grid::PerPixel }],
         }
     }
 }

@@ -109,6 +109,12 @@ push_block! {
     level: u32,
     /// The plane of the camera-frame depth that sizes windows (2 or 3).
     zplane: u32,
+    /// vk-full: the sorted valid points in the `full` buffer.
+    full_count: u32,
+    /// vk-full: the word where the cell records start.
+    full_cells: u32,
+    /// vk-full: the word where the candidate lists start.
+    full_cands: u32,
 }
 
 /// What a descriptor binding holds.
@@ -139,8 +145,10 @@ pub const MARKS: Binding = Binding { name: "MARKS", binding: 1, kind: Kind::Stor
 pub const ROUNDING: Binding = Binding { name: "ROUNDING", binding: 2, kind: Kind::Uniform };
 /// vk-fast's scratch words (`scratch[]`).
 pub const SCRATCH: Binding = Binding { name: "SCRATCH", binding: 3, kind: Kind::Storage };
+/// vk-full's grid tables (`full[]`, layout in [`full`]).
+pub const FULL: Binding = Binding { name: "FULL", binding: 4, kind: Kind::Storage };
 /// Set 0 in binding order.
-pub const BINDINGS: [Binding; 4] = [CLOUD, MARKS, ROUNDING, SCRATCH];
+pub const BINDINGS: [Binding; 5] = [CLOUD, MARKS, ROUNDING, SCRATCH, FULL];
 
 /// Entries of the rounding table (`uvec4 row_step[8]`).
 pub const ROUNDING_ENTRIES: usize = 32;
@@ -212,6 +220,44 @@ pub mod scratch {
     ];
 }
 
+/// vk-full's tables in the `full` buffer, in 32-bit words: `full_count`
+/// point records, then one cell word per point (its cell), then from
+/// `full_cells` one record per filled cell, then from `full_cands` the
+/// candidate cells of every cell (indices of cell records).
+pub mod full {
+    /// Words per point: x, y, z (float bits), its pixel.
+    pub const POINT_WORDS: u32 = 4;
+    /// The point's pixel.
+    pub const POINT_PIXEL: u32 = 3;
+    /// The cell's first point.
+    pub const CELL_START: u32 = 0;
+    /// Its points.
+    pub const CELL_COUNT: u32 = 1;
+    /// Its first candidate in the candidate lists.
+    pub const CELL_CANDS: u32 = 2;
+    /// Its candidates.
+    pub const CELL_CAND_COUNT: u32 = 3;
+    /// Its tight box: lowest x (float bits; y, z follow).
+    pub const CELL_LO: u32 = 4;
+    /// Its tight box: highest x (float bits; y, z follow).
+    pub const CELL_HI: u32 = 7;
+    /// Words per cell.
+    pub const CELL_WORDS: u32 = 10;
+
+    /// The fields, as the generated header names them (`FULL_` first).
+    pub const FIELDS: [(&str, u32); 9] = [
+        ("FULL_POINT_WORDS", POINT_WORDS),
+        ("FULL_POINT_PIXEL", POINT_PIXEL),
+        ("FULL_CELL_START", CELL_START),
+        ("FULL_CELL_COUNT", CELL_COUNT),
+        ("FULL_CELL_CANDS", CELL_CANDS),
+        ("FULL_CELL_CAND_COUNT", CELL_CAND_COUNT),
+        ("FULL_CELL_LO", CELL_LO),
+        ("FULL_CELL_HI", CELL_HI),
+        ("FULL_CELL_WORDS", CELL_WORDS),
+    ];
+}
+
 /// Bytes of vk-fast's scratch buffer for a `width × height` image.
 pub fn scratch_bytes(width: u32, height: u32) -> u64 {
     let (w, h) = (width as u64, height as u64);
@@ -242,7 +288,7 @@ pub fn glsl_header() -> String {
     g.push_str("} pc;\n\n");
     writeln!(g, "const uint TILE = {TILE}u;").unwrap();
     writeln!(g, "const uint ROUNDING_ENTRIES = {ROUNDING_ENTRIES}u;").unwrap();
-    for (name, value) in scratch::FIELDS {
+    for (name, value) in scratch::FIELDS.iter().chain(&full::FIELDS) {
         writeln!(g, "const uint {name} = {value}u;").unwrap();
     }
     g

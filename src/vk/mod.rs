@@ -107,6 +107,25 @@ pub struct Ticket {
     height: u32,
 }
 
+/// vk-full's tables as the words of `layout::full`: points, their cells,
+/// cell records, candidate lists.
+fn full_words(t: &crate::cpu::full::Tables) -> Vec<u32> {
+    use layout::full::{CELL_WORDS, POINT_WORDS};
+    let mut w = Vec::with_capacity(
+        (POINT_WORDS as usize + 1) * t.points.len() + CELL_WORDS as usize * t.cells.len() + t.candidates.len(),
+    );
+    for (p, pixel) in &t.points {
+        w.extend([p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), *pixel]);
+    }
+    w.extend(&t.point_cell);
+    for (range, lo, hi) in &t.cells {
+        w.extend(range);
+        w.extend(lo.iter().chain(hi).map(|v| v.to_bits()));
+    }
+    w.extend(&t.candidates);
+    w
+}
+
 /// Lists every device (for `obsdet info`).
 pub fn devices() -> Result<Vec<DeviceInfo>> {
     let instance = Instance::new(false)?;
@@ -169,7 +188,7 @@ impl Engine {
         }
         let n = SLOTS as u32;
         let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 * n },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 4 * n },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: n },
         ];
         // SAFETY: create calls on a live device with local data.
@@ -323,9 +342,23 @@ impl Engine {
         };
         let rounding = self.rounding.as_ref().expect("made in init");
         let slot = &mut self.slots[index];
-        slot.buffers_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h)?;
+        let with_cloud = kernel.reads_cloud();
+        slot.buffers_for(&self.device.raw, &mut self.memory, rounding, &self.device.info, w, h, with_cloud)?;
+        // vk-full: cpu-full's grid as tables, written straight into the
+        // slot's host-visible buffer (the kernel reads them once).
+        let (mut full_count, mut full_cells, mut full_cands) = (0u32, 0u32, 0u32);
+        if kernel == Kernel::Full {
+            let t = crate::cpu::full::tables(cloud, level.unwrap_or(cloud), &derived.predicate);
+            let words = full_words(&t);
+            slot.full_for(&self.device.raw, &mut self.memory, &self.device.info, 4 * words.len() as u64)?;
+            let mapped = slot.full.as_mut().expect("made above").mapped();
+            mapped[..4 * words.len()].copy_from_slice(bytemuck::cast_slice(&words));
+            full_count = t.points.len() as u32;
+            full_cells = layout::full::POINT_WORDS * full_count + full_count;
+            full_cands = full_cells + layout::full::CELL_WORDS * t.cells.len() as u32;
+        }
         let buffers = slot.buffers.as_mut().expect("allocated above");
-        let planes = upload::stage(cloud, level, buffers.staging.mapped());
+        let planes = if with_cloud { upload::stage(cloud, level, buffers.staging.mapped()) } else { 0 };
         let l = buffers.layout;
         let c = derived.window;
         let p = derived.predicate;
@@ -334,8 +367,12 @@ impl Engine {
             height: h,
             pitch: l.pitch,
             pad_x: l.pad_x,
-            plane: u32::try_from(l.plane)
-                .map_err(|_| Error::Unsupported(format!("a {w}×{h} image is too large for 32-bit indexing")))?,
+            // vk-full has no padded planes.
+            plane: match with_cloud {
+                true => u32::try_from(l.plane)
+                    .map_err(|_| Error::Unsupported(format!("a {w}×{h} image is too large for 32-bit indexing")))?,
+                false => 0,
+            },
             cap: w.max(h),
             fixed_size: crate::window::FIXED_SIZE,
             pad_top: l.pad_top,
@@ -349,6 +386,9 @@ impl Engine {
             s2: p.s2,
             level: level.is_some() as u32,
             zplane: if level.is_some() { 3 } else { 2 },
+            full_count,
+            full_cells,
+            full_cands,
         };
         let d = &self.device.raw;
         // SAFETY: the slot is idle (not busy: its last submit was waited

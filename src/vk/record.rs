@@ -23,6 +23,9 @@ pub struct SizedBuffers {
     pub readback: Buffer,
     /// vk-fast's windows and tile bounds.
     pub scratch: Buffer,
+    /// Whether `cloud`, `staging` and `scratch` are sized for the padded
+    /// image (false: placeholders, for vk-full).
+    pub with_cloud: bool,
     /// The padding still has to be filled (first frame of this size).
     pub needs_sentinel: bool,
 }
@@ -80,12 +83,14 @@ pub fn record(
             device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, p.pool, 0);
         }
         names.begin(cmd, "upload");
-        if buffers.needs_sentinel {
+        if buffers.with_cloud && buffers.needs_sentinel {
             device.cmd_fill_buffer(cmd, buffers.cloud.raw, 0, vk::WHOLE_SIZE, SENTINEL);
             barrier(device, cmd, transfer, transfer);
             buffers.needs_sentinel = false;
         }
-        device.cmd_copy_buffer(cmd, buffers.staging.raw, buffers.cloud.raw, &l.regions(planes));
+        if kernel.reads_cloud() {
+            device.cmd_copy_buffer(cmd, buffers.staging.raw, buffers.cloud.raw, &l.regions(planes));
+        }
         device.cmd_fill_buffer(cmd, buffers.marks.raw, 0, vk::WHOLE_SIZE, 0);
         barrier(device, cmd, transfer, compute);
         names.end(cmd);

@@ -30,6 +30,9 @@ pub struct Slot {
     pub profiler: Option<Profiler>,
     /// Its buffers for the last image size.
     pub buffers: Option<SizedBuffers>,
+    /// vk-full's grid tables, host-written each frame: sized by the frame's
+    /// content, grown when a frame needs more.
+    pub full: Option<Buffer>,
     /// Submitted and not yet waited on.
     pub busy: bool,
 }
@@ -53,11 +56,12 @@ impl Slot {
                 return Err(e);
             }
         };
-        Ok(Slot { set, cmd, fence, profiler, buffers: None, busy: false })
+        Ok(Slot { set, cmd, fence, profiler, buffers: None, full: None, busy: false })
     }
 
     /// Buffers for a `width × height` frame, reused when the size did not
     /// change. The slot must be idle.
+    #[allow(clippy::too_many_arguments)]
     pub fn buffers_for(
         &mut self,
         device: &ash::Device,
@@ -66,8 +70,11 @@ impl Slot {
         info: &DeviceInfo,
         width: u32,
         height: u32,
+        with_cloud: bool,
     ) -> Result<()> {
-        if self.buffers.as_ref().is_some_and(|f| (f.layout.width, f.layout.height) == (width, height)) {
+        let fits =
+            |f: &SizedBuffers| (f.layout.width, f.layout.height) == (width, height) && f.with_cloud >= with_cloud;
+        if self.buffers.as_ref().is_some_and(fits) {
             return Ok(());
         }
         if let Some(old) = self.buffers.take() {
@@ -80,14 +87,18 @@ impl Slot {
         // the cloud when tests read the device copy back (`download_cloud`).
         let cloud_usage =
             if cfg!(feature = "test-hooks") { storage | vk::BufferUsageFlags::TRANSFER_SRC } else { storage };
+        // vk-full reads its own tables, not the padded image: its frames
+        // (a LiDAR scan is 124 k × 1, whose padding for K = 124 k windows
+        // would not fit) get placeholder cloud, staging and scratch buffers.
+        let sized = |bytes: u64| if with_cloud { bytes } else { 4 };
         let wanted = [
-            ("cloud", layout.device_bytes(), cloud_usage, MemoryLocation::GpuOnly),
-            ("staging", layout.staging_bytes(), vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu),
+            ("cloud", sized(layout.device_bytes()), cloud_usage, MemoryLocation::GpuOnly),
+            ("staging", sized(layout.staging_bytes()), vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu),
             ("marks", marks, storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly),
             ("readback", marks, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu),
             (
                 "scratch",
-                layout::scratch_bytes(width, height),
+                sized(layout::scratch_bytes(width, height)),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::GpuOnly,
             ),
@@ -116,7 +127,8 @@ impl Slot {
             }
         }
         let [cloud, staging, marks, readback, scratch]: [Buffer; 5] = made.try_into().ok().expect("five buffers");
-        let buffers = SizedBuffers { layout, cloud, staging, marks, readback, scratch, needs_sentinel: true };
+        let buffers =
+            SizedBuffers { layout, cloud, staging, marks, readback, scratch, with_cloud, needs_sentinel: true };
         let whole = |b: &Buffer| [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: vk::WHOLE_SIZE }];
         let infos = [whole(&buffers.cloud), whole(&buffers.marks), whole(rounding), whole(&buffers.scratch)];
         let writes: Vec<_> = layout::BINDINGS
@@ -137,8 +149,43 @@ impl Slot {
         Ok(())
     }
 
+    /// A `full` buffer of at least `bytes`, bound as vk-full's tables;
+    /// kept while frames fit, grown (to a power of two) when one does not.
+    /// The slot must be idle.
+    pub fn full_for(&mut self, device: &ash::Device, memory: &mut Memory, info: &DeviceInfo, bytes: u64) -> Result<()> {
+        if self.full.as_ref().is_some_and(|b| b.size >= bytes) {
+            return Ok(());
+        }
+        let size = bytes.max(256).next_power_of_two().min((info.max_storage_buffer_range as u64).max(bytes));
+        if size > info.max_storage_buffer_range as u64 {
+            return Err(Error::Unsupported(format!(
+                "vk-full's grid tables need {} MiB, beyond this device's {} MiB storage buffers",
+                bytes >> 20,
+                info.max_storage_buffer_range >> 20
+            )));
+        }
+        let made =
+            memory.buffer("vk-full tables", size, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::CpuToGpu)?;
+        if let Some(old) = self.full.replace(made) {
+            memory.free(old);
+        }
+        let full = self.full.as_ref().expect("made above");
+        let info = [vk::DescriptorBufferInfo { buffer: full.raw, offset: 0, range: vk::WHOLE_SIZE }];
+        let write = vk::WriteDescriptorSet::default()
+            .dst_set(self.set)
+            .dst_binding(layout::FULL.binding)
+            .descriptor_type(pipeline::descriptor_type(layout::FULL.kind))
+            .buffer_info(&info);
+        // SAFETY: the set is not in use: the slot is idle.
+        unsafe { device.update_descriptor_sets(&[write], &[]) };
+        Ok(())
+    }
+
     /// Frees everything the slot made. The device must be idle.
     pub fn destroy(&mut self, device: &ash::Device, memory: &mut Memory) {
+        if let Some(b) = self.full.take() {
+            memory.free(b);
+        }
         if let Some(f) = self.buffers.take() {
             free_buffers(memory, f);
         }

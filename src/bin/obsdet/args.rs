@@ -480,8 +480,8 @@ pub fn describe_level(level: &obsdet::level::Used) -> String {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BackendArg(pub obsdet::Backend);
 
-const BACKEND_ARGS: [BackendArg; 10] = {
-    let mut out = [BackendArg(obsdet::Backend::Cpu); 10];
+const BACKEND_ARGS: [BackendArg; obsdet::Backend::ALL.len()] = {
+    let mut out = [BackendArg(obsdet::Backend::Cpu); obsdet::Backend::ALL.len()];
     let mut i = 0;
     while i < obsdet::Backend::ALL.len() {
         out[i] = BackendArg(obsdet::Backend::ALL[i]);
