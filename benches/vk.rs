@@ -1,5 +1,5 @@
-//! Vulkan kernels K1, K2, K3 and vk-fast on the shared Kinect frames beside
-//! cpu-multi and cpu,
+//! Vulkan kernels K1, K2, K3, vk-fast and vk-full on the shared Kinect
+//! frames beside cpu-multi, cpu and cpu-full (camera frame),
 //! in points/ms (Eq. 7), with the mean per-dispatch GPU times (upload,
 //! compute, readback) from timestamps. Skips itself without a device.
 //! Frame selection: see benches/common (OBSDET_BENCH_FRAMES, OBSDET_BENCH_HALF).
@@ -14,7 +14,17 @@ fn bench(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("vk/{}", frame.name));
         group.sample_size(10).warm_up_time(Duration::from_millis(1)).measurement_time(Duration::from_secs(1));
         let (mut multi_rate, mut k3_rate) = (None, None);
-        for backend in [Backend::CpuMulti, Backend::Cpu, Backend::VkK1, Backend::VkK2, Backend::VkK3, Backend::VkFast] {
+        let backends = [
+            Backend::CpuMulti,
+            Backend::Cpu,
+            Backend::CpuFull,
+            Backend::VkK1,
+            Backend::VkK2,
+            Backend::VkK3,
+            Backend::VkFast,
+            Backend::VkFull,
+        ];
+        for backend in backends {
             let mut detector = match Detector::new(backend, frame.params) {
                 Ok(d) => d,
                 Err(e) => {
@@ -35,7 +45,7 @@ fn bench(c: &mut Criterion) {
             let mean = runs.iter().map(|r| r.0).sum::<f64>() / n;
             let rate = np as f64 / mean;
             let mut vs = multi_rate.map_or(String::new(), |m: f64| format!(", {:.3}× cpu-multi", rate / m));
-            if let Some(k3) = k3_rate.filter(|_| backend == Backend::VkFast) {
+            if let Some(k3) = k3_rate.filter(|_| matches!(backend, Backend::VkFast | Backend::VkFull)) {
                 vs += &format!(", {:.1}× vk-k3", rate / k3);
             }
             println!("{} {backend}: {rate:.3e} points/ms ({mean:.1} ms per frame{vs})", frame.name);
