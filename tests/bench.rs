@@ -249,7 +249,7 @@ fn a_failing_vk_backend_is_dropped_unless_it_was_asked_for() {
     assert_eq!(report["partial"], false, "{t}");
     let dropped: Vec<&str> =
         report["dropped"].as_array().unwrap().iter().map(|d| d["backend"].as_str().unwrap()).collect();
-    assert_eq!(dropped, ["vk-k1", "vk-k2", "vk-k3", "vk-fast"], "{t}");
+    assert_eq!(dropped, ["vk-k1", "vk-k2", "vk-k3", "vk-fast", "vk-full"], "{t}");
     for d in report["dropped"].as_array().unwrap() {
         assert!(d["error"].as_str().unwrap().contains("device lost"), "{d}");
         let b = d["backend"].as_str().unwrap();
