@@ -117,6 +117,18 @@ push_block! {
     full_cands: u32,
 }
 
+/// Named `u32` constants of a buffer's layout, and `FIELDS`: each with the
+/// name the generated header gives it (`prefix` + the constant's name), so
+/// the two lists cannot drift apart.
+macro_rules! fields {
+    (prefix $prefix:literal; $($(#[doc = $doc:literal])+ $name:ident = $value:literal;)+) => {
+        $($(#[doc = $doc])+ pub const $name: u32 = $value;)+
+
+        /// The fields, as the generated header names them.
+        pub const FIELDS: &[(&str, u32)] = &[$((concat!($prefix, stringify!($name)), $name),)+];
+    };
+}
+
 /// What a descriptor binding holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
@@ -160,64 +172,45 @@ pub const TILE: u32 = 8;
 /// `PIXEL_*` words, then per tile one of `TILE_*` words (row-major,
 /// ceil(W/TILE) across), then per tile row one of `ROW_*` words.
 pub mod scratch {
-    /// The pixel's o_lo (an invalid pixel has o_lo = 1 > o_hi = 0).
-    pub const PIXEL_O_LO: u32 = 0;
-    /// The pixel's o_hi.
-    pub const PIXEL_O_HI: u32 = 1;
-    /// The pixel's half width a.
-    pub const PIXEL_A: u32 = 2;
-    /// Words per pixel.
-    pub const PIXEL_WORDS: u32 = 3;
-    /// The tile's box of valid points: lowest x, y, z (float bits).
-    pub const TILE_LO_X: u32 = 0;
-    /// See [`TILE_LO_X`].
-    pub const TILE_LO_Y: u32 = 1;
-    /// See [`TILE_LO_X`].
-    pub const TILE_LO_Z: u32 = 2;
-    /// The tile's box: highest x, y, z (float bits).
-    pub const TILE_HI_X: u32 = 3;
-    /// See [`TILE_HI_X`].
-    pub const TILE_HI_Y: u32 = 4;
-    /// See [`TILE_HI_X`].
-    pub const TILE_HI_Z: u32 = 5;
-    /// The least o_lo of its valid pixels.
-    pub const TILE_O_LO: u32 = 6;
-    /// The greatest o_hi.
-    pub const TILE_O_HI: u32 = 7;
-    /// The greatest a.
-    pub const TILE_A: u32 = 8;
-    /// How many valid pixels it has.
-    pub const TILE_COUNT: u32 = 9;
-    /// Words per tile (two unused: 16-byte records).
-    pub const TILE_WORDS: u32 = 12;
-    /// The tile row's greatest o_hi.
-    pub const ROW_O_HI: u32 = 0;
-    /// The tile row's greatest a.
-    pub const ROW_A: u32 = 1;
-    /// Words per tile row.
-    pub const ROW_WORDS: u32 = 2;
-
-    /// The fields, as the generated header names them.
-    pub const FIELDS: [(&str, u32); 18] = [
-        ("PIXEL_O_LO", PIXEL_O_LO),
-        ("PIXEL_O_HI", PIXEL_O_HI),
-        ("PIXEL_A", PIXEL_A),
-        ("PIXEL_WORDS", PIXEL_WORDS),
-        ("TILE_LO_X", TILE_LO_X),
-        ("TILE_LO_Y", TILE_LO_Y),
-        ("TILE_LO_Z", TILE_LO_Z),
-        ("TILE_HI_X", TILE_HI_X),
-        ("TILE_HI_Y", TILE_HI_Y),
-        ("TILE_HI_Z", TILE_HI_Z),
-        ("TILE_O_LO", TILE_O_LO),
-        ("TILE_O_HI", TILE_O_HI),
-        ("TILE_A", TILE_A),
-        ("TILE_COUNT", TILE_COUNT),
-        ("TILE_WORDS", TILE_WORDS),
-        ("ROW_O_HI", ROW_O_HI),
-        ("ROW_A", ROW_A),
-        ("ROW_WORDS", ROW_WORDS),
-    ];
+    fields! {
+        prefix "";
+        /// The pixel's o_lo (an invalid pixel has o_lo = 1 > o_hi = 0).
+        PIXEL_O_LO = 0;
+        /// The pixel's o_hi.
+        PIXEL_O_HI = 1;
+        /// The pixel's half width a.
+        PIXEL_A = 2;
+        /// Words per pixel.
+        PIXEL_WORDS = 3;
+        /// The tile's box of valid points: lowest x, y, z (float bits).
+        TILE_LO_X = 0;
+        /// See [`TILE_LO_X`].
+        TILE_LO_Y = 1;
+        /// See [`TILE_LO_X`].
+        TILE_LO_Z = 2;
+        /// The tile's box: highest x, y, z (float bits).
+        TILE_HI_X = 3;
+        /// See [`TILE_HI_X`].
+        TILE_HI_Y = 4;
+        /// See [`TILE_HI_X`].
+        TILE_HI_Z = 5;
+        /// The least o_lo of its valid pixels.
+        TILE_O_LO = 6;
+        /// The greatest o_hi.
+        TILE_O_HI = 7;
+        /// The greatest a.
+        TILE_A = 8;
+        /// How many valid pixels it has.
+        TILE_COUNT = 9;
+        /// Words per tile (two unused: 16-byte records).
+        TILE_WORDS = 12;
+        /// The tile row's greatest o_hi.
+        ROW_O_HI = 0;
+        /// The tile row's greatest a.
+        ROW_A = 1;
+        /// Words per tile row.
+        ROW_WORDS = 2;
+    }
 }
 
 /// vk-full's tables in the `full` buffer, in 32-bit words: `full_count`
@@ -225,37 +218,27 @@ pub mod scratch {
 /// `full_cells` one record per filled cell, then from `full_cands` the
 /// candidate cells of every cell (indices of cell records).
 pub mod full {
-    /// Words per point: x, y, z (float bits), its pixel.
-    pub const POINT_WORDS: u32 = 4;
-    /// The point's pixel.
-    pub const POINT_PIXEL: u32 = 3;
-    /// The cell's first point.
-    pub const CELL_START: u32 = 0;
-    /// Its points.
-    pub const CELL_COUNT: u32 = 1;
-    /// Its first candidate in the candidate lists.
-    pub const CELL_CANDS: u32 = 2;
-    /// Its candidates.
-    pub const CELL_CAND_COUNT: u32 = 3;
-    /// Its tight box: lowest x (float bits; y, z follow).
-    pub const CELL_LO: u32 = 4;
-    /// Its tight box: highest x (float bits; y, z follow).
-    pub const CELL_HI: u32 = 7;
-    /// Words per cell.
-    pub const CELL_WORDS: u32 = 10;
-
-    /// The fields, as the generated header names them (`FULL_` first).
-    pub const FIELDS: [(&str, u32); 9] = [
-        ("FULL_POINT_WORDS", POINT_WORDS),
-        ("FULL_POINT_PIXEL", POINT_PIXEL),
-        ("FULL_CELL_START", CELL_START),
-        ("FULL_CELL_COUNT", CELL_COUNT),
-        ("FULL_CELL_CANDS", CELL_CANDS),
-        ("FULL_CELL_CAND_COUNT", CELL_CAND_COUNT),
-        ("FULL_CELL_LO", CELL_LO),
-        ("FULL_CELL_HI", CELL_HI),
-        ("FULL_CELL_WORDS", CELL_WORDS),
-    ];
+    fields! {
+        prefix "FULL_";
+        /// Words per point: x, y, z (float bits), its pixel.
+        POINT_WORDS = 4;
+        /// The point's pixel.
+        POINT_PIXEL = 3;
+        /// The cell's first point.
+        CELL_START = 0;
+        /// Its points.
+        CELL_COUNT = 1;
+        /// Its first candidate in the candidate lists.
+        CELL_CANDS = 2;
+        /// Its candidates.
+        CELL_CAND_COUNT = 3;
+        /// Its tight box: lowest x (float bits; y, z follow).
+        CELL_LO = 4;
+        /// Its tight box: highest x (float bits; y, z follow).
+        CELL_HI = 7;
+        /// Words per cell.
+        CELL_WORDS = 10;
+    }
 }
 
 /// Bytes of vk-fast's scratch buffer for a `width × height` image.
@@ -288,7 +271,7 @@ pub fn glsl_header() -> String {
     g.push_str("} pc;\n\n");
     writeln!(g, "const uint TILE = {TILE}u;").unwrap();
     writeln!(g, "const uint ROUNDING_ENTRIES = {ROUNDING_ENTRIES}u;").unwrap();
-    for (name, value) in scratch::FIELDS.iter().chain(&full::FIELDS) {
+    for (name, value) in scratch::FIELDS.iter().chain(full::FIELDS) {
         writeln!(g, "const uint {name} = {value}u;").unwrap();
     }
     g

@@ -107,23 +107,30 @@ pub struct Ticket {
     height: u32,
 }
 
-/// vk-full's tables as the words of `layout::full`: points, their cells,
-/// cell records, candidate lists.
-fn full_words(t: &crate::cpu::full::Tables) -> Vec<u32> {
+/// Words of vk-full's tables in `layout::full`'s layout.
+fn full_words(t: &crate::cpu::full::Tables) -> usize {
     use layout::full::{CELL_WORDS, POINT_WORDS};
-    let mut w = Vec::with_capacity(
-        (POINT_WORDS as usize + 1) * t.points.len() + CELL_WORDS as usize * t.cells.len() + t.candidates.len(),
-    );
-    for (p, pixel) in &t.points {
-        w.extend([p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), *pixel]);
+    (POINT_WORDS as usize + 1) * t.points.len() + CELL_WORDS as usize * t.cells.len() + t.candidates.len()
+}
+
+/// Writes vk-full's tables into `out` (exactly [`full_words`] long):
+/// points, their cells, cell records, candidate lists.
+fn write_full(t: &crate::cpu::full::Tables, out: &mut [u32]) {
+    use layout::full::{CELL_WORDS, POINT_WORDS};
+    let (points, rest) = out.split_at_mut(POINT_WORDS as usize * t.points.len());
+    let (cells_of, rest) = rest.split_at_mut(t.points.len());
+    let (cells, candidates) = rest.split_at_mut(CELL_WORDS as usize * t.cells.len());
+    for (w, (p, pixel)) in points.chunks_exact_mut(POINT_WORDS as usize).zip(&t.points) {
+        w.copy_from_slice(&[p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), *pixel]);
     }
-    w.extend(&t.point_cell);
-    for (range, lo, hi) in &t.cells {
-        w.extend(range);
-        w.extend(lo.iter().chain(hi).map(|v| v.to_bits()));
+    cells_of.copy_from_slice(&t.point_cell);
+    for (w, (range, lo, hi)) in cells.chunks_exact_mut(CELL_WORDS as usize).zip(&t.cells) {
+        w[..4].copy_from_slice(range);
+        for (o, v) in w[4..].iter_mut().zip(lo.iter().chain(hi)) {
+            *o = v.to_bits();
+        }
     }
-    w.extend(&t.candidates);
-    w
+    candidates.copy_from_slice(&t.candidates);
 }
 
 /// Lists every device (for `obsdet info`).
@@ -176,7 +183,7 @@ impl Engine {
     fn init(&mut self) -> Result<()> {
         let d = &self.device.raw;
         let names = &self.device.names;
-        names.object(self.layouts.set_layout, "obsdet set 0 (cloud, marks, rounding, scratch)");
+        names.object(self.layouts.set_layout, "obsdet set 0 (cloud, marks, rounding, scratch, full)");
         names.object(self.layouts.pipeline_layout, "obsdet pipeline layout");
         for k in Kernel::ALL {
             self.pipelines.push((k, vec![]));
@@ -350,9 +357,10 @@ impl Engine {
         if kernel == Kernel::Full {
             let t = crate::cpu::full::tables(cloud, level.unwrap_or(cloud), &derived.predicate);
             let words = full_words(&t);
-            slot.full_for(&self.device.raw, &mut self.memory, &self.device.info, 4 * words.len() as u64)?;
+            slot.full_for(&self.device.raw, &mut self.memory, &self.device.info, 4 * words as u64)?;
             let mapped = slot.full.as_mut().expect("made above").mapped();
-            mapped[..4 * words.len()].copy_from_slice(bytemuck::cast_slice(&words));
+            // The mapping is aligned far beyond 4 bytes (gpu-allocator).
+            write_full(&t, &mut bytemuck::cast_slice_mut(mapped)[..words]);
             full_count = t.points.len() as u32;
             full_cells = layout::full::POINT_WORDS * full_count + full_count;
             full_cands = full_cells + layout::full::CELL_WORDS * t.cells.len() as u32;

@@ -83,7 +83,7 @@ pub fn record(
             device.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, p.pool, 0);
         }
         names.begin(cmd, "upload");
-        if buffers.with_cloud && buffers.needs_sentinel {
+        if kernel.reads_cloud() && buffers.needs_sentinel {
             device.cmd_fill_buffer(cmd, buffers.cloud.raw, 0, vk::WHOLE_SIZE, SENTINEL);
             barrier(device, cmd, transfer, transfer);
             buffers.needs_sentinel = false;

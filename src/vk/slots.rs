@@ -131,17 +131,7 @@ impl Slot {
             SizedBuffers { layout, cloud, staging, marks, readback, scratch, with_cloud, needs_sentinel: true };
         let whole = |b: &Buffer| [vk::DescriptorBufferInfo { buffer: b.raw, offset: 0, range: vk::WHOLE_SIZE }];
         let infos = [whole(&buffers.cloud), whole(&buffers.marks), whole(rounding), whole(&buffers.scratch)];
-        let writes: Vec<_> = layout::BINDINGS
-            .iter()
-            .zip(&infos)
-            .map(|(b, info)| {
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.set)
-                    .dst_binding(b.binding)
-                    .descriptor_type(pipeline::descriptor_type(b.kind))
-                    .buffer_info(info)
-            })
-            .collect();
+        let writes: Vec<_> = layout::BINDINGS.iter().zip(&infos).map(|(b, info)| write(self.set, b, info)).collect();
         // SAFETY: the set is not in use: the slot is idle (its last submit
         // was waited on).
         unsafe { device.update_descriptor_sets(&writes, &[]) };
@@ -156,14 +146,16 @@ impl Slot {
         if self.full.as_ref().is_some_and(|b| b.size >= bytes) {
             return Ok(());
         }
-        let size = bytes.max(256).next_power_of_two().min((info.max_storage_buffer_range as u64).max(bytes));
-        if size > info.max_storage_buffer_range as u64 {
+        // Whole words: the tables are written through a u32 view.
+        let limit = info.max_storage_buffer_range as u64 & !3;
+        if bytes > limit {
             return Err(Error::Unsupported(format!(
                 "vk-full's grid tables need {} MiB, beyond this device's {} MiB storage buffers",
                 bytes >> 20,
-                info.max_storage_buffer_range >> 20
+                limit >> 20
             )));
         }
+        let size = bytes.max(256).next_power_of_two().min(limit);
         let made =
             memory.buffer("vk-full tables", size, vk::BufferUsageFlags::STORAGE_BUFFER, MemoryLocation::CpuToGpu)?;
         if let Some(old) = self.full.replace(made) {
@@ -171,13 +163,8 @@ impl Slot {
         }
         let full = self.full.as_ref().expect("made above");
         let info = [vk::DescriptorBufferInfo { buffer: full.raw, offset: 0, range: vk::WHOLE_SIZE }];
-        let write = vk::WriteDescriptorSet::default()
-            .dst_set(self.set)
-            .dst_binding(layout::FULL.binding)
-            .descriptor_type(pipeline::descriptor_type(layout::FULL.kind))
-            .buffer_info(&info);
         // SAFETY: the set is not in use: the slot is idle.
-        unsafe { device.update_descriptor_sets(&[write], &[]) };
+        unsafe { device.update_descriptor_sets(&[write(self.set, &layout::FULL, &info)], &[]) };
         Ok(())
     }
 
@@ -195,6 +182,19 @@ impl Slot {
         // SAFETY: the device is idle, so the fence is not in use.
         unsafe { device.destroy_fence(self.fence, None) };
     }
+}
+
+/// The descriptor write that binds `info` (one whole buffer) as `b` of `set`.
+fn write<'a>(
+    set: vk::DescriptorSet,
+    b: &layout::Binding,
+    info: &'a [vk::DescriptorBufferInfo; 1],
+) -> vk::WriteDescriptorSet<'a> {
+    vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(b.binding)
+        .descriptor_type(pipeline::descriptor_type(b.kind))
+        .buffer_info(info)
 }
 
 fn free_buffers(memory: &mut Memory, f: SizedBuffers) {

@@ -58,18 +58,8 @@ fn time(d: &mut Detector, cloud: &obsdet::Cloud, repeat: usize) -> Result<(f64, 
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
-    let mut frames = vec![];
-    for input in &a.inputs {
-        frames.extend(crate::args::frames_in(input)?);
-    }
-    let mut files = crate::paths::Run::default();
-    for f in &frames {
-        files.input(f);
-    }
-    files.output("--out", &a.out.join("cxx.md"));
-    files.check()?;
-    let work = a.out.join("cxx");
-    std::fs::create_dir_all(&work).map_err(|e| Error::io(&work, e))?;
+    let frames = super::frames_of(&a.inputs)?;
+    let work = super::prepare_out(a, &frames, "cxx.md", "cxx")?;
     let binary = build(&work)?;
     let mut t = String::from("# The fair baselines against C++ -O3 loops\n\n");
     t.push_str(

@@ -70,6 +70,30 @@ pub struct BenchArgs {
     pub cxx: bool,
 }
 
+/// Every frame of `inputs` (folders in name order).
+fn frames_of(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut frames = vec![];
+    for input in inputs {
+        frames.extend(crate::args::frames_in(input)?);
+    }
+    Ok(frames)
+}
+
+/// For a mode that writes `report` in `--out` and its files in
+/// `--out/work`: checks that neither overwrites a frame, then makes the work
+/// folder.
+fn prepare_out(a: &BenchArgs, frames: &[PathBuf], report: &str, work: &str) -> Result<PathBuf> {
+    let mut files = crate::paths::Run::default();
+    for f in frames {
+        files.input(f);
+    }
+    files.output("--out", &a.out.join(report));
+    files.check()?;
+    let dir = a.out.join(work);
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    Ok(dir)
+}
+
 /// A log: a name and its frames in order.
 struct Log {
     name: String,

@@ -78,21 +78,11 @@ fn python() -> Result<PathBuf> {
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
-    let mut scans = vec![];
-    for input in &a.inputs {
-        scans.extend(crate::args::frames_in(input)?);
-    }
+    let scans = super::frames_of(&a.inputs)?;
     if let Some(s) = scans.iter().find(|s| obsdet::io::extension_of(s) != "bin") {
         return Err(Error::param("peer", format!("{}: --peer patchwork takes KITTI .bin scans", s.display())));
     }
-    let mut files = crate::paths::Run::default();
-    for s in &scans {
-        files.input(s);
-    }
-    files.output("--out", &a.out.join("peer.md"));
-    files.check()?;
-    let work = a.out.join("peer");
-    std::fs::create_dir_all(&work).map_err(|e| Error::io(&work, e))?;
+    let work = super::prepare_out(a, &scans, "peer.md", "peer")?;
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/patchwork.py");
     let out = Command::new(python()?)
         .arg(&script)
