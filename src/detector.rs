@@ -54,6 +54,8 @@ pub struct Detector {
     last_auto: Option<Down>,
     /// The level-frame coordinates of the current frame, reused.
     leveled: Cloud,
+    /// cpu-full's grid and marks, reused.
+    full: cpu::full::Full,
     /// Whether `leveled` holds the last detection's points (it was not in
     /// the camera frame).
     leveled_current: bool,
@@ -92,6 +94,7 @@ impl Detector {
             level: Level::Camera,
             last_auto: None,
             leveled,
+            full: cpu::full::Full::new(),
             leveled_current: false,
         })
     }
@@ -246,7 +249,7 @@ impl Detector {
         let pts = leveled.unwrap_or(cloud);
         let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
             (Engine::CpuProper, _) => (cpu::proper::detect(cloud, pts, consts, &self.derived.predicate), None),
-            (Engine::CpuFull, _) => (cpu::full::detect(cloud, pts, &self.derived.predicate), None),
+            (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
             (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
             (Engine::CpuMulti, _) => (cpu::multi::detect(cloud, pts, policy, consts, &rule), None),
             (Engine::Vulkan(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,

@@ -100,6 +100,40 @@ fn full_grid_equals_all_pairs() {
     assert_same(&m, &full::brute_force(&cloud, &cloud, &d), "random cube");
 }
 
+/// One set of cpu-full buffers over frames that change size, spread and
+/// layout (as a stream's do): each mask equals all pairs. The lattice puts
+/// points exactly on cell and sub-cell faces (H_max / 12 apart), the far
+/// outliers force coarser cells, negative coordinates test the floor.
+#[test]
+fn full_buffers_reused_across_frames_equal_all_pairs() {
+    let params = Preset::Kinect.params();
+    let d = params.derived().predicate;
+    let step = params.hmax as f32 / 12.0;
+    let lattice = |n: usize, origin: f32| {
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        for i in 0..n * n * n {
+            let (a, b, c) = (i % n, i / n % n, i / n / n);
+            x.push(origin + a as f32 * step);
+            y.push(origin + b as f32 * step * 1.5);
+            z.push(1.0 + c as f32 * step);
+        }
+        Cloud::new(x.len() as u32, 1, x, y, z).unwrap().into_unorganized()
+    };
+    let mut spread = common::scene(40, 30, 7);
+    for i in 0..6 {
+        let far = 50.0 + 40.0 * i as f32;
+        (spread.x[i], spread.y[i], spread.z[i]) = (-far, far * 0.3, far);
+    }
+    let empty = Cloud::new(4, 1, vec![f32::NAN; 4], vec![0.0; 4], vec![0.0; 4]).unwrap();
+    let frames = [common::scene(53, 41, 3), lattice(9, -0.4), spread, empty, lattice(5, 0.0), common::scene(20, 12, 9)];
+    let mut buffers = full::Full::new();
+    for (k, cloud) in frames.iter().enumerate() {
+        let m = buffers.detect(cloud, cloud, &d);
+        assert_same(&m, &full::brute_force(cloud, cloud, &d), &format!("frame {k}"));
+        assert_same(&m, &full::detect(cloud, cloud, &d), &format!("frame {k}, fresh buffers"));
+    }
+}
+
 #[test]
 fn projected_backends_refuse_unorganized_clouds() {
     let cloud = common::scene(30, 1, 3).into_unorganized();

@@ -4,7 +4,7 @@
 //! `proper` exactly with tile pruning; `bounds` is their shared pruning test.
 pub mod bounds;
 pub mod full;
-mod lanes;
+pub(crate) mod lanes;
 pub mod multi;
 pub mod proper;
 pub mod single;

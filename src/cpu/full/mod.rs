@@ -1,0 +1,121 @@
+//! The `full` policy, exactly: `mask[p] = 1` iff some valid `q` anywhere in
+//! the cloud is compatible with `p`. No image structure is used, so it also
+//! takes unorganized clouds.
+//!
+//! Instead of N² comparisons, valid points are binned into a uniform 3-D
+//! grid of cubes, each cube's points cut into leaves (sub-cubes) with tight
+//! boxes ([`grid`]). A leaf of pivots visits only the cells, then the
+//! leaves, whose boxes can hold a compatible point of some pivot in its
+//! box: |dy| range meeting (H_T, H_max) and horizontal gap within the slope
+//! cone `dx² + dz² < dy²·cot²θ_T`; each pivot then tests a surviving leaf's
+//! box against itself, and only then the leaf's points ([`search`]). The
+//! pruning is done in f64 with margins far wider than the f32 rounding of
+//! the predicate, so no compatible pair is ever pruned; every pair that is
+//! looked at is decided by the exact f32 predicate. A pivot stops at its
+//! first partner and marks both: the relation is symmetric.
+mod grid;
+mod search;
+
+use super::bounds::{Reach, SLACK};
+use crate::cloud::Cloud;
+use crate::method::{compatible, Mask};
+use crate::params::PredicateConsts;
+use grid::Grid;
+use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
+
+/// cpu-full's buffers, kept from frame to frame: a stream allocates
+/// nothing but its masks once the first frame of a size is done.
+#[derive(Default)]
+pub struct Full {
+    grid: Grid,
+    found: Vec<AtomicBool>,
+}
+
+impl Full {
+    /// Empty buffers (they grow to the first frame).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The full mask of `cloud` (validity) with the predicate on `pts`: the
+    /// cloud itself in the camera frame, its rotation in the level frame
+    /// (NaN where invalid). A valid point whose `pts` coordinates are not
+    /// all finite (an f32 overflow of the rotation) is compatible with
+    /// nothing: every comparison with an infinite or NaN difference is false.
+    pub fn detect(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+        self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
+        let n = self.grid.len();
+        self.found.truncate(n);
+        self.found.iter_mut().for_each(|f| *f.get_mut() = false);
+        self.found.resize_with(n, || AtomicBool::new(false));
+        search::Search::run(&self.grid, c, &self.found);
+        let mut data = vec![0u8; cloud.len()];
+        for (f, &q) in self.found.iter_mut().zip(&self.grid.pixel) {
+            data[q as usize] = *f.get_mut() as u8;
+        }
+        Mask::new(cloud.width(), cloud.height(), data)
+    }
+}
+
+/// [`Full::detect`] with fresh buffers.
+pub fn detect(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+    Full::new().detect(cloud, pts, c)
+}
+
+/// The grid of [`detect`] as flat tables for a GPU search (vk-full): the
+/// valid points sorted by cell, each filled cell's range, candidate cells
+/// and tight box, and each point's cell. The pruning is [`detect`]'s: the
+/// candidates of a cell are the cells whose boxes may match its box.
+pub struct Tables {
+    /// Per sorted point: x, y, z (the predicate's frame) and its pixel.
+    pub points: Vec<([f32; 3], u32)>,
+    /// Per sorted point: its cell's index in `cells`.
+    pub point_cell: Vec<u32>,
+    /// Per filled cell: first point, point count, first candidate, candidate
+    /// count, and its box (lo, hi).
+    pub cells: Vec<([u32; 4], [f32; 3], [f32; 3])>,
+    /// The candidate cells (indices in `cells`) of every cell, one run each.
+    pub candidates: Vec<u32>,
+}
+
+/// [`Tables`] of `cloud` (validity) with `pts` (the predicate's frame).
+pub fn tables(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Tables {
+    let mut grid = Grid::default();
+    grid.build(cloud, pts, c.hmax as f64 / 3.0);
+    let reach = Reach::new(c, grid.cell * SLACK);
+    let per_cell: Vec<Vec<u32>> = (0..grid.filled.len())
+        .into_par_iter()
+        .map_init(Vec::new, |out, s| {
+            grid.candidates(&reach, s, out);
+            out.iter().map(|&(_, t)| t).collect()
+        })
+        .collect();
+    let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![] };
+    for (slot, candidates) in per_cell.iter().enumerate() {
+        let members = grid.points[slot] as usize..grid.points[slot + 1] as usize;
+        let (lo, hi) = grid.boxes[slot];
+        let range = [members.start as u32, members.len() as u32, t.candidates.len() as u32, candidates.len() as u32];
+        // The box is the min and max of f32 values: exact in f32.
+        t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
+        t.candidates.extend(candidates);
+        for q in members {
+            t.points.push(([grid.x[q], grid.y[q], grid.z[q]], grid.pixel[q]));
+            t.point_cell.push(slot as u32);
+        }
+    }
+    t
+}
+
+/// The definition itself, every pair: O(N²), for tests on small clouds.
+pub fn brute_force(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+    let n = cloud.len();
+    let data = (0..n)
+        .map(|p| {
+            let hit = cloud.is_valid(p)
+                && (0..n).any(|q| q != p && cloud.is_valid(q) && compatible(c, pts.point(p), pts.point(q)));
+            hit as u8
+        })
+        .collect();
+    Mask::new(cloud.width(), cloud.height(), data)
+}

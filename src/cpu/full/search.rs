@@ -1,0 +1,150 @@
+//! cpu-full's search over its [`Grid`]: leaf by leaf of pivots, the
+//! candidate cells nearest first, their leaves whose boxes may match the
+//! pivots' leaf, and in each such leaf the first partner of every pivot not
+//! yet marked, eight candidates a step.
+use super::grid::{Grid, Leaf};
+use crate::cpu::bounds::{Reach, SLACK};
+use crate::cpu::lanes::{self, Row, LANES};
+use crate::method::compatible;
+use crate::params::PredicateConsts;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
+/// One frame's search.
+pub struct Search<'a> {
+    grid: &'a Grid,
+    reach: Reach,
+    c: PredicateConsts,
+    /// Per sorted point: marked. Marks only go from false to true, each
+    /// justified by a compatible pair, so neither the order of the cells
+    /// nor a lost race between threads changes the final mask.
+    found: &'a [AtomicBool],
+}
+
+/// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates.
+type Scratch = (Vec<u32>, Vec<(u32, u32)>);
+
+impl<'a> Search<'a> {
+    /// Marks in `found` (one per sorted point, all false) every point of
+    /// `grid` with a partner under the predicate `c`.
+    pub fn run(grid: &'a Grid, c: &PredicateConsts, found: &'a [AtomicBool]) {
+        Search { grid, reach: Reach::new(c, grid.cell * SLACK), c: *c, found }.all()
+    }
+
+    fn all(&self) {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        (0..self.grid.filled.len()).into_par_iter().for_each_init(Scratch::default, |scratch, slot| {
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU was just checked to support AVX2.
+                return unsafe { self.cell_avx2(slot, scratch) };
+            }
+            let _ = avx2;
+            self.cell::<false>(slot, scratch)
+        });
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn cell_avx2(&self, slot: usize, scratch: &mut Scratch) {
+        self.cell::<true>(slot, scratch)
+    }
+
+    /// The pivots of cell `slot`, leaf by leaf.
+    #[inline(always)]
+    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates): &mut Scratch) {
+        let (grid, reach) = (self.grid, &self.reach);
+        grid.candidates(reach, slot, candidates);
+        for a in grid.leaves(slot) {
+            left.clear();
+            left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
+            'cells: for &(_, t) in candidates.iter() {
+                if left.is_empty() {
+                    break;
+                }
+                let t = t as usize;
+                if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
+                    continue;
+                }
+                for b in grid.leaves(t) {
+                    if !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
+                        continue;
+                    }
+                    // The pivots still without a partner, kept in place
+                    // (a loop, not `retain`: a closure would not inherit AVX2).
+                    let mut kept = 0;
+                    for i in 0..left.len() {
+                        let p = left[i] as usize;
+                        if !self.found[p].load(Relaxed) && !self.pair::<AVX2>(p, b) {
+                            left[kept] = p as u32;
+                            kept += 1;
+                        }
+                    }
+                    left.truncate(kept);
+                    if left.is_empty() {
+                        break 'cells;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether pivot `p` has a partner in leaf `b`; if so both are marked.
+    #[inline(always)]
+    fn pair<const AVX2: bool>(&self, p: usize, b: &Leaf) -> bool {
+        let g = self.grid;
+        let pp = [g.x[p], g.y[p], g.z[p]];
+        if !self.reach.may_match(pp.map(f64::from), b.lo, b.hi) {
+            return false;
+        }
+        match self.hit::<AVX2>(pp, b) {
+            Some(q) => {
+                self.found[p].store(true, Relaxed);
+                self.found[q].store(true, Relaxed);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The first point of `b` compatible with `p`, eight candidates a step.
+    #[inline(always)]
+    fn hit<const AVX2: bool>(&self, p: [f32; 3], b: &Leaf) -> Option<usize> {
+        let (g, c) = (self.grid, &self.c);
+        let (start, end) = (b.start as usize, b.end as usize);
+        if end - start < LANES {
+            return (start..end).find(|&q| compatible(c, p, [g.x[q], g.y[q], g.z[q]]));
+        }
+        fn row(v: &[f32], at: usize) -> &Row {
+            v[at..at + LANES].try_into().expect("eight lanes")
+        }
+        let mut q = start;
+        loop {
+            // The last step overlaps the one before: a point looked at twice
+            // gives the same answer.
+            let at = q.min(end - LANES);
+            let (x, y, z) = (row(&g.x, at), row(&g.y, at), row(&g.z, at));
+            let bits = if AVX2 {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: AVX2 is only asked for when the CPU has it (`run`).
+                unsafe {
+                    lanes::avx2(c, p, x, y, z)
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                unreachable!()
+            } else {
+                lanes::portable(c, p, x, y, z)
+            };
+            if bits != 0 {
+                return Some(at + bits.trailing_zeros() as usize);
+            }
+            if at + LANES >= end {
+                return None;
+            }
+            q = at + LANES;
+        }
+    }
+}
