@@ -56,6 +56,8 @@ pub struct Detector {
     leveled: Cloud,
     /// cpu-full's grid and marks, reused.
     full: cpu::full::Full,
+    /// The floor estimate's subsamples, reused.
+    floor: floor::Buffers,
     /// Whether `leveled` holds the last detection's points (it was not in
     /// the camera frame).
     leveled_current: bool,
@@ -95,6 +97,7 @@ impl Detector {
             last_auto: None,
             leveled,
             full: cpu::full::Full::new(),
+            floor: floor::Buffers::default(),
             leveled_current: false,
         })
     }
@@ -139,7 +142,7 @@ impl Detector {
         let mut used = match level {
             Level::Camera => Used::camera(),
             Level::Given(down) => given(Source::Given, down, None, None),
-            Level::Auto => match floor::estimate(cloud) {
+            Level::Auto => match floor::estimate_with(cloud, &mut self.floor) {
                 Ok(plane) => {
                     self.last_auto = Some(plane.down());
                     given(Source::Auto, plane.down(), Some(plane), None)

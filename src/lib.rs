@@ -6,6 +6,7 @@
 #![deny(missing_docs)]
 pub mod backend;
 pub mod capi;
+pub(crate) mod chunks;
 pub mod cloud;
 pub mod cpu;
 pub mod detector;

@@ -5,6 +5,7 @@
 //! plane and hence the same mask. The plane must face the camera from below
 //! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
+use crate::chunks::split_at_ends;
 use crate::cloud::Cloud;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -85,57 +86,137 @@ impl Plane {
     }
 }
 
+/// A subsample point with its tolerance.
+type Sampled = (Vector3<f64>, f64);
+
+/// The estimate's buffers, kept from frame to frame by a detector: a
+/// stream allocates nothing here once its first frame is done.
+#[derive(Default)]
+pub struct Buffers {
+    counts: Vec<usize>,
+    hyp: Vec<Sampled>,
+    refine: Vec<Sampled>,
+    inliers: Vec<Vector3<f64>>,
+}
+
+/// How many multiples of `step` lie in `from..to`.
+fn multiples(from: usize, to: usize, step: usize) -> usize {
+    to.div_ceil(step) - from.div_ceil(step)
+}
+
 /// The floor plane of a frame, or one line saying why there is none.
 pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
-    let valid: Vec<u32> = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| i as u32).collect();
-    if valid.len() < 3 {
-        return Err(format!("no floor plane: {} valid points", valid.len()));
+    estimate_with(cloud, &mut Buffers::default())
+}
+
+/// [`estimate`] with buffers kept between frames.
+pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
+    use rayon::prelude::*;
+    // Every step of this runs on every frame of `Level::Auto`: passes over
+    // the pixels are parallel by chunk, the hypotheses parallel among
+    // themselves; every sum keeps its sequential order, so the plane is
+    // the same bit for bit on any number of threads.
+    const CHUNK: usize = 1 << 14;
+    let n = cloud.len();
+    let chunk = |c: usize| c * CHUNK..(c * CHUNK + CHUNK).min(n);
+    let chunks = n.div_ceil(CHUNK);
+    b.counts.clear();
+    (0..chunks)
+        .into_par_iter()
+        .map(|c| chunk(c).filter(|&i| cloud.is_valid(i)).count())
+        .collect_into_vec(&mut b.counts);
+    let valid: usize = b.counts.iter().sum();
+    if valid < 3 {
+        return Err(format!("no floor plane: {valid} valid points"));
     }
     let scanner = cloud.is_scanner();
-    let point = |i: u32| {
-        let p = cloud.point(i as usize);
+    let point = |i: usize| {
+        let p = cloud.point(i);
         Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
     };
-    let sample = |n: usize| -> Vec<Vector3<f64>> {
-        let step = valid.len().div_ceil(n).max(1);
-        valid.iter().step_by(step).map(|&i| point(i)).collect()
-    };
-    let hyp = sample(RANSAC_POINTS);
+    // Every `step`-th valid point (by rank) of each subsample, with its
+    // tolerance, each chunk into its own part of the subsamples.
+    let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
+    let (mut rank, mut hyp_ends, mut refine_ends) = (0, vec![], vec![]);
+    for &count in &b.counts {
+        let last = (hyp_ends.last().copied().unwrap_or(0), refine_ends.last().copied().unwrap_or(0));
+        hyp_ends.push(last.0 + multiples(rank, rank + count, hyp_step) as u32);
+        refine_ends.push(last.1 + multiples(rank, rank + count, refine_step) as u32);
+        rank += count;
+    }
+    let zero = (Vector3::zeros(), 0.0);
+    b.hyp.clear();
+    b.hyp.resize(*hyp_ends.last().unwrap_or(&0) as usize, zero);
+    b.refine.clear();
+    b.refine.resize(*refine_ends.last().unwrap_or(&0) as usize, zero);
+    let first_rank = |c: usize| b.counts[..c].iter().sum::<usize>();
+    split_at_ends(&mut b.hyp, &hyp_ends)
+        .into_par_iter()
+        .zip(split_at_ends(&mut b.refine, &refine_ends))
+        .enumerate()
+        .for_each(|(c, (hyp, refine))| {
+            // Valid points until the next pick of each (a countdown: a
+            // division per point would cost more than the pass).
+            let rank = first_rank(c);
+            let (mut to_hyp, mut to_refine) =
+                (rank.next_multiple_of(hyp_step) - rank, rank.next_multiple_of(refine_step) - rank);
+            let (mut h, mut r) = (0, 0);
+            for i in chunk(c).filter(|&i| cloud.is_valid(i)) {
+                if to_hyp == 0 || to_refine == 0 {
+                    let p = point(i);
+                    let t = tolerance_at(scanner, &p);
+                    if to_hyp == 0 {
+                        (hyp[h], h, to_hyp) = ((p, t), h + 1, hyp_step);
+                    }
+                    if to_refine == 0 {
+                        (refine[r], r, to_refine) = ((p, t), r + 1, refine_step);
+                    }
+                }
+                to_hyp -= 1;
+                to_refine -= 1;
+            }
+        });
+    let (hyp, refine) = (&b.hyp, &b.refine);
     let min_cos = MAX_TILT_DEG.to_radians().cos();
     let mut rng = SplitMix(SEED);
-    let mut best: Option<(usize, Vector3<f64>, f64)> = None;
-    for _ in 0..HYPOTHESES {
-        let [a, b, c] = [0; 3].map(|_| hyp[rng.below(hyp.len())]);
-        let Some((n, d)) = oriented(&(b - a).cross(&(c - a)), &a) else { continue };
-        if -n.y < min_cos {
-            continue; // not below the camera, or too steep
-        }
-        let count = hyp.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance_at(scanner, p)).count();
-        if best.is_none_or(|(c, _, _)| count > c) {
-            best = Some((count, n, d));
-        }
-    }
-    let Some((_, mut n, mut d)) = best else {
+    let draws: Vec<[usize; 3]> = (0..HYPOTHESES).map(|_| [0; 3].map(|_| rng.below(hyp.len()))).collect();
+    // The first hypothesis with the most inliers.
+    let best = draws
+        .par_iter()
+        .enumerate()
+        .filter_map(|(k, &[a, b, c])| {
+            let [a, b, c] = [a, b, c].map(|i| hyp[i].0);
+            let (n, d) = oriented(&(b - a).cross(&(c - a)), &a)?;
+            if -n.y < min_cos {
+                return None; // not below the camera, or too steep
+            }
+            let count = hyp.iter().filter(|(p, t)| (n.dot(p) + d).abs() <= *t).count();
+            Some((count, std::cmp::Reverse(k), n, d))
+        })
+        .max_by_key(|h| (h.0, h.1));
+    let Some((_, _, mut n, mut d)) = best else {
         return Err(format!("no floor plane: no plane within {MAX_TILT_DEG}° of the camera's up axis"));
     };
     // Least squares on the inliers of a larger subsample, twice: the
     // normal is the covariance's smallest eigenvector.
-    let refine = sample(REFINE_POINTS);
     for _ in 0..3 {
-        let inliers: Vec<&Vector3<f64>> =
-            refine.iter().filter(|p| (n.dot(p) + d).abs() <= tolerance_at(scanner, p)).collect();
-        if inliers.len() < 3 {
+        b.inliers.clear();
+        b.inliers.extend(refine.iter().filter(|(p, t)| (n.dot(p) + d).abs() <= *t).map(|(p, _)| p));
+        if b.inliers.len() < 3 {
             break;
         }
-        let Some((m, e)) = fit(&inliers) else { break };
+        let Some((m, e)) = fit(&b.inliers) else { break };
         if -m.y < min_cos {
             break;
         }
         (n, d) = (m, e);
     }
     let plane = Plane { normal: [n.x, n.y, n.z], height_m: d, inliers: 0 };
-    let inliers = valid.iter().filter(|&&i| plane.holds_for(scanner, cloud.point(i as usize))).count();
-    let share = inliers as f64 / valid.len() as f64;
+    let inliers: usize = (0..chunks)
+        .into_par_iter()
+        .map(|c| chunk(c).filter(|&i| cloud.is_valid(i) && plane.holds_for(scanner, cloud.point(i))).count())
+        .sum();
+    let share = inliers as f64 / valid as f64;
     if share < MIN_SHARE {
         return Err(format!(
             "no floor plane: the best one holds {:.1} % of the valid points (at least {:.0} % needed)",
@@ -165,10 +246,10 @@ fn oriented(m: &Vector3<f64>, p: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
 
 /// The least-squares plane through points: centroid and smallest
 /// eigenvector of the covariance.
-fn fit(points: &[&Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
-    let c = points.iter().fold(Vector3::zeros(), |s, p| s + **p) / points.len() as f64;
+fn fit(points: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
+    let c = points.iter().fold(Vector3::zeros(), |s, p| s + *p) / points.len() as f64;
     let cov = points.iter().fold(Matrix3::zeros(), |s, p| {
-        let q = **p - c;
+        let q = *p - c;
         s + q * q.transpose()
     });
     let eig = SymmetricEigen::new(cov);

@@ -143,19 +143,25 @@ pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
         *out = Cloud::new_unchecked(cloud.width(), cloud.height(), nan()?, nan()?, nan()?);
     }
     // Row blocks in parallel: every frame of the level frame pays for this.
+    // Plain slices and no branch per point, so the loop is vectorized.
     use rayon::prelude::*;
     let block = (cloud.width() as usize).max(1) * 16;
     let scanner = cloud.is_scanner();
-    out.x.par_chunks_mut(block).zip(out.y.par_chunks_mut(block)).zip(out.z.par_chunks_mut(block)).enumerate().for_each(
-        |(k, ((x, y), z))| {
+    let n = cloud.len();
+    let (cx, cy, cz) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
+    out.x[..n]
+        .par_chunks_mut(block)
+        .zip(out.y[..n].par_chunks_mut(block))
+        .zip(out.z[..n].par_chunks_mut(block))
+        .zip(cx.par_chunks(block).zip(cy.par_chunks(block)).zip(cz.par_chunks(block)))
+        .for_each(|(((x, y), z), ((px, py), pz))| {
             for j in 0..x.len() {
-                let p = cloud.point(k * block + j);
+                let p = [px[j], py[j], pz[j]];
+                let q = r.apply(p);
                 let valid = crate::cloud::is_valid_for(scanner, p[0], p[1], p[2]);
-                let q = if valid { r.apply(p) } else { [f32::NAN; 3] };
-                (x[j], y[j], z[j]) = (q[0], q[1], q[2]);
+                (x[j], y[j], z[j]) = if valid { (q[0], q[1], q[2]) } else { (f32::NAN, f32::NAN, f32::NAN) };
             }
-        },
-    );
+        });
     Ok(())
 }
 

@@ -10,6 +10,7 @@
 //! The build is parallel over chunks of pixels and over cells; only the
 //! counting sort by cell (two passes over the keys) is serial.
 use super::super::bounds::Reach;
+use crate::chunks::split_at_ends;
 use crate::cloud::{is_valid_for, Cloud};
 use rayon::prelude::*;
 
@@ -67,20 +68,6 @@ pub struct Grid {
     keyed: Vec<(u32, u32)>,
     sorted: Vec<(u32, u32)>,
     at: Vec<u32>,
-}
-
-/// `v` cut into consecutive pieces ending at `ends` (ascending, the last
-/// is `v.len()`).
-fn split_at_ends<'a, T>(mut v: &'a mut [T], ends: &[u32]) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(ends.len());
-    let mut at = 0;
-    for &end in ends {
-        let (piece, rest) = std::mem::take(&mut v).split_at_mut(end as usize - at);
-        out.push(piece);
-        v = rest;
-        at = end as usize;
-    }
-    out
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
