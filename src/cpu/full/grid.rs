@@ -295,9 +295,12 @@ impl Grid {
 #[inline(always)]
 fn fine_of(v: f64, inv: f64) -> i32 {
     const LIMIT: f64 = (1 << 30) as f64;
-    let t = (v * inv).clamp(-LIMIT, LIMIT);
-    // Toward zero, then down for negative non-integers. Only finite
-    // coordinates and box bounds reach here.
-    let i = t as i32;
+    // `max` and `min` drop a NaN operand: t is never NaN.
+    let t = (v * inv).max(-LIMIT).min(LIMIT);
+    // SAFETY (what it buys: the saturating `as` costs a fifth of the key
+    // pass, by instruction count): t is finite and within ±2^30, so the
+    // truncation toward zero fits an i32.
+    let i: i32 = unsafe { t.to_int_unchecked() };
+    // Toward zero, then down for negative non-integers: the floor.
     i - ((i as f64) > t) as i32
 }
