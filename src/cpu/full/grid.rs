@@ -293,6 +293,7 @@ impl Grid {
 /// no libm call: without SSE4.1 `f64::floor` is one, a fifth of the
 /// grid's time.
 #[inline(always)]
+#[allow(clippy::manual_clamp)] // `clamp` keeps a NaN; this must not
 fn fine_of(v: f64, inv: f64) -> i32 {
     const LIMIT: f64 = (1 << 30) as f64;
     // `max` and `min` drop a NaN operand: t is never NaN.
