@@ -380,10 +380,34 @@ impl Drop for Pipelined<'_> {
 /// window (a point behind it has z < 0): each valid point's window is then
 /// every other valid point, the full definition's pairs.
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
+    use rayon::prelude::*;
     if cloud.is_scanner() {
         let v = cloud.valid_count() as u64;
         return v * v.saturating_sub(1);
     }
     let k = cloud.width().max(cloud.height());
-    (0..cloud.len()).filter(|&i| cloud.is_valid(i)).map(|i| derived.window.work(cloud.z[i], k)).sum()
+    // A window's size is a function of z alone, and a depth image holds
+    // few distinct depths: each chunk remembers the last work of each of
+    // 1024 depth slots (by bit pattern), so the exact division runs about
+    // once per distinct depth instead of once per pixel (it cost more than
+    // cpu-full's whole detection).
+    const CHUNK: usize = 1 << 15;
+    let n = cloud.len();
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut memo = [(u32::MAX, 0u64); 1024];
+            let mut sum = 0;
+            for i in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter(|&i| cloud.is_valid(i)) {
+                let z = cloud.z[i];
+                let bits = z.to_bits();
+                let slot = &mut memo[(bits ^ (bits >> 10)) as usize & 1023];
+                if slot.0 != bits {
+                    *slot = (bits, derived.window.work(z, k));
+                }
+                sum += slot.1;
+            }
+            sum
+        })
+        .sum()
 }

@@ -263,3 +263,47 @@ fn the_detectors_level_cloud_gives_the_same_outputs() {
     let ignored = Scene::new(&s.cloud, &camera, params.ht, None).unwrap().with_level_cloud(Some(&s.cloud)).unwrap();
     assert_eq!(a.extract(&plain, &options).unwrap().grid, b.extract(&ignored, &options).unwrap().grid);
 }
+
+/// Objects and labels do not depend on the threads: the rows are labelled
+/// in stripes, one per thread, joined along their first rows. Random masks
+/// (blobs that cross every stripe boundary, diagonal-only contacts) and a
+/// shared frame, on 1 to 8 threads, against one thread.
+#[test]
+fn objects_are_the_same_on_any_number_of_threads() {
+    let params = Params { focal: 525.0, ..Preset::Kinect.params() };
+    let (w, h) = (97u32, 61u32);
+    let n = (w * h) as usize;
+    // A fronto-parallel plane 1.5 m away: every neighbour within the gap.
+    let x = (0..n).map(|i| ((i % w as usize) as f32 - 48.0) * 0.004).collect();
+    let y = (0..n).map(|i| ((i / w as usize) as f32 - 30.0) * 0.004).collect();
+    let plane = obsdet::Cloud::new(w, h, x, y, vec![1.5; n]).unwrap();
+    let mut cases = vec![];
+    for seed in 1..6u64 {
+        let mut rng = common::Rng(seed * 7919);
+        let mut d = Detector::new(Backend::CpuFull, params).unwrap().detect(&plane).unwrap();
+        let density = 0.35 + 0.1 * seed as f32;
+        d.mask.data = (0..n).map(|_| (rng.next_f32() < density) as u8).collect();
+        cases.push((plane.clone(), d));
+    }
+    for frame in common::real_frames().into_iter().take(2) {
+        let (_, d) = detect(&frame.cloud, Level::Camera);
+        cases.push((frame.cloud, d));
+    }
+    for (k, (cloud, d)) in cases.iter().enumerate() {
+        let scene = Scene::new(cloud, d, params.ht, None).unwrap();
+        let options = ObjectOptions { min_points: 1, ..ObjectOptions::default() };
+        let mut one = None;
+        for threads in [1, 2, 3, 5, 8] {
+            let mut detector = Detector::new(Backend::CpuFull, params).unwrap();
+            detector.set_threads(threads).unwrap();
+            let mut x = Extractor::new();
+            let objects = detector.install(|| x.objects(&scene, &options).unwrap());
+            let got = (objects, x.labels().to_vec());
+            assert!(!got.0.is_empty(), "case {k}: no objects");
+            match &one {
+                None => one = Some(got),
+                Some(want) => assert!(*want == got, "case {k}: {threads} threads differ from one"),
+            }
+        }
+    }
+}

@@ -9,6 +9,7 @@
 //! that order.
 use super::{Pts, Scene};
 use crate::error::Result;
+use rayon::prelude::*;
 
 /// How obstacle pixels join into objects.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -186,6 +187,104 @@ fn next_marked(mask: &[u8], mut from: usize, end: usize) -> usize {
     from
 }
 
+/// The joining rule of an organized cloud's neighbours.
+struct Join<'a> {
+    pts: Pts<'a>,
+    /// Camera-frame depths (the gap grows with them).
+    cz: &'a [f32],
+    g0: f32,
+    g1: f32,
+    w: usize,
+}
+
+impl Join<'_> {
+    /// Whether pixels `i` and `j` (both valid) are close enough to join.
+    #[inline(always)]
+    fn close(&self, i: usize, j: usize) -> bool {
+        let (x, y, z) = (self.pts.x, self.pts.y, self.pts.z);
+        let (dx, dy, dz) = (x[i] - x[j], y[i] - y[j], z[i] - z[j]);
+        let gap = self.g0 + self.g1 * self.cz[i].max(self.cz[j]);
+        dx * dx + dy * dy + dz * dz < gap * gap
+    }
+
+    /// Row `v`'s obstacle pixels, each joined to its visited neighbours:
+    /// left, and (when `up`) up-left, up and up-right. `part` holds the
+    /// parents of pixels `base..`, every neighbour looked at among them.
+    fn row(&self, mask: &[u8], part: &mut [u32], base: usize, v: usize, up: bool) {
+        let w = self.w;
+        let (row, end) = (v * w, v * w + w);
+        let mut i = next_marked(mask, row, end);
+        while i < end {
+            if self.pts.get(i).is_some() {
+                let u = i - row;
+                let mut root = NONE;
+                let mut link = |j: usize, part: &mut [u32]| {
+                    if part[j - base] == NONE || !self.close(i, j) {
+                        return;
+                    }
+                    let r = find_in(part, base, j as u32);
+                    root = match root {
+                        NONE => r,
+                        // Two components meet: the later root joins the earlier.
+                        root if root != r => {
+                            let (lo, hi) = if r < root { (r, root) } else { (root, r) };
+                            part[hi as usize - base] = lo;
+                            lo
+                        }
+                        root => root,
+                    };
+                };
+                if u > 0 {
+                    link(i - 1, part);
+                }
+                if up {
+                    if u > 0 {
+                        link(i - w - 1, part);
+                    }
+                    link(i - w, part);
+                    if u + 1 < w {
+                        link(i - w + 1, part);
+                    }
+                }
+                part[i - base] = if root == NONE { i as u32 } else { root };
+            }
+            i = next_marked(mask, i + 1, end);
+        }
+    }
+
+    /// Row `v`'s obstacle pixels joined to the row above (a stripe's first
+    /// row to the stripe before it).
+    fn across(&self, mask: &[u8], parent: &mut [u32], v: usize) {
+        let w = self.w;
+        let (row, end) = (v * w, v * w + w);
+        let mut i = next_marked(mask, row, end);
+        while i < end {
+            if parent[i] != NONE {
+                let (u, above) = (i - row, i - w);
+                let first = if u > 0 { above - 1 } else { above };
+                let last = if u + 1 < w { above + 1 } else { above };
+                for j in first..=last {
+                    if parent[j] != NONE && self.close(i, j) {
+                        union(parent, i as u32, j as u32);
+                    }
+                }
+            }
+            i = next_marked(mask, i + 1, end);
+        }
+    }
+}
+
+/// [`find`] in the parents of pixels `base..` (every index given is there).
+fn find_in(part: &mut [u32], base: usize, mut i: u32) -> u32 {
+    let at = |i: u32| i as usize - base;
+    while part[at(i)] != i {
+        let p = part[at(i)];
+        part[at(i)] = part[at(p)]; // path halving
+        i = p;
+    }
+    i
+}
+
 /// `pts`: every pixel's point in the scene's frame.
 pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -> Result<Vec<Object>> {
     for (name, v) in [("gap", o.gap_m), ("gap per metre", o.gap_per_m)] {
@@ -204,47 +303,23 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
     let (g0, g1) = (o.gap_m as f32, o.gap_per_m as f32);
     let (x, y, z, cz) = (pts.x, pts.y, pts.z, &s.cloud.z[..n]);
     if s.cloud.is_organized() {
-        // Raster order, joining each pixel to its already visited neighbours
-        // (left, up-left, up, up-right): the first join links it, later ones
-        // merge components. Only marked pixels are visited.
-        let parent = &mut b.parent;
-        for v in 0..h {
-            let (row, end) = (v * w, v * w + w);
-            let mut i = next_marked(mask, row, end);
-            while i < end {
-                if pts.get(i).is_some() {
-                    let u = i - row;
-                    parent[i] = i as u32;
-                    let (px, py, pz, zi) = (x[i], y[i], z[i], cz[i]);
-                    let link = |j: usize, parent: &mut Vec<u32>| {
-                        if parent[j] == NONE {
-                            return;
-                        }
-                        let (dx, dy, dz) = (px - x[j], py - y[j], pz - z[j]);
-                        let gap = g0 + g1 * zi.max(cz[j]);
-                        if dx * dx + dy * dy + dz * dz < gap * gap {
-                            if parent[i] == i as u32 {
-                                parent[i] = find(parent, j as u32);
-                            } else {
-                                union(parent, i as u32, j as u32);
-                            }
-                        }
-                    };
-                    if u > 0 {
-                        link(i - 1, parent);
-                    }
-                    if v > 0 {
-                        if u > 0 {
-                            link(i - w - 1, parent);
-                        }
-                        link(i - w, parent);
-                        if u + 1 < w {
-                            link(i - w + 1, parent);
-                        }
-                    }
-                }
-                i = next_marked(mask, i + 1, end);
+        // Row stripes in parallel, each joining its pixels to their already
+        // visited neighbours inside it; then the first row of each stripe
+        // to the row above it. Links only go to earlier pixels and unions
+        // keep the smaller root, so the forest's components and roots are
+        // those of one raster pass whatever the number of stripes.
+        let join = Join { pts, cz, g0, g1, w };
+        let stripes = rayon::current_num_threads().clamp(1, h.max(1));
+        let rows = h.div_ceil(stripes).max(1);
+        let parent = &mut b.parent[..n];
+        parent.par_chunks_mut(rows * w).enumerate().for_each(|(k, part)| {
+            let v0 = k * rows;
+            for v in v0..(v0 + rows).min(h) {
+                join.row(mask, part, k * rows * w, v, v > v0);
             }
+        });
+        for v in (rows..h).step_by(rows) {
+            join.across(mask, parent, v);
         }
     } else {
         link_in_space(s, pts, (g0, g1), b);
