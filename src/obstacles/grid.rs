@@ -82,12 +82,25 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     }
     let max2 = o.max_range.map_or(f32::INFINITY, |m| (m * m) as f32);
     let kept = |i: usize| pts.get(i).filter(|p| p[0] * p[0] + p[2] * p[2] <= max2);
-    // Bounds of what was seen, the camera included.
-    let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
-    for p in (0..pts.len()).filter_map(kept) {
-        lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
-        hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
-    }
+    // Bounds of what was seen, the camera included (min and max are exact
+    // in any order: chunks in parallel).
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 15;
+    let n = pts.len();
+    let (lo, hi) = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
+            for p in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter_map(kept) {
+                lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
+                hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
+            }
+            (lo, hi)
+        })
+        .reduce(
+            || ((0.0, 0.0), (0.0, 0.0)),
+            |(alo, ahi), (blo, bhi)| ((alo.0.min(blo.0), alo.1.min(blo.1)), (ahi.0.max(bhi.0), ahi.1.max(bhi.1))),
+        );
     let (lo, hi) = ((lo.0 as f64, lo.1 as f64), (hi.0 as f64, hi.1 as f64));
     let r = o.resolution;
     let origin = [(lo.0 / r).floor() * r, (lo.1 / r).floor() * r, 0.0];
@@ -100,13 +113,14 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         ));
     }
     let mut g = Grid { frame: s.frame, resolution: r, width, height, origin, cells: vec![UNKNOWN; width * height] };
+    let inv = 1.0 / r;
     for i in 0..pts.len() {
         let Some(p) = kept(i) else { continue };
         let (x, y) = map_xy(p);
         // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
         // where truncation is the floor; the bounds above hold every point.
-        let cx = (((x - origin[0]) / r) as usize).min(width - 1);
-        let cy = (((y - origin[1]) / r) as usize).min(height - 1);
+        let cx = cell_index(x - origin[0], r, inv).min(width - 1);
+        let cy = cell_index(y - origin[1], r, inv).min(height - 1);
         let (c, row) = (cx, height - 1 - cy);
         let cell = &mut g.cells[row * width + c];
         // The halo at an object's foot is floor that was seen: free.
@@ -117,4 +131,51 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         }
     }
     Ok(g)
+}
+
+/// ⌊d / r⌋ for d ≥ 0, as a division gives it, at the cost of a product:
+/// `d · (1/r)` is within a few ulps of the quotient, so their floors differ
+/// only when it lies that close to an integer, and only then is the
+/// division done (a division per point was half the grid's time).
+#[inline(always)]
+fn cell_index(d: f64, r: f64, inv: f64) -> usize {
+    let q = d * inv;
+    // Truncation is the floor here (q ≥ 0; a tiny negative q saturates to
+    // 0 and takes the division); no libm call without SSE4.1.
+    let c = (q as u64) as f64;
+    if q - c < 1e-9 * (1.0 + q) || c + 1.0 - q < 1e-9 * (1.0 + q) {
+        (d / r) as usize
+    } else {
+        c as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell_index;
+
+    /// The product-and-check gives the division's floor everywhere,
+    /// near and on every cell boundary included.
+    #[test]
+    fn cell_index_is_the_floor_of_the_quotient() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for r in [0.05, 0.1, 0.03, 0.2, 1.0 / 3.0, 0.0125, 7.0] {
+            let inv = 1.0 / r;
+            for _ in 0..20_000 {
+                let k = (next() * 4000.0).floor();
+                // On a boundary, an ulp either side, and anywhere.
+                let on = k * r;
+                for d in [on, f64::from_bits(on.to_bits() + 1), f64::from_bits(on.to_bits().max(1) - 1), next() * 400.0]
+                {
+                    assert_eq!(cell_index(d, r, inv), (d / r) as usize, "d {d:e}, r {r}");
+                }
+            }
+        }
+    }
 }

@@ -219,7 +219,10 @@ impl Join<'_> {
                 let u = i - row;
                 let mut root = NONE;
                 let mut link = |j: usize, part: &mut [u32]| {
-                    if part[j - base] == NONE || !self.close(i, j) {
+                    // Not an obstacle, or already in this pixel's component
+                    // (a parent equal to its root): joining changes nothing.
+                    let pj = part[j - base];
+                    if pj == NONE || pj == root || !self.close(i, j) {
                         return;
                     }
                     let r = find_in(part, base, j as u32);
