@@ -112,70 +112,41 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
             format!("{width}×{height} cells of {r} m: use a coarser --grid-resolution or a max range"),
         ));
     }
-    let mut g = Grid { frame: s.frame, resolution: r, width, height, origin, cells: vec![UNKNOWN; width * height] };
-    let inv = 1.0 / r;
-    for i in 0..pts.len() {
-        let Some(p) = kept(i) else { continue };
-        let (x, y) = map_xy(p);
-        // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
-        // where truncation is the floor; the bounds above hold every point.
-        let cx = cell_index(x - origin[0], r, inv).min(width - 1);
-        let cy = cell_index(y - origin[1], r, inv).min(height - 1);
-        let (c, row) = (cx, height - 1 - cy);
-        let cell = &mut g.cells[row * width + c];
-        // The halo at an object's foot is floor that was seen: free.
-        if s.mask.data[i] != 0 && !s.is_halo(p) {
-            *cell = OCCUPIED;
-        } else if *cell == UNKNOWN && (s.mask.data[i] != 0 || s.height(p).is_none_or(|h| h.abs() < s.ht)) {
-            *cell = FREE;
-        }
-    }
-    Ok(g)
-}
-
-/// ⌊d / r⌋ for d ≥ 0, as a division gives it, at the cost of a product:
-/// `d · (1/r)` is within a few ulps of the quotient, so their floors differ
-/// only when it lies that close to an integer, and only then is the
-/// division done (a division per point was half the grid's time).
-#[inline(always)]
-fn cell_index(d: f64, r: f64, inv: f64) -> usize {
-    let q = d * inv;
-    // Truncation is the floor here (q ≥ 0; a tiny negative q saturates to
-    // 0 and takes the division); no libm call without SSE4.1.
-    let c = (q as u64) as f64;
-    if q - c < 1e-9 * (1.0 + q) || c + 1.0 - q < 1e-9 * (1.0 + q) {
-        (d / r) as usize
-    } else {
-        c as usize
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::cell_index;
-
-    /// The product-and-check gives the division's floor everywhere,
-    /// near and on every cell boundary included.
-    #[test]
-    fn cell_index_is_the_floor_of_the_quotient() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for r in [0.05, 0.1, 0.03, 0.2, 1.0 / 3.0, 0.0125, 7.0] {
-            let inv = 1.0 / r;
-            for _ in 0..20_000 {
-                let k = (next() * 4000.0).floor();
-                // On a boundary, an ulp either side, and anywhere.
-                let on = k * r;
-                for d in [on, f64::from_bits(on.to_bits() + 1), f64::from_bits(on.to_bits().max(1) - 1), next() * 400.0]
-                {
-                    assert_eq!(cell_index(d, r, inv), (d / r) as usize, "d {d:e}, r {r}");
-                }
+    // Each point raises its cell to what it saw: OCCUPIED over FREE over
+    // UNKNOWN, whatever the order, so chunks run in parallel on atomic
+    // cells (a cell already at least that high is only read).
+    use std::sync::atomic::{AtomicI8, Ordering::Relaxed};
+    let cells: Vec<AtomicI8> = (0..width * height).map(|_| AtomicI8::new(UNKNOWN)).collect();
+    (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+        for i in c * CHUNK..(c * CHUNK + CHUNK).min(n) {
+            let Some(p) = kept(i) else { continue };
+            let (x, y) = map_xy(p);
+            // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
+            // where truncation is the floor; the bounds above hold every point.
+            let cx = (((x - origin[0]) / r) as usize).min(width - 1);
+            let cy = (((y - origin[1]) / r) as usize).min(height - 1);
+            let marked = s.mask.data[i] != 0;
+            // The halo at an object's foot is floor that was seen: free.
+            let seen = if marked && !s.is_halo(p) {
+                OCCUPIED
+            } else if marked || s.height(p).is_none_or(|h| h.abs() < s.ht) {
+                FREE
+            } else {
+                continue;
+            };
+            let cell = &cells[(height - 1 - cy) * width + cx];
+            if cell.load(Relaxed) < seen {
+                cell.fetch_max(seen, Relaxed);
             }
         }
-    }
+    });
+    let g = Grid {
+        frame: s.frame,
+        resolution: r,
+        width,
+        height,
+        origin,
+        cells: cells.into_iter().map(AtomicI8::into_inner).collect(),
+    };
+    Ok(g)
 }

@@ -96,10 +96,29 @@ fn atan2(y: f32, x: f32) -> f32 {
     }
 }
 
-/// Buffers kept between frames: (angle, range) of the returns.
+/// Buffers kept between frames: (angle, range) of the returns, per chunk
+/// of pixels.
 #[derive(Default)]
 pub struct Buffers {
-    returns: Vec<(f32, f32)>,
+    returns: Vec<Vec<(f32, f32)>>,
+}
+
+/// Pixels per chunk of the returns' parallel pass.
+const CHUNK: usize = 1 << 15;
+
+/// `x.round().max(0.0) as usize` (halves away from zero) without libm's
+/// `round`, a call per return without SSE4.1: below 0 it is 0; above, the
+/// truncation and the exact fraction x − ⌊x⌋ decide.
+#[inline(always)]
+fn nearest_bin(x: f64) -> usize {
+    if x.is_nan() || x <= 0.0 {
+        return 0;
+    }
+    if x >= (1u64 << 52) as f64 {
+        return x as usize; // an integer already
+    }
+    let t = x as u64;
+    (t + (x - t as f64 >= 0.5) as u64) as usize
 }
 
 /// `pts`: every pixel's point in the scene's frame.
@@ -116,23 +135,37 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
         (Some(_), None) => Some([s.ht, 2.0]),
     };
     let inc = o.increment_deg.to_radians();
-    // The returns: obstacle points in the band.
-    b.returns.clear();
-    let (mut lo, mut hi, mut far) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f32);
-    for (i, _) in s.mask.data.iter().enumerate().filter(|(_, &m)| m != 0) {
-        let Some(p) = pts.get(i) else { continue };
-        if let (Some([blo, bhi]), Some(h)) = (band, s.height(p)) {
-            if !(h >= blo && h <= bhi) {
-                continue;
+    // The returns: obstacle points in the band, chunk by chunk in
+    // parallel (each its own buffer, kept in pixel order), with the span
+    // of their angles (min and max: exact in any order).
+    use rayon::prelude::*;
+    let n = s.mask.data.len().min(pts.len());
+    b.returns.resize_with(n.div_ceil(CHUNK), Vec::new);
+    let (lo, hi) = b
+        .returns
+        .par_iter_mut()
+        .enumerate()
+        .map(|(c, out)| {
+            out.clear();
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for i in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter(|&i| s.mask.data[i] != 0) {
+                let Some(p) = pts.get(i) else { continue };
+                if let (Some([blo, bhi]), Some(h)) = (band, s.height(p)) {
+                    if !(h >= blo && h <= bhi) {
+                        continue;
+                    }
+                }
+                let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
+                if r.is_finite() && r as f64 >= o.range_min {
+                    let a = angle_of(p);
+                    (lo, hi) = (lo.min(a), hi.max(a));
+                    out.push((a, r));
+                }
             }
-        }
-        let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
-        if r.is_finite() && r as f64 >= o.range_min {
-            let a = angle_of(p);
-            (lo, hi) = (lo.min(a), hi.max(a));
-            b.returns.push((a, r));
-        }
-    }
+            (lo, hi)
+        })
+        .reduce(|| (f32::INFINITY, f32::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+    let (mut lo, mut hi, mut far) = (lo, hi, 0.0f32);
     // The span of what the sensor saw: the returns, and every 8th row and
     // column of valid points (the field of view; each return's own angle
     // is inside the span by construction).
@@ -144,7 +177,7 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
             far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());
         }
     }
-    for &(_, r) in &b.returns {
+    for &(_, r) in b.returns.iter().flatten() {
         far = far.max(r);
     }
     if lo > hi {
@@ -157,11 +190,27 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
         return Err(Error::param("scan", format!("{bins} bins of {}°: use a coarser increment", o.increment_deg)));
     }
     let angle_min = first * inc;
-    let mut ranges = vec![f32::INFINITY; bins];
-    for &(a, r) in &b.returns {
-        let k = (((a as f64 - angle_min) / inc).round().max(0.0) as usize).min(bins - 1);
-        ranges[k] = ranges[k].min(r);
-    }
+    // Each chunk's nearest per bin, then the nearest of those (a minimum
+    // in any order is the same).
+    let bin_of = |a: f32| nearest_bin((a as f64 - angle_min) / inc).min(bins - 1);
+    let ranges = b
+        .returns
+        .par_iter()
+        .map(|returns| {
+            let mut ranges = vec![f32::INFINITY; bins];
+            for &(a, r) in returns {
+                let k = bin_of(a);
+                ranges[k] = ranges[k].min(r);
+            }
+            ranges
+        })
+        .reduce(
+            || vec![f32::INFINITY; bins],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(a, &b)| *a = a.min(b));
+                a
+            },
+        );
     Ok(Scan {
         frame: s.frame,
         angle_min,
@@ -172,4 +221,21 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
         band,
         ranges,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// `nearest_bin` is `round().max(0) as usize` on halves, their
+    /// neighbours, negatives, zero and NaN.
+    #[test]
+    fn nearest_bin_rounds_as_round_does() {
+        let mut v = vec![0.0, -0.0, -0.4, -0.5, -3.7, f64::NAN, 1e17, 0.49999999999999994, 2.5, 3.5];
+        for k in 0..5000 {
+            let h = k as f64 + 0.5;
+            v.extend([h, f64::from_bits(h.to_bits() - 1), f64::from_bits(h.to_bits() + 1), k as f64, k as f64 * 0.37]);
+        }
+        for x in v {
+            assert_eq!(super::nearest_bin(x), x.round().max(0.0) as usize, "{x:e}");
+        }
+    }
 }
