@@ -15,3 +15,9 @@ pub fn split_at_ends<'a, T>(mut v: &'a mut [T], ends: &[u32]) -> Vec<&'a mut [T]
     }
     out
 }
+
+/// Chunk `c` of `size` items out of `n`: the last one is shorter.
+#[inline(always)]
+pub fn range(c: usize, size: usize, n: usize) -> std::ops::Range<usize> {
+    c * size..(c * size + size).min(n)
+}

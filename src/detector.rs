@@ -398,7 +398,7 @@ pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
         .map(|c| {
             let mut memo = [(u32::MAX, 0u64); 1024];
             let mut sum = 0;
-            for i in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter(|&i| cloud.is_valid(i)) {
+            for i in crate::chunks::range(c, CHUNK, n).filter(|&i| cloud.is_valid(i)) {
                 let z = cloud.z[i];
                 let bits = z.to_bits();
                 let slot = &mut memo[(bits ^ (bits >> 10)) as usize & 1023];

@@ -118,7 +118,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // the same bit for bit on any number of threads.
     const CHUNK: usize = 1 << 14;
     let n = cloud.len();
-    let chunk = |c: usize| c * CHUNK..(c * CHUNK + CHUNK).min(n);
+    let chunk = |c: usize| crate::chunks::range(c, CHUNK, n);
     let chunks = n.div_ceil(CHUNK);
     b.counts.clear();
     (0..chunks)
@@ -137,8 +137,9 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // Every `step`-th valid point (by rank) of each subsample, with its
     // tolerance, each chunk into its own part of the subsamples.
     let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
-    let (mut rank, mut hyp_ends, mut refine_ends) = (0, vec![], vec![]);
+    let (mut rank, mut first_rank, mut hyp_ends, mut refine_ends) = (0, vec![], vec![], vec![]);
     for &count in &b.counts {
+        first_rank.push(rank);
         let last = (hyp_ends.last().copied().unwrap_or(0), refine_ends.last().copied().unwrap_or(0));
         hyp_ends.push(last.0 + multiples(rank, rank + count, hyp_step) as u32);
         refine_ends.push(last.1 + multiples(rank, rank + count, refine_step) as u32);
@@ -149,7 +150,6 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     b.hyp.resize(*hyp_ends.last().unwrap_or(&0) as usize, zero);
     b.refine.clear();
     b.refine.resize(*refine_ends.last().unwrap_or(&0) as usize, zero);
-    let first_rank = |c: usize| b.counts[..c].iter().sum::<usize>();
     split_at_ends(&mut b.hyp, &hyp_ends)
         .into_par_iter()
         .zip(split_at_ends(&mut b.refine, &refine_ends))
@@ -157,7 +157,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
         .for_each(|(c, (hyp, refine))| {
             // Valid points until the next pick of each (a countdown: a
             // division per point would cost more than the pass).
-            let rank = first_rank(c);
+            let rank = first_rank[c];
             let (mut to_hyp, mut to_refine) =
                 (rank.next_multiple_of(hyp_step) - rank, rank.next_multiple_of(refine_step) - rank);
             let (mut h, mut r) = (0, 0);

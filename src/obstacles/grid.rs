@@ -91,7 +91,7 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         .into_par_iter()
         .map(|c| {
             let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
-            for p in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter_map(kept) {
+            for p in crate::chunks::range(c, CHUNK, n).filter_map(kept) {
                 lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
                 hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
             }
@@ -118,7 +118,7 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     use std::sync::atomic::{AtomicI8, Ordering::Relaxed};
     let cells: Vec<AtomicI8> = (0..width * height).map(|_| AtomicI8::new(UNKNOWN)).collect();
     (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
-        for i in c * CHUNK..(c * CHUNK + CHUNK).min(n) {
+        for i in crate::chunks::range(c, CHUNK, n) {
             let Some(p) = kept(i) else { continue };
             let (x, y) = map_xy(p);
             // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),

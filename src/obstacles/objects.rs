@@ -151,13 +151,8 @@ struct Acc {
 
 const NONE: u32 = u32::MAX;
 
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let p = parent[i as usize];
-        parent[i as usize] = parent[p as usize]; // path halving
-        i = p;
-    }
-    i
+fn find(parent: &mut [u32], i: u32) -> u32 {
+    find_in(parent, 0, i)
 }
 
 /// Joins two components; the smaller index becomes the root, so a root is

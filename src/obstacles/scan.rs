@@ -148,7 +148,7 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
         .map(|(c, out)| {
             out.clear();
             let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            for i in (c * CHUNK..(c * CHUNK + CHUNK).min(n)).filter(|&i| s.mask.data[i] != 0) {
+            for i in crate::chunks::range(c, CHUNK, n).filter(|&i| s.mask.data[i] != 0) {
                 let Some(p) = pts.get(i) else { continue };
                 if let (Some([blo, bhi]), Some(h)) = (band, s.height(p)) {
                     if !(h >= blo && h <= bhi) {

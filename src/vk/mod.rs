@@ -95,6 +95,8 @@ pub struct Engine {
     faults: Injector,
     /// Why the device was lost, once it was: nothing runs after that.
     lost: Option<String>,
+    /// vk-full's grid, built on the host into buffers kept between frames.
+    full: crate::cpu::full::Full,
 }
 
 /// A submitted frame, redeemed by [`Engine::wait`].
@@ -174,6 +176,7 @@ impl Engine {
             instance: ManuallyDrop::new(instance),
             faults: Injector::new(options.faults),
             lost: None,
+            full: crate::cpu::full::Full::new(),
         };
         // From here on, Drop releases whatever was made.
         engine.init()?;
@@ -355,7 +358,7 @@ impl Engine {
         // slot's host-visible buffer (the kernel reads them once).
         let (mut full_count, mut full_cells, mut full_cands) = (0u32, 0u32, 0u32);
         if kernel == Kernel::Full {
-            let t = crate::cpu::full::tables(cloud, level.unwrap_or(cloud), &derived.predicate);
+            let t = self.full.tables(cloud, level.unwrap_or(cloud), &derived.predicate);
             let words = full_words(&t);
             slot.full_for(&self.device.raw, &mut self.memory, &self.device.info, 4 * words as u64)?;
             let mapped = slot.full.as_mut().expect("made above").mapped();

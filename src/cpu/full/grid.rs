@@ -10,7 +10,7 @@
 //! The build is parallel over chunks of pixels and over cells; only the
 //! counting sort by cell (two passes over the keys) is serial.
 use super::super::bounds::Reach;
-use crate::chunks::split_at_ends;
+use crate::chunks::{self, split_at_ends};
 use crate::cloud::{is_valid_for, Cloud};
 use rayon::prelude::*;
 
@@ -96,7 +96,7 @@ impl Grid {
             .map(|(c, out)| {
                 out.clear();
                 let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
-                for i in c * CHUNK..(c * CHUNK + CHUNK).min(n) {
+                for i in chunks::range(c, CHUNK, n) {
                     let usable = is_valid_for(scanner, cx[i], cy[i], cz[i])
                         && px[i].is_finite()
                         && py[i].is_finite()

@@ -79,32 +79,42 @@ pub struct Tables {
     pub candidates: Vec<u32>,
 }
 
-/// [`Tables`] of `cloud` (validity) with `pts` (the predicate's frame).
+/// [`Tables`] of `cloud` (validity) with `pts` (the predicate's frame),
+/// with fresh buffers.
 pub fn tables(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Tables {
-    let mut grid = Grid::default();
-    grid.build(cloud, pts, c.hmax as f64 / 3.0);
-    let reach = Reach::new(c, grid.cell * SLACK);
-    let per_cell: Vec<Vec<u32>> = (0..grid.filled.len())
-        .into_par_iter()
-        .map_init(Vec::new, |out, s| {
-            grid.candidates(&reach, s, out);
-            out.iter().map(|&(_, t)| t).collect()
-        })
-        .collect();
-    let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![] };
-    for (slot, candidates) in per_cell.iter().enumerate() {
-        let members = grid.points[slot] as usize..grid.points[slot + 1] as usize;
-        let (lo, hi) = grid.boxes[slot];
-        let range = [members.start as u32, members.len() as u32, t.candidates.len() as u32, candidates.len() as u32];
-        // The box is the min and max of f32 values: exact in f32.
-        t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
-        t.candidates.extend(candidates);
-        for q in members {
-            t.points.push(([grid.x[q], grid.y[q], grid.z[q]], grid.pixel[q]));
-            t.point_cell.push(slot as u32);
+    Full::new().tables(cloud, pts, c)
+}
+
+impl Full {
+    /// [`Tables`] of `cloud` (validity) with `pts` (the predicate's
+    /// frame), the grid built in these buffers (vk-full keeps one `Full`).
+    pub fn tables(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Tables {
+        self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
+        let grid = &self.grid;
+        let reach = Reach::new(c, grid.cell * SLACK);
+        let per_cell: Vec<Vec<u32>> = (0..grid.filled.len())
+            .into_par_iter()
+            .map_init(Vec::new, |out, s| {
+                grid.candidates(&reach, s, out);
+                out.iter().map(|&(_, t)| t).collect()
+            })
+            .collect();
+        let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![] };
+        for (slot, candidates) in per_cell.iter().enumerate() {
+            let members = grid.points[slot] as usize..grid.points[slot + 1] as usize;
+            let (lo, hi) = grid.boxes[slot];
+            let range =
+                [members.start as u32, members.len() as u32, t.candidates.len() as u32, candidates.len() as u32];
+            // The box is the min and max of f32 values: exact in f32.
+            t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
+            t.candidates.extend(candidates);
+            for q in members {
+                t.points.push(([grid.x[q], grid.y[q], grid.z[q]], grid.pixel[q]));
+                t.point_cell.push(slot as u32);
+            }
         }
+        t
     }
-    t
 }
 
 /// The definition itself, every pair: O(N²), for tests on small clouds.
