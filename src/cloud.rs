@@ -22,16 +22,18 @@ pub struct Cloud {
     pub z: Vec<f32>,
 }
 
-/// Valid iff x, y, z are finite and z > 0 (docs/method.md, input).
+/// Valid iff x, y, z are finite and z > 0 (docs/method.md, input). `&`,
+/// not `&&`: every pass over the pixels asks this, and without a branch
+/// those passes vectorize.
 #[inline(always)]
 pub fn is_valid_point(x: f32, y: f32, z: f32) -> bool {
-    x.is_finite() && y.is_finite() && z.is_finite() && z > 0.0
+    x.is_finite() & y.is_finite() & z.is_finite() & (z > 0.0)
 }
 
 /// A scanner's rule: finite and `(x·x + y·y) + z·z > 0` (f32, this order).
 #[inline(always)]
 pub fn is_valid_range_point(x: f32, y: f32, z: f32) -> bool {
-    x.is_finite() && y.is_finite() && z.is_finite() && (x * x + y * y) + z * z > 0.0
+    x.is_finite() & y.is_finite() & z.is_finite() & ((x * x + y * y) + z * z > 0.0)
 }
 
 /// The validity rule of a sensor model: `scanner` by range, else z > 0.
@@ -121,7 +123,22 @@ impl Cloud {
 
     /// How many points are valid.
     pub fn valid_count(&self) -> usize {
-        (0..self.len()).filter(|&i| self.is_valid(i)).count()
+        // Every detection reports it: in parallel chunks, each a plain
+        // slice loop without a branch (a sum of 0/1), which vectorizes.
+        use rayon::prelude::*;
+        const CHUNK: usize = 1 << 15;
+        let n = self.len();
+        let (xs, ys, zs) = (&self.x[..n], &self.y[..n], &self.z[..n]);
+        let count = |x: &[f32], y: &[f32], z: &[f32]| -> usize {
+            let m = x.len().min(y.len()).min(z.len());
+            let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+            let mut c = 0;
+            for i in 0..m {
+                c += is_valid_for(self.scanner, x[i], y[i], z[i]) as usize;
+            }
+            c
+        };
+        xs.par_chunks(CHUNK).zip(ys.par_chunks(CHUNK)).zip(zs.par_chunks(CHUNK)).map(|((x, y), z)| count(x, y, z)).sum()
     }
 
     /// Every `factor`-th pixel of every `factor`-th row: the same scene at

@@ -7,19 +7,18 @@
 //!
 //! Every buffer is kept for the next frame (a stream allocates nothing
 //! once its first frame is done: fresh large buffers cost page faults).
-//! The build is parallel over chunks of pixels and over cells; only the
-//! counting sort by cell (two passes over the keys) is serial.
+//! The build is parallel: over chunks of pixels (a survey, then the keys
+//! and a counting sort by cell in one part a thread), and over cells.
 use super::super::bounds::Reach;
+use super::keys::{self, fine_of, Inputs, KeyRule, Survey, SUB, SUB_BITS};
 use crate::chunks::{self, split_at_ends};
-use crate::cloud::{is_valid_for, Cloud};
+use crate::cloud::Cloud;
 use rayon::prelude::*;
 
 /// Upper bound on grid cells, so memory stays small for spread-out clouds.
 const MAX_CELLS: f64 = (1u64 << 22) as f64;
-/// Sub-cubes per cell side (a leaf is one sub-cube's points): 4³ keys in
-/// the six low bits of a point's key.
-const SUB: usize = 4;
-const SUB_BITS: u32 = 6;
+/// Sub-cubes a cell (a leaf is one sub-cube's points): 4³ keys in the six
+/// low bits of a point's key.
 const SUBS: usize = 1 << SUB_BITS;
 /// Pixels per chunk of the parallel passes.
 const CHUNK: usize = 1 << 15;
@@ -53,8 +52,11 @@ pub struct Grid {
     pub boxes: Vec<([f64; 3], [f64; 3])>,
     /// `points[s]..points[s + 1]`: slot s's range in the sorted arrays.
     pub points: Vec<u32>,
-    /// Slot s's leaves: `leaves[s * SUBS..][..leaf_count[s]]`.
+    /// Slot s's leaves: `leaves[leaf_base[s]..][..leaf_count[s]]` (the
+    /// base leaves room for min(64, points) leaves, so the leaves of all
+    /// cells take at most one entry a point).
     leaves: Vec<Leaf>,
+    leaf_base: Vec<u32>,
     leaf_count: Vec<u8>,
     /// The valid points sorted by cell and leaf (the predicate's frame).
     pub x: Vec<f32>,
@@ -62,12 +64,11 @@ pub struct Grid {
     pub z: Vec<f32>,
     /// The pixel of each sorted point.
     pub pixel: Vec<u32>,
-    /// Build buffers: each chunk's (fine coordinates, pixel), the keyed and
-    /// the sorted (key, pixel) pairs, the cell counts.
-    found: Vec<Vec<([i32; 3], u32)>>,
+    /// Build buffers: the keyed and the sorted (key, pixel) pairs, and the
+    /// parts' own.
     keyed: Vec<(u32, u32)>,
     sorted: Vec<(u32, u32)>,
-    at: Vec<u32>,
+    parts: Vec<Part>,
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
@@ -76,50 +77,44 @@ fn sized<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
     v.resize(n, fill);
 }
 
+/// One part of the parallel passes (a thread's): its keys of a chunk, and
+/// its points per cell (then its cursors).
+#[derive(Default)]
+struct Part {
+    keys: Vec<u32>,
+    count: Vec<u32>,
+}
+
+/// The `sorted` buffer shared by the parts of the parallel scatter.
+struct Scatter(*mut (u32, u32));
+// SAFETY: the parts write disjoint positions (see `Grid::build`).
+unsafe impl Sync for Scatter {}
+
 impl Grid {
     /// Rebuilds the grid for the valid points of `cloud` whose `pts`
     /// coordinates are finite, with cells of `wanted_cell` or a power of
     /// two times it.
     pub fn build(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
         let n = cloud.len();
-        let scanner = cloud.is_scanner();
-        let (cx, cy, cz) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
-        let (px, py, pz) = (&pts.x[..n], &pts.y[..n], &pts.z[..n]);
+        let inputs = Inputs {
+            scanner: cloud.is_scanner(),
+            cloud: [&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]],
+            pts: [&pts.x[..n], &pts.y[..n], &pts.z[..n]],
+        };
         let inv = SUB as f64 / wanted_cell;
-        // The valid points' fine coordinates and pixels, chunk by chunk,
-        // with their bounds.
+        // The usable points' count and bounds, chunk by chunk.
         let chunks = n.div_ceil(CHUNK);
-        self.found.resize_with(chunks, Vec::new);
-        let bounds: Vec<([i32; 3], [i32; 3])> = self.found[..chunks]
-            .par_iter_mut()
-            .enumerate()
-            .map(|(c, out)| {
-                out.clear();
-                let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
-                for i in chunks::range(c, CHUNK, n) {
-                    let usable = is_valid_for(scanner, cx[i], cy[i], cz[i])
-                        && px[i].is_finite()
-                        && py[i].is_finite()
-                        && pz[i].is_finite();
-                    if usable {
-                        let f = [fine_of(px[i] as f64, inv), fine_of(py[i] as f64, inv), fine_of(pz[i] as f64, inv)];
-                        for a in 0..3 {
-                            lo[a] = lo[a].min(f[a]);
-                            hi[a] = hi[a].max(f[a]);
-                        }
-                        out.push((f, i as u32));
-                    }
-                }
-                (lo, hi)
-            })
-            .collect();
-        let found = &self.found[..chunks];
-        let total: usize = found.iter().map(Vec::len).sum();
+        let surveys: Vec<Survey> =
+            (0..chunks).into_par_iter().map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n))).collect();
+        let total = surveys.iter().map(|s| s.count as usize).sum::<usize>();
+        // The fine bounds: ⌊v · inv⌋ is monotone, so its extremes are
+        // those of the coordinates.
         let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
         if total > 0 {
             for a in 0..3 {
-                lo[a] = bounds.iter().map(|b| b.0[a]).min().unwrap_or(0);
-                hi[a] = bounds.iter().map(|b| b.1[a]).max().unwrap_or(0);
+                let vlo = surveys.iter().map(|s| s.lo[a]).fold(f32::INFINITY, |m, v| if v < m { v } else { m });
+                let vhi = surveys.iter().map(|s| s.hi[a]).fold(f32::NEG_INFINITY, |m, v| if v > m { v } else { m });
+                (lo[a], hi[a]) = (fine_of(vlo as f64, inv), fine_of(vhi as f64, inv));
             }
         }
         // Cells of 2^shift fine coordinates a side, as few doublings as
@@ -136,59 +131,88 @@ impl Grid {
         let sub_shift = shift - SUB.trailing_zeros();
         (self.inv, self.lo, self.shift, self.dims) = (inv, lo, shift, dims);
         self.cell = wanted_cell * (1u64 << sub_shift) as f64;
-        // Each valid point's key: its cell, then its sub-cube.
-        let key_of = |f: [i32; 3]| {
-            let r = [0, 1, 2].map(|a| (f[a] as i64 - lo[a] as i64) as usize);
-            let k = ((r[2] >> shift) * dims[1] + (r[1] >> shift)) * dims[0] + (r[0] >> shift);
-            let s =
-                (((r[2] >> sub_shift) % SUB) * SUB + ((r[1] >> sub_shift) % SUB)) * SUB + ((r[0] >> sub_shift) % SUB);
-            ((k as u32) << SUB_BITS) | s as u32
-        };
-        let mut ends = Vec::with_capacity(chunks);
-        for f in found {
-            ends.push(ends.last().copied().unwrap_or(0) + f.len() as u32);
+        let rule = KeyRule { inv, lo, shift, sub_shift, dims };
+        // The keys in pixel order, in parts of whole chunks (one a thread),
+        // each part counting its points per cell.
+        let parts = rayon::current_num_threads().clamp(1, 8).min(chunks.max(1));
+        let part_chunks = |p: usize| chunks::range(p, chunks.div_ceil(parts), chunks);
+        let mut ends = Vec::with_capacity(parts);
+        for p in 0..parts {
+            let here: u32 = surveys[part_chunks(p)].iter().map(|s| s.count).sum();
+            ends.push(ends.last().copied().unwrap_or(0) + here);
         }
         sized(&mut self.keyed, total, (0, 0));
-        split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(found).for_each(|(out, points)| {
-            for (o, &(f, i)) in out.iter_mut().zip(points) {
-                *o = (key_of(f), i);
-            }
-        });
-        // Counting sort by cell: `at[k]` counts, then becomes cell k's start.
-        let at = &mut self.at;
-        sized(at, cells, 0);
-        at.fill(0);
-        for &(key, _) in &self.keyed {
-            at[(key >> SUB_BITS) as usize] += 1;
-        }
+        self.parts.resize_with(parts, Part::default);
+        split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(&mut self.parts[..parts]).enumerate().for_each(
+            |(p, (out, part))| {
+                sized(&mut part.count, cells, 0);
+                part.count.fill(0);
+                sized(&mut part.keys, CHUNK, 0);
+                let mut j = 0;
+                for c in part_chunks(p) {
+                    let range = chunks::range(c, CHUNK, n);
+                    let keys = &mut part.keys[..range.len()];
+                    keys::keys(&inputs, &rule, range.clone(), keys);
+                    for (&key, i) in keys.iter().zip(range) {
+                        if key != keys::NONE {
+                            out[j] = (key, i as u32);
+                            part.count[(key >> SUB_BITS) as usize] += 1;
+                            j += 1;
+                        }
+                    }
+                }
+            },
+        );
+        // The filled cells, and each (cell, part)'s first position: cell
+        // by cell, part by part, so the order is the serial counting
+        // sort's (pixel order within a cell).
         sized(&mut self.slot, cells, u32::MAX);
         self.slot.fill(u32::MAX);
         self.filled.clear();
         self.points.clear();
         self.points.push(0);
+        self.leaf_base.clear();
+        self.leaf_base.push(0);
         let mut sum = 0;
-        for (k, a) in at.iter_mut().enumerate() {
-            if *a != 0 {
+        for k in 0..cells {
+            let start = sum;
+            for part in &mut self.parts[..parts] {
+                (part.count[k], sum) = (sum, sum + part.count[k]);
+            }
+            if sum != start {
                 self.slot[k] = self.filled.len() as u32;
                 self.filled.push(k as u32);
-                sum += *a;
                 self.points.push(sum);
+                let leaves = self.leaf_base.last().copied().unwrap_or(0) + (sum - start).min(SUBS as u32);
+                self.leaf_base.push(leaves);
             }
-            *a = sum - *a;
         }
         sized(&mut self.sorted, total, (0, 0));
-        for &(key, i) in &self.keyed {
-            let a = &mut at[(key >> SUB_BITS) as usize];
-            self.sorted[*a as usize] = (key & (SUBS as u32 - 1), i);
-            *a += 1;
-        }
+        let out = Scatter(self.sorted.as_mut_ptr());
+        let out = &out;
+        split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(&mut self.parts[..parts]).for_each(
+            |(keyed, part)| {
+                for &(key, i) in keyed.iter() {
+                    let at = &mut part.count[(key >> SUB_BITS) as usize];
+                    // SAFETY (what it buys: the scatter in parallel, half
+                    // of a serial sort's time): this part's points of cell k
+                    // go to its own range of `sorted`, which starts at the
+                    // cursor set above and holds exactly its count of them;
+                    // ranges of different (cell, part) pairs are disjoint
+                    // and all lie below `total`, the buffer's length.
+                    unsafe { out.0.add(*at as usize).write((key & (SUBS as u32 - 1), i)) };
+                    *at += 1;
+                }
+            },
+        );
+        let [px, py, pz] = inputs.pts;
         // Per cell: sort by sub-cube, gather the coordinates, cut leaves.
         let slots = self.filled.len();
         for v in [&mut self.x, &mut self.y, &mut self.z] {
             sized(v, total, 0.0);
         }
         sized(&mut self.pixel, total, 0);
-        sized(&mut self.leaves, slots * SUBS, Leaf::default());
+        sized(&mut self.leaves, *self.leaf_base.last().unwrap_or(&0) as usize, Leaf::default());
         sized(&mut self.leaf_count, slots, 0);
         sized(&mut self.boxes, slots, ([0.0; 3], [0.0; 3]));
         let ends = &self.points[1..];
@@ -198,7 +222,7 @@ impl Grid {
             .zip(split_at_ends(&mut self.y, ends))
             .zip(split_at_ends(&mut self.z, ends))
             .zip(split_at_ends(&mut self.pixel, ends))
-            .zip(self.leaves.par_chunks_mut(SUBS))
+            .zip(split_at_ends(&mut self.leaves, &self.leaf_base[1..]))
             .zip(self.leaf_count.par_iter_mut())
             .zip(self.boxes.par_iter_mut())
             .zip(&self.points[..slots])
@@ -227,15 +251,17 @@ impl Grid {
                     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
                     for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
                         for &v in v {
-                            lo[a] = lo[a].min(v);
-                            hi[a] = hi[a].max(v);
+                            // Finite values: a select is one `minss`,
+                            // `f32::min` three (its NaN rule).
+                            lo[a] = if v < lo[a] { v } else { lo[a] };
+                            hi[a] = if v > hi[a] { v } else { hi[a] };
                         }
                     }
                     // The min and max of f32 values: exact in f64.
                     let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
                     for a in 0..3 {
-                        clo[a] = clo[a].min(lo[a]);
-                        chi[a] = chi[a].max(hi[a]);
+                        clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
+                        chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
                     }
                     leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
                     k += 1;
@@ -247,7 +273,8 @@ impl Grid {
 
     /// The leaves of slot `s`.
     pub fn leaves(&self, s: usize) -> &[Leaf] {
-        &self.leaves[s * SUBS..s * SUBS + self.leaf_count[s] as usize]
+        let base = self.leaf_base[s] as usize;
+        &self.leaves[base..base + self.leaf_count[s] as usize]
     }
 
     /// Valid points in the grid.
@@ -286,22 +313,4 @@ impl Grid {
         let r = fine_of(value, self.inv) as i64 - self.lo[axis] as i64;
         (r.max(0) >> self.shift).min(self.dims[axis] as i64 - 1) as usize
     }
-}
-
-/// The fine coordinate of `v`: ⌊v · inv⌋, clamped to ±2^30. Monotone in
-/// `v` (a product by a positive constant, a clamp and a floor are), and
-/// no libm call: without SSE4.1 `f64::floor` is one, a fifth of the
-/// grid's time.
-#[inline(always)]
-#[allow(clippy::manual_clamp)] // `clamp` keeps a NaN; this must not
-fn fine_of(v: f64, inv: f64) -> i32 {
-    const LIMIT: f64 = (1 << 30) as f64;
-    // `max` and `min` drop a NaN operand: t is never NaN.
-    let t = (v * inv).max(-LIMIT).min(LIMIT);
-    // SAFETY (what it buys: the saturating `as` costs a fifth of the key
-    // pass, by instruction count): t is finite and within ±2^30, so the
-    // truncation toward zero fits an i32.
-    let i: i32 = unsafe { t.to_int_unchecked() };
-    // Toward zero, then down for negative non-integers: the floor.
-    i - ((i as f64) > t) as i32
 }

@@ -14,6 +14,7 @@
 //! looked at is decided by the exact f32 predicate. A pivot stops at its
 //! first partner and marks both: the relation is symmetric.
 mod grid;
+mod keys;
 mod search;
 
 use super::bounds::{Reach, SLACK};

@@ -73,6 +73,12 @@ impl<'a> Search<'a> {
                     if !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
                         continue;
                     }
+                    if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
+                        for q in (a.start..a.end).chain(b.start..b.end) {
+                            self.found[q as usize].store(true, Relaxed);
+                        }
+                        break 'cells;
+                    }
                     // The pivots still without a partner, kept in place
                     // (a loop, not `retain`: a closure would not inherit AVX2).
                     let mut kept = 0;
