@@ -5,8 +5,7 @@
 //! plane and hence the same mask. The plane must face the camera from below
 //! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
-use crate::chunks::split_at_ends;
-use crate::cloud::Cloud;
+use crate::cloud::{is_valid_for, Cloud};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// The largest angle between the floor's upward normal and the camera's up.
@@ -74,6 +73,33 @@ impl Plane {
         self.height_of(p).abs() <= tolerance_at(scanner, &v)
     }
 
+    /// How many of the points (x, y, z columns) are valid and on the plane.
+    fn count_holding(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.count_holding_avx2(scanner, v) };
+        }
+        self.count_holding_in(scanner, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn count_holding_avx2(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
+        self.count_holding_in(scanner, v)
+    }
+
+    #[inline(always)]
+    fn count_holding_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3]) -> usize {
+        let m = x.len().min(y.len()).min(z.len());
+        let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+        let mut count = 0;
+        for i in 0..m {
+            count += (is_valid_for(scanner, x[i], y[i], z[i]) & self.holds_for(scanner, [x[i], y[i], z[i]])) as usize;
+        }
+        count
+    }
+
     /// Gravity's direction if the plane is level: minus its normal.
     pub fn down(&self) -> super::Down {
         let n = self.normal;
@@ -86,22 +112,93 @@ impl Plane {
     }
 }
 
-/// A subsample point with its tolerance.
-type Sampled = (Vector3<f64>, f64);
+/// Points as columns (x, y, z and each one's tolerance `t`): the loops
+/// over them vectorize, four f64 a step with AVX2.
+#[derive(Default)]
+struct Points {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    t: Vec<f64>,
+}
+
+impl Points {
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// `n` points, to be overwritten (no pass to clear them).
+    fn resize(&mut self, n: usize) {
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.t] {
+            v.truncate(n);
+            v.resize(n, 0.0);
+        }
+    }
+
+    /// How many points lie within their tolerance of the plane `n·p + d =
+    /// 0`: 256 hypotheses × 4096 points a frame.
+    fn count_near(&self, n: &Vector3<f64>, d: f64) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.count_near_avx2(n, d) };
+        }
+        self.count_near_in(n, d)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn count_near_avx2(&self, n: &Vector3<f64>, d: f64) -> usize {
+        self.count_near_in(n, d)
+    }
+
+    #[inline(always)]
+    fn count_near_in(&self, n: &Vector3<f64>, d: f64) -> usize {
+        let m = self.len();
+        let (x, y, z, t) = (&self.x[..m], &self.y[..m], &self.z[..m], &self.t[..m]);
+        let mut count = 0;
+        for i in 0..m {
+            count += (distance(n, d, [x[i], y[i], z[i]]) <= t[i]) as usize;
+        }
+        count
+    }
+
+    /// Into `out`, in order, the points within their tolerance of the
+    /// plane, without a branch per point.
+    fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Points) {
+        let m = self.len();
+        // Each point is written at the next free slot, which advances only
+        // past an inlier: one slot more than points.
+        out.resize(m + 1);
+        let (x, y, z, t) = (&self.x[..m], &self.y[..m], &self.z[..m], &self.t[..m]);
+        let (ox, oy, oz) = (&mut out.x[..m + 1], &mut out.y[..m + 1], &mut out.z[..m + 1]);
+        let mut k = 0;
+        for i in 0..m {
+            let p = [x[i], y[i], z[i]];
+            (ox[k], oy[k], oz[k]) = (p[0], p[1], p[2]);
+            k += (distance(n, d, p) <= t[i]) as usize;
+        }
+        for v in [&mut out.x, &mut out.y, &mut out.z, &mut out.t] {
+            v.truncate(k);
+        }
+    }
+}
+
+/// |n·p + d|, `n.dot(p)` in nalgebra's order: (x + y) + z.
+#[inline(always)]
+fn distance(n: &Vector3<f64>, d: f64, p: [f64; 3]) -> f64 {
+    (n.x * p[0] + n.y * p[1] + n.z * p[2] + d).abs()
+}
 
 /// The estimate's buffers, kept from frame to frame by a detector: a
 /// stream allocates nothing here once its first frame is done.
 #[derive(Default)]
 pub struct Buffers {
-    counts: Vec<usize>,
-    hyp: Vec<Sampled>,
-    refine: Vec<Sampled>,
-    inliers: Vec<Vector3<f64>>,
-}
-
-/// How many multiples of `step` lie in `from..to`.
-fn multiples(from: usize, to: usize, step: usize) -> usize {
-    to.div_ceil(step) - from.div_ceil(step)
+    /// Per chunk of pixels: its valid ones.
+    valid: Vec<Vec<u32>>,
+    hyp: Points,
+    refine: Points,
+    inliers: Points,
 }
 
 /// The floor plane of a frame, or one line saying why there is none.
@@ -117,95 +214,81 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // themselves; every sum keeps its sequential order, so the plane is
     // the same bit for bit on any number of threads.
     const CHUNK: usize = 1 << 14;
-    let n = cloud.len();
-    let chunk = |c: usize| crate::chunks::range(c, CHUNK, n);
-    let chunks = n.div_ceil(CHUNK);
-    b.counts.clear();
-    (0..chunks)
-        .into_par_iter()
-        .map(|c| chunk(c).filter(|&i| cloud.is_valid(i)).count())
-        .collect_into_vec(&mut b.counts);
-    let valid: usize = b.counts.iter().sum();
+    let pixels = cloud.len();
+    let scanner = cloud.is_scanner();
+    let (cx, cy, cz) = (&cloud.x[..pixels], &cloud.y[..pixels], &cloud.z[..pixels]);
+    let chunks = pixels.div_ceil(CHUNK);
+    // Each chunk's valid pixels, without a branch per pixel.
+    b.valid.resize_with(chunks, Vec::new);
+    b.valid[..chunks].par_iter_mut().enumerate().for_each(|(c, out)| {
+        let r = crate::chunks::range(c, CHUNK, pixels);
+        let (x, y, z) = (&cx[r.clone()], &cy[r.clone()], &cz[r.clone()]);
+        // Every slot up to the count is written below: no clearing pass.
+        out.truncate(x.len());
+        out.resize(x.len(), 0);
+        let mut k = 0;
+        for j in 0..x.len().min(y.len()).min(z.len()).min(out.len()) {
+            out[k] = (r.start + j) as u32;
+            k += is_valid_for(scanner, x[j], y[j], z[j]) as usize;
+        }
+        out.truncate(k);
+    });
+    let lists = &b.valid[..chunks];
+    let valid: usize = lists.iter().map(Vec::len).sum();
     if valid < 3 {
         return Err(format!("no floor plane: {valid} valid points"));
     }
-    let scanner = cloud.is_scanner();
-    let point = |i: usize| {
-        let p = cloud.point(i);
+    // Every `step`-th valid point (by rank) of each subsample, with its
+    // tolerance.
+    let point = |i: u32| {
+        let p = cloud.point(i as usize);
         Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
     };
-    // Every `step`-th valid point (by rank) of each subsample, with its
-    // tolerance, each chunk into its own part of the subsamples.
-    let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
-    let (mut rank, mut first_rank, mut hyp_ends, mut refine_ends) = (0, vec![], vec![], vec![]);
-    for &count in &b.counts {
-        first_rank.push(rank);
-        let last = (hyp_ends.last().copied().unwrap_or(0), refine_ends.last().copied().unwrap_or(0));
-        hyp_ends.push(last.0 + multiples(rank, rank + count, hyp_step) as u32);
-        refine_ends.push(last.1 + multiples(rank, rank + count, refine_step) as u32);
-        rank += count;
-    }
-    let zero = (Vector3::zeros(), 0.0);
-    b.hyp.clear();
-    b.hyp.resize(*hyp_ends.last().unwrap_or(&0) as usize, zero);
-    b.refine.clear();
-    b.refine.resize(*refine_ends.last().unwrap_or(&0) as usize, zero);
-    split_at_ends(&mut b.hyp, &hyp_ends)
-        .into_par_iter()
-        .zip(split_at_ends(&mut b.refine, &refine_ends))
-        .enumerate()
-        .for_each(|(c, (hyp, refine))| {
-            // Valid points until the next pick of each (a countdown: a
-            // division per point would cost more than the pass).
-            let rank = first_rank[c];
-            let (mut to_hyp, mut to_refine) =
-                (rank.next_multiple_of(hyp_step) - rank, rank.next_multiple_of(refine_step) - rank);
-            let (mut h, mut r) = (0, 0);
-            for i in chunk(c).filter(|&i| cloud.is_valid(i)) {
-                if to_hyp == 0 || to_refine == 0 {
-                    let p = point(i);
-                    let t = tolerance_at(scanner, &p);
-                    if to_hyp == 0 {
-                        (hyp[h], h, to_hyp) = ((p, t), h + 1, hyp_step);
-                    }
-                    if to_refine == 0 {
-                        (refine[r], r, to_refine) = ((p, t), r + 1, refine_step);
-                    }
-                }
-                to_hyp -= 1;
-                to_refine -= 1;
+    let sample = |step: usize, out: &mut Points| {
+        out.resize(valid.div_ceil(step));
+        let (mut first, mut at) = (0usize, 0);
+        for list in lists {
+            for k in (first.next_multiple_of(step) - first..list.len()).step_by(step) {
+                let p = point(list[k]);
+                (out.x[at], out.y[at], out.z[at], out.t[at]) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
+                at += 1;
             }
-        });
+            first += list.len();
+        }
+    };
+    let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
+    let (hyp, refine) = (&mut b.hyp, &mut b.refine);
+    rayon::join(|| sample(hyp_step, hyp), || sample(refine_step, refine));
     let (hyp, refine) = (&b.hyp, &b.refine);
     let min_cos = MAX_TILT_DEG.to_radians().cos();
     let mut rng = SplitMix(SEED);
     let draws: Vec<[usize; 3]> = (0..HYPOTHESES).map(|_| [0; 3].map(|_| rng.below(hyp.len()))).collect();
+    let at = |i: usize| Vector3::new(hyp.x[i], hyp.y[i], hyp.z[i]);
     // The first hypothesis with the most inliers.
     let best = draws
         .par_iter()
         .enumerate()
         .filter_map(|(k, &[a, b, c])| {
-            let [a, b, c] = [a, b, c].map(|i| hyp[i].0);
+            let [a, b, c] = [at(a), at(b), at(c)];
             let (n, d) = oriented(&(b - a).cross(&(c - a)), &a)?;
             if -n.y < min_cos {
                 return None; // not below the camera, or too steep
             }
-            let count = hyp.iter().filter(|(p, t)| (n.dot(p) + d).abs() <= *t).count();
-            Some((count, std::cmp::Reverse(k), n, d))
+            Some((hyp.count_near(&n, d), std::cmp::Reverse(k), n, d))
         })
         .max_by_key(|h| (h.0, h.1));
     let Some((_, _, mut n, mut d)) = best else {
         return Err(format!("no floor plane: no plane within {MAX_TILT_DEG}° of the camera's up axis"));
     };
-    // Least squares on the inliers of a larger subsample, twice: the
+    // Least squares on the inliers of a larger subsample, three times: the
     // normal is the covariance's smallest eigenvector.
     for _ in 0..3 {
-        b.inliers.clear();
-        b.inliers.extend(refine.iter().filter(|(p, t)| (n.dot(p) + d).abs() <= *t).map(|(p, _)| p));
-        if b.inliers.len() < 3 {
+        let inliers = &mut b.inliers;
+        refine.near_into(&n, d, inliers);
+        if inliers.len() < 3 {
             break;
         }
-        let Some((m, e)) = fit(&b.inliers) else { break };
+        let Some((m, e)) = fit(inliers) else { break };
         if -m.y < min_cos {
             break;
         }
@@ -214,7 +297,10 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let plane = Plane { normal: [n.x, n.y, n.z], height_m: d, inliers: 0 };
     let inliers: usize = (0..chunks)
         .into_par_iter()
-        .map(|c| chunk(c).filter(|&i| cloud.is_valid(i) && plane.holds_for(scanner, cloud.point(i))).count())
+        .map(|c| {
+            let r = crate::chunks::range(c, CHUNK, pixels);
+            plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]])
+        })
         .sum();
     let share = inliers as f64 / valid as f64;
     if share < MIN_SHARE {
@@ -245,13 +331,30 @@ fn oriented(m: &Vector3<f64>, p: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
 }
 
 /// The least-squares plane through points: centroid and smallest
-/// eigenvector of the covariance.
-fn fit(points: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
-    let c = points.iter().fold(Vector3::zeros(), |s, p| s + *p) / points.len() as f64;
-    let cov = points.iter().fold(Matrix3::zeros(), |s, p| {
-        let q = *p - c;
-        s + q * q.transpose()
-    });
+/// eigenvector of the covariance. The sums run in the points' order and
+/// equal nalgebra's fold of `q qᵀ` bit for bit: six of its nine entries
+/// are distinct (q_i q_j = q_j q_i exactly).
+fn fit(points: &Points) -> Option<(Vector3<f64>, f64)> {
+    let m = points.len();
+    let (x, y, z) = (&points.x[..m], &points.y[..m], &points.z[..m]);
+    let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
+    for i in 0..m {
+        (sx, sy, sz) = (sx + x[i], sy + y[i], sz + z[i]);
+    }
+    let c = Vector3::new(sx, sy, sz) / m as f64;
+    let mut s = [0.0f64; 6];
+    for i in 0..m {
+        let q = [x[i] - c.x, y[i] - c.y, z[i] - c.z];
+        s = [
+            s[0] + q[0] * q[0],
+            s[1] + q[0] * q[1],
+            s[2] + q[0] * q[2],
+            s[3] + q[1] * q[1],
+            s[4] + q[1] * q[2],
+            s[5] + q[2] * q[2],
+        ];
+    }
+    let cov = Matrix3::new(s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5]);
     let eig = SymmetricEigen::new(cov);
     let i = eig.eigenvalues.imin();
     oriented(&eig.eigenvectors.column(i).into_owned(), &c)
@@ -271,5 +374,71 @@ impl SplitMix {
 
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = SplitMix(seed);
+        move || (s.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The six column sums are nalgebra's fold of `q qᵀ`, bit for bit.
+    #[test]
+    fn fit_equals_the_fold_of_outer_products() {
+        let mut next = rng(7);
+        for m in [3, 10, 1000, 65536] {
+            let mut pts = Points::default();
+            pts.resize(m);
+            for i in 0..m {
+                (pts.x[i], pts.y[i], pts.z[i]) = (next() * 4.0 - 2.0, 1.2 + 0.01 * next(), next() * 5.0);
+            }
+            pts.x[0] = -0.0;
+            let v: Vec<Vector3<f64>> = (0..m).map(|i| Vector3::new(pts.x[i], pts.y[i], pts.z[i])).collect();
+            let c = v.iter().fold(Vector3::zeros(), |s, p| s + *p) / m as f64;
+            let cov = v.iter().fold(Matrix3::zeros(), |s, p| {
+                let q = *p - c;
+                s + q * q.transpose()
+            });
+            let eig = SymmetricEigen::new(cov);
+            let want = oriented(&eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned(), &c);
+            assert_eq!(fit(&pts), want, "{m} points");
+        }
+    }
+
+    /// A pitched camera over a noisy floor with a box: the same plane, bit
+    /// for bit, on one, two and three threads.
+    #[test]
+    fn the_plane_is_the_same_on_any_number_of_threads() {
+        let (w, h) = (320u32, 240u32);
+        let mut next = rng(11);
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        let (pitch, height) = (0.3f64, 1.1f64);
+        for v in 0..h {
+            for u in 0..w {
+                // A ray through the pixel, down onto the floor (or a box).
+                let ray = [(u as f64 - 160.0) / 300.0, (v as f64 - 120.0) / 300.0, 1.0];
+                let (c, s) = (pitch.cos(), pitch.sin());
+                let down = ray[1] * c + ray[2] * s;
+                let t = if down > 0.05 { height / down } else { f64::NAN };
+                let t = if (140..180).contains(&u) && (150..200).contains(&v) { t * 0.8 } else { t };
+                let noise = 0.004 * (next() - 0.5);
+                x.push((ray[0] * t) as f32);
+                y.push((ray[1] * t + noise) as f32);
+                z.push((ray[2] * t) as f32);
+            }
+        }
+        let cloud = Cloud::new(w, h, x, y, z).unwrap();
+        let planes: Vec<Plane> = (1..=3)
+            .map(|threads| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| estimate(&cloud).unwrap())
+            })
+            .collect();
+        assert!(planes[0].inliers > 10_000, "{:?}", planes[0]);
+        assert!(planes.iter().all(|p| p == &planes[0]), "{planes:?}");
     }
 }
