@@ -5,6 +5,7 @@
 //! plane and hence the same mask. The plane must face the camera from below
 //! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
+use crate::chunks::split_at_ends;
 use crate::cloud::{is_valid_for, Cloud};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -244,21 +245,35 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
         let p = cloud.point(i as usize);
         Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
     };
+    // Each list's picks go to their own part of the sample: in parallel.
     let sample = |step: usize, out: &mut Points| {
         out.resize(valid.div_ceil(step));
-        let (mut first, mut at) = (0usize, 0);
+        let (mut first, mut firsts, mut ends) = (0usize, Vec::with_capacity(chunks), Vec::with_capacity(chunks));
         for list in lists {
-            for k in (first.next_multiple_of(step) - first..list.len()).step_by(step) {
-                let p = point(list[k]);
-                (out.x[at], out.y[at], out.z[at], out.t[at]) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
-                at += 1;
-            }
+            firsts.push(first);
             first += list.len();
+            ends.push(first.div_ceil(step) as u32);
         }
+        let Points { x, y, z, t } = out;
+        split_at_ends(x, &ends)
+            .into_par_iter()
+            .zip(split_at_ends(y, &ends))
+            .zip(split_at_ends(z, &ends))
+            .zip(split_at_ends(t, &ends))
+            .zip(lists)
+            .zip(&firsts)
+            .for_each(|(((((x, y), z), t), list), &first)| {
+                let picks = (first.next_multiple_of(step) - first..list.len()).step_by(step);
+                for ((((k, x), y), z), t) in picks.zip(x).zip(y).zip(z).zip(t) {
+                    let p = point(list[k]);
+                    (*x, *y, *z, *t) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
+                }
+            });
     };
     let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
     let (hyp, refine) = (&mut b.hyp, &mut b.refine);
-    rayon::join(|| sample(hyp_step, hyp), || sample(refine_step, refine));
+    sample(hyp_step, hyp);
+    sample(refine_step, refine);
     let (hyp, refine) = (&b.hyp, &b.refine);
     let min_cos = MAX_TILT_DEG.to_radians().cos();
     let mut rng = SplitMix(SEED);
