@@ -75,6 +75,28 @@ pub fn map_xy(p: [f32; 3]) -> (f64, f64) {
     (p[2] as f64, -(p[0] as f64))
 }
 
+/// ⌊d / r⌋ for d ≥ 0 (`cell_of`'s rule: the bounds hold every point, so
+/// the quotient is ≥ 0, where truncation is the floor), from the product
+/// d · (1/r): it is within 3 ulps of the quotient (< 4·10⁻⁷ below 2^30;
+/// a grid has at most 2^26 cells), so away from an integer both have the
+/// same floor; within 10⁻⁶ of one, the division decides. Two divisions a
+/// point were a third of the grid's time.
+#[inline(always)]
+fn cell_index(d: f64, r: f64, inv: f64) -> usize {
+    let t = d * inv;
+    if t > -1.0 && t < (1u64 << 30) as f64 {
+        // SAFETY (what it buys: the saturating casts to and from usize are
+        // a dozen instructions each, most of this function's time): t is
+        // finite and within (−1, 2^30), so its truncation fits an i32.
+        let k: i32 = unsafe { t.to_int_unchecked() };
+        let frac = t - k as f64;
+        if frac > 1e-6 && frac < 1.0 - 1e-6 {
+            return k as usize;
+        }
+    }
+    (d / r) as usize
+}
+
 /// `pts`: every pixel's point in the scene's frame.
 pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     if !(o.resolution.is_finite() && o.resolution > 0.0) {
@@ -91,9 +113,11 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         .into_par_iter()
         .map(|c| {
             let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
+            // Finite values: a select is one `minss`, `f32::min` three.
+            let (min, max) = (|a: f32, b: f32| if b < a { b } else { a }, |a: f32, b: f32| if b > a { b } else { a });
             for p in crate::chunks::range(c, CHUNK, n).filter_map(kept) {
-                lo = (lo.0.min(p[2]), lo.1.min(-p[0]));
-                hi = (hi.0.max(p[2]), hi.1.max(-p[0]));
+                lo = (min(lo.0, p[2]), min(lo.1, -p[0]));
+                hi = (max(hi.0, p[2]), max(hi.1, -p[0]));
             }
             (lo, hi)
         })
@@ -117,14 +141,13 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     // cells (a cell already at least that high is only read).
     use std::sync::atomic::{AtomicI8, Ordering::Relaxed};
     let cells: Vec<AtomicI8> = (0..width * height).map(|_| AtomicI8::new(UNKNOWN)).collect();
+    let inv = 1.0 / r;
     (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
         for i in crate::chunks::range(c, CHUNK, n) {
             let Some(p) = kept(i) else { continue };
             let (x, y) = map_xy(p);
-            // floor((x − x0) / r), as `cell_of`: the quotient is ≥ 0 (x ≥ x0),
-            // where truncation is the floor; the bounds above hold every point.
-            let cx = (((x - origin[0]) / r) as usize).min(width - 1);
-            let cy = (((y - origin[1]) / r) as usize).min(height - 1);
+            let cx = cell_index(x - origin[0], r, inv).min(width - 1);
+            let cy = cell_index(y - origin[1], r, inv).min(height - 1);
             let marked = s.mask.data[i] != 0;
             // The halo at an object's foot is floor that was seen: free.
             let seen = if marked && !s.is_halo(p) {
@@ -149,4 +172,31 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         cells: cells.into_iter().map(AtomicI8::into_inner).collect(),
     };
     Ok(g)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cell_index;
+
+    /// The product's floor is the quotient's, on and next to cell edges.
+    #[test]
+    fn cell_index_is_the_floor_of_the_quotient() {
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for r in [0.05, 0.1, 0.025, 0.07, 0.3, 1.0 / 3.0] {
+            let inv = 1.0 / r;
+            for _ in 0..20_000 {
+                let k = (next() * 4000.0).floor();
+                for d in [k * r, (k + next()) * r, f64::from_bits((k * r).to_bits() + 1), (k * r).next_down()] {
+                    let d = d.max(0.0);
+                    assert_eq!(cell_index(d, r, inv), (d / r) as usize, "d {d} r {r}");
+                }
+            }
+        }
+    }
 }

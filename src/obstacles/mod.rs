@@ -145,7 +145,7 @@ impl Pts<'_> {
         let valid = if self.camera {
             crate::cloud::is_valid_for(self.scanner, p[0], p[1], p[2])
         } else {
-            p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
+            p[0].is_finite() & p[1].is_finite() & p[2].is_finite()
         };
         valid.then_some(p)
     }

@@ -198,7 +198,8 @@ impl Join<'_> {
     fn close(&self, i: usize, j: usize) -> bool {
         let (x, y, z) = (self.pts.x, self.pts.y, self.pts.z);
         let (dx, dy, dz) = (x[i] - x[j], y[i] - y[j], z[i] - z[j]);
-        let gap = self.g0 + self.g1 * self.cz[i].max(self.cz[j]);
+        let (ci, cj) = (self.cz[i], self.cz[j]);
+        let gap = self.g0 + self.g1 * if cj > ci { cj } else { ci };
         dx * dx + dy * dy + dz * dz < gap * gap
     }
 
