@@ -121,19 +121,12 @@ impl<'a> Search<'a> {
     fn hit<const AVX2: bool>(&self, p: [f32; 3], b: &Leaf) -> Option<usize> {
         let (g, c) = (self.grid, &self.c);
         let (start, end) = (b.start as usize, b.end as usize);
-        if end - start < LANES {
-            return (start..end).find(|&q| compatible(c, p, [g.x[q], g.y[q], g.z[q]]));
-        }
         fn row(v: &[f32], at: usize) -> &Row {
             v[at..at + LANES].try_into().expect("eight lanes")
         }
-        let mut q = start;
-        loop {
-            // The last step overlaps the one before: a point looked at twice
-            // gives the same answer.
-            let at = q.min(end - LANES);
+        let lanes = |at: usize| {
             let (x, y, z) = (row(&g.x, at), row(&g.y, at), row(&g.z, at));
-            let bits = if AVX2 {
+            if AVX2 {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: AVX2 is only asked for when the CPU has it (`run`).
                 unsafe {
@@ -143,7 +136,26 @@ impl<'a> Search<'a> {
                 unreachable!()
             } else {
                 lanes::portable(c, p, x, y, z)
-            };
+            }
+        };
+        if end - start < LANES {
+            let len = g.x.len();
+            if len < LANES {
+                return (start..end).find(|&q| compatible(c, p, [g.x[q], g.y[q], g.z[q]]));
+            }
+            // A short leaf in one step too (most of a scan's are): eight
+            // lanes around it, the bits outside it dropped. No branch per
+            // point, which the scalar loop's early exit mispredicts.
+            let at = start.min(len - LANES);
+            let bits = lanes(at) & (((1u32 << (end - start)) - 1) << (start - at));
+            return (bits != 0).then(|| at + bits.trailing_zeros() as usize);
+        }
+        let mut q = start;
+        loop {
+            // The last step overlaps the one before: a point looked at twice
+            // gives the same answer.
+            let at = q.min(end - LANES);
+            let bits = lanes(at);
             if bits != 0 {
                 return Some(at + bits.trailing_zeros() as usize);
             }
