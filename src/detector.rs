@@ -260,11 +260,12 @@ impl Detector {
             (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
+        let valid = cloud.valid_count();
         Ok(Detection {
             backend: self.backend,
             mask,
-            valid: cloud.valid_count(),
-            np: np(cloud, &self.derived),
+            valid,
+            np: np_of(cloud, &self.derived, valid),
             ms,
             stages,
             level: used,
@@ -324,13 +325,8 @@ impl Pipelined<'_> {
         let engine = d.engine.as_mut().ok_or_else(|| Error::Backend(format!("{} has no Vulkan engine", d.backend)))?;
         let leveled = (!used.is_camera()).then_some(&d.leveled);
         let ticket = engine.submit(kernel, cloud, leveled, &d.derived)?;
-        self.pending.push_back(Pending {
-            ticket,
-            level: used,
-            valid: cloud.valid_count(),
-            np: np(cloud, &d.derived),
-            start,
-        });
+        let valid = cloud.valid_count();
+        self.pending.push_back(Pending { ticket, level: used, valid, np: np_of(cloud, &d.derived, valid), start });
         if self.pending.len() >= self.depth {
             return self.pop().map(Some);
         }
@@ -380,9 +376,15 @@ impl Drop for Pipelined<'_> {
 /// window (a point behind it has z < 0): each valid point's window is then
 /// every other valid point, the full definition's pairs.
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
+    np_of(cloud, derived, cloud.valid_count())
+}
+
+/// [`np`] of a cloud with `valid` valid points (a detection counts them
+/// once for both).
+fn np_of(cloud: &Cloud, derived: &Derived, valid: usize) -> u64 {
     use rayon::prelude::*;
     if cloud.is_scanner() {
-        let v = cloud.valid_count() as u64;
+        let v = valid as u64;
         return v * v.saturating_sub(1);
     }
     let k = cloud.width().max(cloud.height());
