@@ -48,6 +48,11 @@ impl Reach {
         }
     }
 
+    /// The middle of the |dy| band.
+    pub fn mid_dy(&self) -> f64 {
+        (self.ht_lo + self.hmax_hi) / 2.0
+    }
+
     /// The largest |dy| a compatible point can have.
     pub fn max_dy(&self) -> f64 {
         self.hmax_hi + self.pad

@@ -283,12 +283,18 @@ impl Grid {
     }
 
     /// Into `out`, the slots of the filled cells that may hold a partner of
-    /// some point of slot `s` (their boxes may match its box), nearest
-    /// first: a partner is most often straight above or below.
+    /// some point of slot `s` (their boxes may match its box), horizontally
+    /// nearest first (a partner is most often straight above or below),
+    /// and among those the likeliest height first. The order changes no
+    /// mark, only how soon a pivot stops.
     pub fn candidates(&self, reach: &Reach, s: usize, out: &mut Vec<(u32, u32)>) {
         let (lo, hi) = self.boxes[s];
         let r = reach.radius(reach.max_dy());
         let range = |a: usize, lo: f64, hi: f64| self.coord(a, lo)..=self.coord(a, hi);
+        // Vertically, the cells a band's middle (H_T + H_max) / 2 away first:
+        // their points are most often partners, where nearer cells hold
+        // many pairs just under H_T.
+        let best_up = (reach.mid_dy() / self.cell).round() as usize;
         let k = self.filled[s] as usize;
         let home = [k % self.dims[0], k / self.dims[0] % self.dims[1], k / self.dims[0] / self.dims[1]];
         out.clear();
@@ -298,7 +304,8 @@ impl Grid {
                     let t = self.slot[(cz * self.dims[1] + cy) * self.dims[0] + cx];
                     if t != u32::MAX && reach.boxes_may_match((lo, hi), self.boxes[t as usize]) {
                         let ring = cx.abs_diff(home[0]).max(cz.abs_diff(home[2]));
-                        out.push((((ring.min(0xffff) << 16) | cy.abs_diff(home[1]).min(0xffff)) as u32, t));
+                        let up = cy.abs_diff(home[1]).abs_diff(best_up);
+                        out.push((((ring.min(0xffff) << 16) | up.min(0xffff)) as u32, t));
                     }
                 }
             }
