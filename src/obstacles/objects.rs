@@ -294,10 +294,13 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
     let (w, h) = (s.cloud.width() as usize, s.cloud.height() as usize);
     let n = s.cloud.len();
     let mask = &s.mask.data[..n];
-    b.parent.clear();
-    b.parent.resize(n, NONE);
-    b.labels.clear();
-    b.labels.resize(n, 0);
+    // Every pixel starts unlinked and unlabelled: cleared in parallel
+    // chunks (two full-frame arrays, the largest writes of this pass).
+    for (v, fill) in [(&mut b.parent, NONE), (&mut b.labels, 0)] {
+        v.truncate(n);
+        v.resize(n, fill);
+        v.par_chunks_mut(1 << 16).for_each(|c| c.fill(fill));
+    }
     b.acc.clear();
     let (g0, g1) = (o.gap_m as f32, o.gap_per_m as f32);
     let (x, y, z, cz) = (pts.x, pts.y, pts.z, &s.cloud.z[..n]);
@@ -361,8 +364,9 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
                     a.body += 1;
                     for ((sum, (min, max)), c) in a.sum.iter_mut().zip(a.min.iter_mut().zip(a.max.iter_mut())).zip(p) {
                         *sum += c as f64;
-                        *min = min.min(c);
-                        *max = max.max(c);
+                        // Finite values: a select, not `f32::min`'s NaN rule.
+                        *min = if c < *min { c } else { *min };
+                        *max = if c > *max { c } else { *max };
                     }
                     // The squared distance here, its root once per object: the
                     // root is monotonic, so the nearest is the same.
@@ -399,10 +403,11 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
             pixel_box: a.pixel_box,
         });
     }
-    for l in b.labels.iter_mut() {
-        if *l != 0 {
+    let ids = &b.ids;
+    b.labels.par_chunks_mut(1 << 16).for_each(|c| {
+        for l in c.iter_mut().filter(|l| **l != 0) {
             *l = ids[*l as usize - 1];
         }
-    }
+    });
     Ok(out)
 }
