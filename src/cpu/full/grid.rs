@@ -69,6 +69,8 @@ pub struct Grid {
     keyed: Vec<(u32, u32)>,
     sorted: Vec<(u32, u32)>,
     parts: Vec<Part>,
+    /// Points per cell, all parts together.
+    total: Vec<u32>,
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
@@ -173,17 +175,30 @@ impl Grid {
         self.points.push(0);
         self.leaf_base.clear();
         self.leaf_base.push(0);
-        let mut sum = 0;
-        for k in 0..cells {
-            let start = sum;
-            for part in &mut self.parts[..parts] {
-                (part.count[k], sum) = (sum, sum + part.count[k]);
+        // Most cells are empty: their totals first (a vectorized sum of the
+        // parts' counts), then only the filled ones get positions, sixteen
+        // empty cells skipped at a time.
+        sized(&mut self.total, cells, 0);
+        self.total.copy_from_slice(&self.parts[0].count[..cells]);
+        for part in &self.parts[1..parts] {
+            for (t, &c) in self.total.iter_mut().zip(&part.count[..cells]) {
+                *t += c;
             }
-            if sum != start {
+        }
+        let mut sum = 0;
+        for (block, totals) in self.total.chunks(16).enumerate() {
+            if totals.iter().fold(0, |a, &t| a | t) == 0 {
+                continue;
+            }
+            for (j, &t) in totals.iter().enumerate().filter(|(_, &t)| t != 0) {
+                let k = block * 16 + j;
+                for part in &mut self.parts[..parts] {
+                    (part.count[k], sum) = (sum, sum + part.count[k]);
+                }
                 self.slot[k] = self.filled.len() as u32;
                 self.filled.push(k as u32);
                 self.points.push(sum);
-                let leaves = self.leaf_base.last().copied().unwrap_or(0) + (sum - start).min(SUBS as u32);
+                let leaves = self.leaf_base.last().copied().unwrap_or(0) + t.min(SUBS as u32);
                 self.leaf_base.push(leaves);
             }
         }
