@@ -22,6 +22,8 @@ pub mod render;
 pub mod ros;
 pub mod sensor;
 pub mod stages;
+#[cfg(test)]
+mod test_rng;
 #[cfg(feature = "vulkan")]
 pub mod vk;
 pub mod window;

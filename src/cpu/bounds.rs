@@ -155,13 +155,7 @@ mod tests {
     /// is compatible under the f32 predicate, and the test does fire.
     #[test]
     fn surely_matching_boxes_hold_only_compatible_pairs() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f64 / (1u64 << 24) as f64
-        };
+        let mut next = crate::test_rng::uniform(0x2545_f491_4f6c_dd1d);
         let kinect = Preset::Kinect.params();
         for params in [
             kinect,

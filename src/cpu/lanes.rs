@@ -10,6 +10,16 @@
 use crate::params::PredicateConsts;
 
 pub const LANES: usize = 8;
+
+/// Whether this CPU runs the AVX2 copies of the vectorized loops (the
+/// answer is cached by the standard library after the first call).
+#[inline]
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
 pub type Row = [f32; LANES];
 
 /// Bit i set when candidate i (x[i], y[i], z[i]) is compatible with `p`.

@@ -77,7 +77,7 @@ impl Plane {
     /// How many of the points (x, y, z columns) are valid and on the plane.
     fn count_holding(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
             return unsafe { self.count_holding_avx2(scanner, v) };
         }
@@ -140,7 +140,7 @@ impl Points {
     /// 0`: 256 hypotheses × 4096 points a frame.
     fn count_near(&self, n: &Vector3<f64>, d: f64) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
             return unsafe { self.count_near_avx2(n, d) };
         }

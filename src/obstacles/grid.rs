@@ -181,18 +181,17 @@ mod tests {
     /// The product's floor is the quotient's, on and next to cell edges.
     #[test]
     fn cell_index_is_the_floor_of_the_quotient() {
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng::uniform(0x9e37_79b9_7f4a_7c15);
         for r in [0.05, 0.1, 0.025, 0.07, 0.3, 1.0 / 3.0] {
             let inv = 1.0 / r;
             for _ in 0..20_000 {
                 let k = (next() * 4000.0).floor();
-                for d in [k * r, (k + next()) * r, f64::from_bits((k * r).to_bits() + 1), (k * r).next_down()] {
+                for d in [
+                    k * r,
+                    (k + next()) * r,
+                    f64::from_bits((k * r).to_bits() + 1),
+                    f64::from_bits((k * r).to_bits().saturating_sub(1)),
+                ] {
                     let d = d.max(0.0);
                     assert_eq!(cell_index(d, r, inv), (d / r) as usize, "d {d} r {r}");
                 }

@@ -69,6 +69,8 @@ pub struct Grid {
     keyed: Vec<(u32, u32)>,
     sorted: Vec<(u32, u32)>,
     parts: Vec<Part>,
+    /// Per chunk of pixels: its usable points' count and bounds.
+    surveys: Vec<Survey>,
     /// Points per cell, all parts together.
     total: Vec<u32>,
 }
@@ -106,8 +108,11 @@ impl Grid {
         let inv = SUB as f64 / wanted_cell;
         // The usable points' count and bounds, chunk by chunk.
         let chunks = n.div_ceil(CHUNK);
-        let surveys: Vec<Survey> =
-            (0..chunks).into_par_iter().map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n))).collect();
+        (0..chunks)
+            .into_par_iter()
+            .map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n)))
+            .collect_into_vec(&mut self.surveys);
+        let surveys = &self.surveys;
         let total = surveys.iter().map(|s| s.count as usize).sum::<usize>();
         // The fine bounds: ⌊v · inv⌋ is monotone, so its extremes are
         // those of the coordinates.

@@ -4,6 +4,7 @@
 //! for AVX2, where they run four or eight pixels a step (`floor` is then
 //! one instruction; on the base x86-64 it is a libm call).
 use crate::cloud::is_valid_for;
+use crate::cpu::lanes::has_avx2;
 
 /// `NONE` marks a pixel that is not in the grid (keys are below 2^28).
 pub const NONE: u32 = u32::MAX;
@@ -77,15 +78,6 @@ impl KeyRule {
         let s = ((((r[2] >> sub) & m) << 2 | ((r[1] >> sub) & m)) << 2) | ((r[0] >> sub) & m);
         (k << SUB_BITS) | s
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
-}
-#[cfg(not(target_arch = "x86_64"))]
-fn has_avx2() -> bool {
-    false
 }
 
 /// The usable points of pixels `range`.
