@@ -265,7 +265,7 @@ fn the_detectors_level_cloud_gives_the_same_outputs() {
 }
 
 /// Objects and labels do not depend on the threads: the rows are labelled
-/// in stripes, one per thread, joined along their first rows. Random masks
+/// in stripes of sixteen, joined along their first rows. Random masks
 /// (blobs that cross every stripe boundary, diagonal-only contacts) and a
 /// shared frame, on 1 to 8 threads, against one thread.
 #[test]
@@ -304,6 +304,94 @@ fn objects_are_the_same_on_any_number_of_threads() {
                 None => one = Some(got),
                 Some(want) => assert!(*want == got, "case {k}: {threads} threads differ from one"),
             }
+        }
+    }
+}
+
+/// Objects against a plain flood fill of the definition (8-neighbours
+/// join when closer than gap_m + gap_per_m · the larger depth): random
+/// masks and depths, NaN holes, on frames whose objects cross the row
+/// stripes; every label, count, box and bound equal, centroids to 1e-9 m.
+#[test]
+fn objects_are_the_components_of_a_flood_fill() {
+    let params = Params { focal: 525.0, ..Preset::Kinect.params() };
+    let options = ObjectOptions { min_points: 1, ..ObjectOptions::default() };
+    for (seed, (w, h)) in [(3u64, (83usize, 71usize)), (5, (64, 40)), (9, (1, 50)), (11, (120, 3))] {
+        let mut rng = common::Rng(seed * 104_729);
+        let n = w * h;
+        // Depths in steps and noise: neighbours join or not, by the rule.
+        let (mut x, mut y, mut z) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+        for i in 0..n {
+            let (u, v) = ((i % w) as f32, (i / w) as f32);
+            // Noise near the gap (6 cm at 1 m): links that are not transitive.
+            let d = 1.0 + 0.5 * ((u / 9.0).floor() % 3.0) + 0.09 * rng.next_f32();
+            (x[i], y[i], z[i]) = ((u - w as f32 / 2.0) * 0.004 * d, (v - h as f32 / 2.0) * 0.004 * d, d);
+            if rng.next_f32() < 0.03 {
+                x[i] = f32::NAN;
+            }
+        }
+        let cloud = obsdet::Cloud::new(w as u32, h as u32, x, y, z).unwrap();
+        let mut d = Detector::new(Backend::CpuFull, params).unwrap().detect(&cloud).unwrap();
+        d.mask.data = (0..n).map(|_| (rng.next_f32() < 0.6) as u8).collect();
+        let scene = Scene::new(&cloud, &d, params.ht, None).unwrap();
+        let mut ex = Extractor::new();
+        let objects = ex.objects(&scene, &options).unwrap();
+        // The flood fill: components numbered by their first pixel.
+        let member = |i: usize| d.mask.data[i] != 0 && cloud.is_valid(i);
+        let close = |i: usize, j: usize| {
+            let (p, q) = (cloud.point(i), cloud.point(j));
+            let gap = options.gap_m as f32 + options.gap_per_m as f32 * p[2].max(q[2]);
+            let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+            dx * dx + dy * dy + dz * dz < gap * gap
+        };
+        let mut want = vec![0u32; n];
+        let mut count = 0;
+        for start in 0..n {
+            if !member(start) || want[start] != 0 {
+                continue;
+            }
+            count += 1;
+            want[start] = count;
+            let mut stack = vec![start];
+            while let Some(i) = stack.pop() {
+                let (u, v) = ((i % w) as i64, (i / w) as i64);
+                for (du, dv) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                    let (a, b) = (u + du, v + dv);
+                    if a < 0 || b < 0 || a >= w as i64 || b >= h as i64 {
+                        continue;
+                    }
+                    let j = (b as usize) * w + a as usize;
+                    if member(j) && want[j] == 0 && close(i, j) {
+                        want[j] = count;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        assert_eq!(ex.labels(), &want[..], "seed {seed}: labels");
+        assert_eq!(objects.len(), count as usize, "seed {seed}");
+        for o in &objects {
+            let pixels: Vec<usize> = (0..n).filter(|&i| want[i] == o.id).collect();
+            let pts: Vec<[f32; 3]> = pixels.iter().map(|&i| cloud.point(i)).collect();
+            assert_eq!(o.points, pixels.len(), "seed {seed} object {}", o.id);
+            let (us, vs) = (pixels.iter().map(|i| (i % w) as u32), pixels.iter().map(|i| (i / w) as u32));
+            let pixel_box =
+                [us.clone().min().unwrap(), vs.clone().min().unwrap(), us.max().unwrap(), vs.max().unwrap()];
+            assert_eq!(o.pixel_box, pixel_box, "seed {seed} object {}", o.id);
+            for c in 0..3 {
+                let (lo, hi) =
+                    pts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| (l.min(p[c]), h.max(p[c])));
+                assert_eq!((o.min[c], o.max[c]), (lo as f64, hi as f64), "seed {seed} object {} axis {c}", o.id);
+                let mean = pts.iter().map(|p| p[c] as f64).sum::<f64>() / pts.len() as f64;
+                assert!(
+                    (o.centroid[c] - mean).abs() < 1e-9,
+                    "seed {seed} object {}: {} vs {mean}",
+                    o.id,
+                    o.centroid[c]
+                );
+            }
+            let near = pts.iter().map(|p| (p[0] as f64).powi(2) + (p[2] as f64).powi(2)).fold(f64::INFINITY, f64::min);
+            assert_eq!(o.distance_m, near.sqrt(), "seed {seed} object {}", o.id);
         }
     }
 }

@@ -75,26 +75,140 @@ pub fn map_xy(p: [f32; 3]) -> (f64, f64) {
     (p[2] as f64, -(p[0] as f64))
 }
 
-/// ⌊d / r⌋ for d ≥ 0 (`cell_of`'s rule: the bounds hold every point, so
-/// the quotient is ≥ 0, where truncation is the floor), from the product
-/// d · (1/r): it is within 3 ulps of the quotient (< 4·10⁻⁷ below 2^30;
-/// a grid has at most 2^26 cells), so away from an integer both have the
-/// same floor; within 10⁻⁶ of one, the division decides. Two divisions a
-/// point were a third of the grid's time.
+/// Pixels per block of the passes below: one loop computes every pixel
+/// of a block without a branch (it vectorizes), a second uses the results.
+const BLOCK: usize = 256;
+/// Pixels per chunk of the parallel passes.
+const CHUNK: usize = 1 << 15;
+
+/// The map axes' bounds (x min, y min, x max, y max) of the points of
+/// pixels `r` kept by `keep`, the camera's (0, 0) included.
+fn bounds(pts: &Pts, r: std::ops::Range<usize>, max2: f32) -> [f32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::lanes::has_avx2() {
+        // SAFETY: the CPU was just checked to support AVX2.
+        return unsafe { bounds_avx2(pts, r, max2) };
+    }
+    bounds_in(pts, r, max2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn bounds_avx2(pts: &Pts, r: std::ops::Range<usize>, max2: f32) -> [f32; 4] {
+    bounds_in(pts, r, max2)
+}
+
+/// Whether a point counts for the grid: valid, and within the range.
 #[inline(always)]
-fn cell_index(d: f64, r: f64, inv: f64) -> usize {
-    let t = d * inv;
-    if t > -1.0 && t < (1u64 << 30) as f64 {
-        // SAFETY (what it buys: the saturating casts to and from usize are
-        // a dozen instructions each, most of this function's time): t is
-        // finite and within (−1, 2^30), so its truncation fits an i32.
-        let k: i32 = unsafe { t.to_int_unchecked() };
-        let frac = t - k as f64;
-        if frac > 1e-6 && frac < 1.0 - 1e-6 {
-            return k as usize;
+fn kept(pts: &Pts, p: [f32; 3], max2: f32) -> bool {
+    pts.valid(p) & (p[0] * p[0] + p[2] * p[2] <= max2)
+}
+
+#[inline(always)]
+fn bounds_in(pts: &Pts, r: std::ops::Range<usize>, max2: f32) -> [f32; 4] {
+    let (x, z) = (&pts.x[r.clone()], &pts.z[r.clone()]);
+    let y = &pts.y[r];
+    // Eight lanes, each its own min and max (selects on finite values:
+    // min and max are exact in any order); a point not kept counts as the
+    // camera's (0, 0), which the bounds hold anyway.
+    let (mut lo_x, mut lo_y, mut hi_x, mut hi_y) = ([0f32; 8], [0f32; 8], [0f32; 8], [0f32; 8]);
+    let n = x.len().min(y.len()).min(z.len());
+    let whole = n - n % 8;
+    for j0 in (0..whole).step_by(8) {
+        let (x, y, z) = (&x[j0..j0 + 8], &y[j0..j0 + 8], &z[j0..j0 + 8]);
+        for l in 0..8 {
+            let k = kept(pts, [x[l], y[l], z[l]], max2);
+            let (mx, my) = (if k { z[l] } else { 0.0 }, if k { -x[l] } else { 0.0 });
+            lo_x[l] = if mx < lo_x[l] { mx } else { lo_x[l] };
+            lo_y[l] = if my < lo_y[l] { my } else { lo_y[l] };
+            hi_x[l] = if mx > hi_x[l] { mx } else { hi_x[l] };
+            hi_y[l] = if my > hi_y[l] { my } else { hi_y[l] };
         }
     }
-    (d / r) as usize
+    for j in whole..n {
+        if kept(pts, [x[j], y[j], z[j]], max2) {
+            (lo_x[0], lo_y[0]) = (lo_x[0].min(z[j]), lo_y[0].min(-x[j]));
+            (hi_x[0], hi_y[0]) = (hi_x[0].max(z[j]), hi_y[0].max(-x[j]));
+        }
+    }
+    let fold = |v: [f32; 8], f: fn(f32, f32) -> f32| v.into_iter().reduce(f).expect("eight lanes");
+    [fold(lo_x, f32::min), fold(lo_y, f32::min), fold(hi_x, f32::max), fold(hi_y, f32::max)]
+}
+
+/// The cells' layout and the rule of what a point saw.
+struct Raster {
+    origin: [f64; 2],
+    r: f64,
+    width: usize,
+    height: usize,
+    max2: f32,
+    /// The floor's y and H_T (no floor: y = NaN, so no point is halo or off the floor).
+    floor_y: f64,
+    ht: f64,
+}
+
+impl Raster {
+    /// Pixels `r` (their `mask`) raised into `cells`.
+    fn points(&self, pts: &Pts, mask: &[u8], r: std::ops::Range<usize>, cells: &[std::sync::atomic::AtomicI8]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::lanes::has_avx2() {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.points_avx2(pts, mask, r, cells) };
+        }
+        self.points_in(pts, mask, r, cells)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn points_avx2(&self, pts: &Pts, mask: &[u8], r: std::ops::Range<usize>, cells: &[std::sync::atomic::AtomicI8]) {
+        self.points_in(pts, mask, r, cells)
+    }
+
+    #[inline(always)]
+    fn points_in(&self, pts: &Pts, mask: &[u8], r: std::ops::Range<usize>, cells: &[std::sync::atomic::AtomicI8]) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let (mut cell, mut seen) = ([0u32; BLOCK], [UNKNOWN; BLOCK]);
+        let (last_x, last_y) = ((self.width - 1) as f64, (self.height - 1) as f64);
+        for b0 in (r.start..r.end).step_by(BLOCK) {
+            let b1 = (b0 + BLOCK).min(r.end);
+            let (x, y, z, m) = (&pts.x[b0..b1], &pts.y[b0..b1], &pts.z[b0..b1], &mask[b0..b1]);
+            for j in 0..m.len() {
+                let p = [x[j], y[j], z[j]];
+                let (mx, my) = map_xy(p);
+                // ⌊d / r⌋, `Grid::cell_of`'s rule (d ≥ 0 but for rounding
+                // at the origin's edge, where truncation gives 0 as well),
+                // within the grid (NaN, of a point not kept, to 0).
+                let index = |d: f64, last: f64| {
+                    let t = d / self.r;
+                    let t = if t > 0.0 { t } else { 0.0 };
+                    let t = if t < last { t } else { last };
+                    // SAFETY (what it buys: the saturating cast is a dozen
+                    // instructions a lane, a fifth of this loop): t is within
+                    // [0, last], last < MAX_CELLS < 2^31, so it fits an i32.
+                    unsafe { t.to_int_unchecked::<i32>() }
+                };
+                let (cx, cy) = (index(mx - self.origin[0], last_x), index(my - self.origin[1], last_y));
+                cell[j] = ((self.height as i32 - 1 - cy) * self.width as i32 + cx) as u32;
+                let h = self.floor_y - p[1] as f64;
+                let (marked, halo) = (m[j] != 0, h < self.ht);
+                // The halo at an object's foot is floor that was seen:
+                // free. No floor known: every point is floor (h is NaN).
+                let floor = (h.abs() < self.ht) | h.is_nan();
+                let (free, occupied) = (kept(pts, p, self.max2) & (marked | floor), marked & !halo);
+                // UNKNOWN, FREE or OCCUPIED as arithmetic (−1, 0, 100), not a branch.
+                seen[j] = UNKNOWN + free as i8 * (1 + occupied as i8 * (OCCUPIED - FREE));
+            }
+            // Each point raises its cell to what it saw: OCCUPIED over FREE
+            // over UNKNOWN, whatever the order, so chunks run in parallel on
+            // atomic cells (a cell already at least that high is only read).
+            for j in 0..m.len() {
+                let c = &cells[cell[j] as usize];
+                if c.load(Relaxed) < seen[j] {
+                    c.fetch_max(seen[j], Relaxed);
+                }
+            }
+        }
+    }
 }
 
 /// `pts`: every pixel's point in the scene's frame.
@@ -103,29 +217,15 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         return Err(Error::param("grid resolution", format!("{} m must be > 0", o.resolution)));
     }
     let max2 = o.max_range.map_or(f32::INFINITY, |m| (m * m) as f32);
-    let kept = |i: usize| pts.get(i).filter(|p| p[0] * p[0] + p[2] * p[2] <= max2);
     // Bounds of what was seen, the camera included (min and max are exact
     // in any order: chunks in parallel).
     use rayon::prelude::*;
-    const CHUNK: usize = 1 << 15;
-    let n = pts.len();
-    let (lo, hi) = (0..n.div_ceil(CHUNK))
+    let n = pts.len().min(s.mask.data.len());
+    let [lo0, lo1, hi0, hi1] = (0..n.div_ceil(CHUNK))
         .into_par_iter()
-        .map(|c| {
-            let (mut lo, mut hi) = ((0.0f32, 0.0f32), (0.0f32, 0.0f32));
-            // Finite values: a select is one `minss`, `f32::min` three.
-            let (min, max) = (|a: f32, b: f32| if b < a { b } else { a }, |a: f32, b: f32| if b > a { b } else { a });
-            for p in crate::chunks::range(c, CHUNK, n).filter_map(kept) {
-                lo = (min(lo.0, p[2]), min(lo.1, -p[0]));
-                hi = (max(hi.0, p[2]), max(hi.1, -p[0]));
-            }
-            (lo, hi)
-        })
-        .reduce(
-            || ((0.0, 0.0), (0.0, 0.0)),
-            |(alo, ahi), (blo, bhi)| ((alo.0.min(blo.0), alo.1.min(blo.1)), (ahi.0.max(bhi.0), ahi.1.max(bhi.1))),
-        );
-    let (lo, hi) = ((lo.0 as f64, lo.1 as f64), (hi.0 as f64, hi.1 as f64));
+        .map(|c| bounds(&pts, crate::chunks::range(c, CHUNK, n), max2))
+        .reduce(|| [0.0; 4], |a, b| [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]);
+    let (lo, hi) = ((lo0 as f64, lo1 as f64), (hi0 as f64, hi1 as f64));
     let r = o.resolution;
     let origin = [(lo.0 / r).floor() * r, (lo.1 / r).floor() * r, 0.0];
     let width = ((hi.0 - origin[0]) / r).floor() as usize + 1;
@@ -136,33 +236,20 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
             format!("{width}×{height} cells of {r} m: use a coarser --grid-resolution or a max range"),
         ));
     }
-    // Each point raises its cell to what it saw: OCCUPIED over FREE over
-    // UNKNOWN, whatever the order, so chunks run in parallel on atomic
-    // cells (a cell already at least that high is only read).
-    use std::sync::atomic::{AtomicI8, Ordering::Relaxed};
+    use std::sync::atomic::AtomicI8;
     let cells: Vec<AtomicI8> = (0..width * height).map(|_| AtomicI8::new(UNKNOWN)).collect();
-    let inv = 1.0 / r;
-    (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
-        for i in crate::chunks::range(c, CHUNK, n) {
-            let Some(p) = kept(i) else { continue };
-            let (x, y) = map_xy(p);
-            let cx = cell_index(x - origin[0], r, inv).min(width - 1);
-            let cy = cell_index(y - origin[1], r, inv).min(height - 1);
-            let marked = s.mask.data[i] != 0;
-            // The halo at an object's foot is floor that was seen: free.
-            let seen = if marked && !s.is_halo(p) {
-                OCCUPIED
-            } else if marked || s.height(p).is_none_or(|h| h.abs() < s.ht) {
-                FREE
-            } else {
-                continue;
-            };
-            let cell = &cells[(height - 1 - cy) * width + cx];
-            if cell.load(Relaxed) < seen {
-                cell.fetch_max(seen, Relaxed);
-            }
-        }
-    });
+    let raster = Raster {
+        origin: [origin[0], origin[1]],
+        r,
+        width,
+        height,
+        max2,
+        floor_y: s.floor_y.unwrap_or(f64::NAN),
+        ht: s.ht,
+    };
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .for_each(|c| raster.points(&pts, &s.mask.data, crate::chunks::range(c, CHUNK, n), &cells));
     let g = Grid {
         frame: s.frame,
         resolution: r,
@@ -172,30 +259,4 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
         cells: cells.into_iter().map(AtomicI8::into_inner).collect(),
     };
     Ok(g)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::cell_index;
-
-    /// The product's floor is the quotient's, on and next to cell edges.
-    #[test]
-    fn cell_index_is_the_floor_of_the_quotient() {
-        let mut next = crate::test_rng::uniform(0x9e37_79b9_7f4a_7c15);
-        for r in [0.05, 0.1, 0.025, 0.07, 0.3, 1.0 / 3.0] {
-            let inv = 1.0 / r;
-            for _ in 0..20_000 {
-                let k = (next() * 4000.0).floor();
-                for d in [
-                    k * r,
-                    (k + next()) * r,
-                    f64::from_bits((k * r).to_bits() + 1),
-                    f64::from_bits((k * r).to_bits().saturating_sub(1)),
-                ] {
-                    let d = d.max(0.0);
-                    assert_eq!(cell_index(d, r, inv), (d / r) as usize, "d {d} r {r}");
-                }
-            }
-        }
-    }
 }

@@ -142,12 +142,17 @@ impl Pts<'_> {
     #[inline(always)]
     pub fn get(&self, i: usize) -> Option<[f32; 3]> {
         let p = [self.x[i], self.y[i], self.z[i]];
-        let valid = if self.camera {
+        self.valid(p).then_some(p)
+    }
+
+    /// Whether a point of these counts for the outputs.
+    #[inline(always)]
+    pub fn valid(&self, p: [f32; 3]) -> bool {
+        if self.camera {
             crate::cloud::is_valid_for(self.scanner, p[0], p[1], p[2])
         } else {
             p[0].is_finite() & p[1].is_finite() & p[2].is_finite()
-        };
-        valid.then_some(p)
+        }
     }
 
     /// Points.

@@ -72,53 +72,153 @@ pub fn angle_of(p: [f32; 3]) -> f32 {
 }
 
 /// A polynomial atan2 (max error about 1e-5 rad), far cheaper than libm's
-/// on the hundreds of thousands of points of a frame.
+/// on the hundreds of thousands of points of a frame. Every quadrant's
+/// correction is a select, not a branch: the returns' loop vectorizes.
 #[inline(always)]
 fn atan2(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI};
-    if x == 0.0 && y == 0.0 {
-        return 0.0;
-    }
     let (ax, ay) = (x.abs(), y.abs());
-    let a = ax.min(ay) / ax.max(ay);
+    let (lo, hi) = if ay < ax { (ay, ax) } else { (ax, ay) };
+    let a = lo / hi;
     let s = a * a;
     let mut r = a * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
-    if ay > ax {
-        r = FRAC_PI_2 - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    if y < 0.0 {
-        -r
+    r = if ay > ax { FRAC_PI_2 - r } else { r };
+    r = if x < 0.0 { PI - r } else { r };
+    r = if y < 0.0 { -r } else { r };
+    // 0/0 above: the origin's angle is 0.
+    if (x == 0.0) & (y == 0.0) {
+        0.0
     } else {
         r
     }
 }
 
-/// Buffers kept between frames: (angle, range) of the returns, per chunk
-/// of pixels.
+/// Buffers kept between frames: per chunk of pixels, its returns and
+/// their nearest range per bin.
 #[derive(Default)]
 pub struct Buffers {
-    returns: Vec<Vec<(f32, f32)>>,
+    returns: Vec<Returns>,
+}
+
+/// A chunk's returns: (angle, range) in `slots[..len]` (the slots only
+/// grow, so a stream writes no more than its returns), its nearest per bin.
+#[derive(Default)]
+struct Returns {
+    slots: Vec<(f32, f32)>,
+    len: usize,
+    nearest: Vec<f32>,
 }
 
 /// Pixels per chunk of the returns' parallel pass.
 const CHUNK: usize = 1 << 15;
 
-/// `x.round().max(0.0) as usize` (halves away from zero) without libm's
-/// `round`, a call per return without SSE4.1: below 0 it is 0; above, the
-/// truncation and the exact fraction x − ⌊x⌋ decide.
+/// `x.round().max(0.0).min(last) as u32` (halves away from zero; `last`
+/// a whole number of bins below 2^32) without libm's `round`, a call per
+/// return without SSE4.1, and without a branch: x is clamped to
+/// [0, last] first (NaN to 0; rounding is monotonic and keeps whole
+/// numbers), then its truncation and the exact fraction x − ⌊x⌋ decide.
 #[inline(always)]
-fn nearest_bin(x: f64) -> usize {
-    if x.is_nan() || x <= 0.0 {
-        return 0;
+fn nearest_bin(x: f64, last: f64) -> u32 {
+    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x < last { x } else { last };
+    let t = x as u32;
+    t + (x - t as f64 >= 0.5) as u32
+}
+
+/// Pixels per block of [`returns_into`]: one vectorized pass computes
+/// their returns, a second keeps those that count.
+const BLOCK: usize = 256;
+
+/// Into `out`, in pixel order, (angle, range) of the obstacle pixels
+/// `start..` (`mask`) that are valid, in the band (`fy − y` within
+/// `blo..=bhi`) and at least `range_min` away; the span of their angles
+/// and their farthest range.
+fn returns_into(pts: &Pts, mask: &[u8], start: usize, band: (f64, f64, f64, f64), out: &mut Returns) -> [f32; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::lanes::has_avx2() {
+        // SAFETY: the CPU was just checked to support AVX2.
+        return unsafe { returns_avx2(pts, mask, start, band, out) };
     }
-    if x >= (1u64 << 52) as f64 {
-        return x as usize; // an integer already
+    returns_in(pts, mask, start, band, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn returns_avx2(pts: &Pts, mask: &[u8], start: usize, band: (f64, f64, f64, f64), out: &mut Returns) -> [f32; 3] {
+    returns_in(pts, mask, start, band, out)
+}
+
+#[inline(always)]
+fn returns_in(
+    pts: &Pts,
+    mask: &[u8],
+    start: usize,
+    (fy, blo, bhi, range_min): (f64, f64, f64, f64),
+    out: &mut Returns,
+) -> [f32; 3] {
+    let (mut lo, mut hi, mut far) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0.0f32; 8]);
+    // Each pixel is written at the next free slot, which advances only
+    // past a return: one slot more than pixels.
+    if out.slots.len() <= mask.len() {
+        out.slots.resize(mask.len() + 1, (0.0, 0.0));
     }
-    let t = x as u64;
-    (t + (x - t as f64 >= 0.5) as u64) as usize
+    let slots = &mut out.slots[..mask.len() + 1];
+    let mut k = 0;
+    let (mut angle, mut range, mut keep) = ([0f32; BLOCK], [0f32; BLOCK], [false; BLOCK]);
+    for b0 in (0..mask.len()).step_by(BLOCK) {
+        let m = &mask[b0..(b0 + BLOCK).min(mask.len())];
+        if m.iter().all(|&v| v == 0) {
+            continue;
+        }
+        let i0 = start + b0;
+        let (x, y, z) = (&pts.x[i0..i0 + m.len()], &pts.y[i0..i0 + m.len()], &pts.z[i0..i0 + m.len()]);
+        // Every pixel of the block, without a branch (this loop vectorizes)...
+        for j in 0..m.len() {
+            let p = [x[j], y[j], z[j]];
+            let h = fy - p[1] as f64;
+            let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
+            let ok = (m[j] != 0) & pts.valid(p) & (h >= blo) & (h <= bhi) & r.is_finite() & (r as f64 >= range_min);
+            (angle[j], range[j], keep[j]) = (angle_of(p), r, ok);
+        }
+        keep[m.len()..].fill(false);
+        // ...their span, eight lanes at a time (a select per lane: the
+        // lanes' chains are independent and this vectorizes too)...
+        for ((a, r), ok) in angle.chunks_exact(8).zip(range.chunks_exact(8)).zip(keep.chunks_exact(8)) {
+            for l in 0..8 {
+                let (a_lo, a_hi, r) = if ok[l] { (a[l], a[l], r[l]) } else { (f32::INFINITY, f32::NEG_INFINITY, 0.0) };
+                lo[l] = if a_lo < lo[l] { a_lo } else { lo[l] };
+                hi[l] = if a_hi > hi[l] { a_hi } else { hi[l] };
+                far[l] = if r > far[l] { r } else { far[l] };
+            }
+        }
+        // ...then the returns kept.
+        for j in 0..m.len() {
+            slots[k] = (angle[j], range[j]);
+            k += keep[j] as usize;
+        }
+    }
+    out.len = k;
+    let fold = |v: [f32; 8], f: fn(f32, f32) -> f32| v.into_iter().reduce(f).expect("eight lanes");
+    [fold(lo, f32::min), fold(hi, f32::max), fold(far, f32::max)]
+}
+
+/// Into `nearest` (one per bin, `+inf` first), the nearest range of
+/// `returns` per bin of `inc` radians from `angle_min`.
+fn nearest_into(returns: &[(f32, f32)], angle_min: f64, inc: f64, bins: usize, nearest: &mut Vec<f32>) {
+    nearest.clear();
+    nearest.resize(bins, f32::INFINITY);
+    let last = (bins - 1) as f64;
+    let mut bin = [0u32; BLOCK];
+    for block in returns.chunks(BLOCK) {
+        // The bins first (this loop vectorizes), then the minima.
+        for (b, &(a, _)) in bin.iter_mut().zip(block) {
+            *b = nearest_bin((a as f64 - angle_min) / inc, last);
+        }
+        for (&b, &(_, r)) in bin.iter().zip(block) {
+            let v = &mut nearest[b as usize];
+            *v = if r < *v { r } else { *v };
+        }
+    }
 }
 
 /// `pts`: every pixel's point in the scene's frame.
@@ -140,32 +240,23 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
     // of their angles (min and max: exact in any order).
     use rayon::prelude::*;
     let n = s.mask.data.len().min(pts.len());
-    b.returns.resize_with(n.div_ceil(CHUNK), Vec::new);
-    let (lo, hi) = b
+    b.returns.resize_with(n.div_ceil(CHUNK), Returns::default);
+    let (fy, [blo, bhi]) = match band {
+        // Without a band every height passes (h is finite for a valid point).
+        None => (0.0, [f64::NEG_INFINITY, f64::INFINITY]),
+        Some(b) => (s.floor_y.unwrap_or(0.0), b),
+    };
+    let range_min = o.range_min;
+    let [lo, hi, far] = b
         .returns
         .par_iter_mut()
         .enumerate()
         .map(|(c, out)| {
-            out.clear();
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            for i in crate::chunks::range(c, CHUNK, n).filter(|&i| s.mask.data[i] != 0) {
-                let Some(p) = pts.get(i) else { continue };
-                if let (Some([blo, bhi]), Some(h)) = (band, s.height(p)) {
-                    if !(h >= blo && h <= bhi) {
-                        continue;
-                    }
-                }
-                let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
-                if r.is_finite() && r as f64 >= o.range_min {
-                    let a = angle_of(p);
-                    (lo, hi) = (lo.min(a), hi.max(a));
-                    out.push((a, r));
-                }
-            }
-            (lo, hi)
+            let r = crate::chunks::range(c, CHUNK, n);
+            returns_into(&pts, &s.mask.data[r.clone()], r.start, (fy, blo, bhi, range_min), out)
         })
-        .reduce(|| (f32::INFINITY, f32::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
-    let (mut lo, mut hi, mut far) = (lo, hi, 0.0f32);
+        .reduce(|| [f32::INFINITY, f32::NEG_INFINITY, 0.0], |a, b| [a[0].min(b[0]), a[1].max(b[1]), a[2].max(b[2])]);
+    let (mut lo, mut hi, mut far) = (lo, hi, far);
     // The span of what the sensor saw: the returns, and every 8th row and
     // column of valid points (the field of view; each return's own angle
     // is inside the span by construction).
@@ -176,9 +267,6 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
             (lo, hi) = (lo.min(a), hi.max(a));
             far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());
         }
-    }
-    for &(_, r) in b.returns.iter().flatten() {
-        far = far.max(r);
     }
     if lo > hi {
         (lo, hi) = (0.0, 0.0);
@@ -192,25 +280,16 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
     let angle_min = first * inc;
     // Each chunk's nearest per bin, then the nearest of those (a minimum
     // in any order is the same).
-    let bin_of = |a: f32| nearest_bin((a as f64 - angle_min) / inc).min(bins - 1);
-    let ranges = b
-        .returns
-        .par_iter()
-        .map(|returns| {
-            let mut ranges = vec![f32::INFINITY; bins];
-            for &(a, r) in returns {
-                let k = bin_of(a);
-                ranges[k] = ranges[k].min(r);
+    b.returns.par_iter_mut().for_each(|r| nearest_into(&r.slots[..r.len], angle_min, inc, bins, &mut r.nearest));
+    let mut ranges = vec![f32::INFINITY; bins];
+    let chunks = &b.returns;
+    ranges.par_chunks_mut(1 << 12).enumerate().for_each(|(c, out)| {
+        for r in chunks {
+            for (o, &v) in out.iter_mut().zip(&r.nearest[c << 12..]) {
+                *o = if v < *o { v } else { *o };
             }
-            ranges
-        })
-        .reduce(
-            || vec![f32::INFINITY; bins],
-            |mut a, b| {
-                a.iter_mut().zip(&b).for_each(|(a, &b)| *a = a.min(b));
-                a
-            },
-        );
+        }
+    });
     Ok(Scan {
         frame: s.frame,
         angle_min,
@@ -225,8 +304,8 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
 
 #[cfg(test)]
 mod tests {
-    /// `nearest_bin` is `round().max(0) as usize` on halves, their
-    /// neighbours, negatives, zero and NaN.
+    /// `nearest_bin` is `round().max(0).min(last)` on halves, their
+    /// neighbours, negatives, zero, NaN and beyond the last bin.
     #[test]
     fn nearest_bin_rounds_as_round_does() {
         let mut v = vec![0.0, -0.0, -0.4, -0.5, -3.7, f64::NAN, 1e17, 0.49999999999999994, 2.5, 3.5];
@@ -235,7 +314,9 @@ mod tests {
             v.extend([h, f64::from_bits(h.to_bits() - 1), f64::from_bits(h.to_bits() + 1), k as f64, k as f64 * 0.37]);
         }
         for x in v {
-            assert_eq!(super::nearest_bin(x), x.round().max(0.0) as usize, "{x:e}");
+            for last in [0.0, 7.0, 4999.0, (super::MAX_BINS - 1) as f64] {
+                assert_eq!(super::nearest_bin(x, last) as f64, x.round().max(0.0).min(last), "{x:e} last {last}");
+            }
         }
     }
 }

@@ -1,0 +1,245 @@
+//! Joining an organized cloud's neighbouring obstacle pixels: each row's
+//! links computed for the whole row at once, then runs of linked pixels
+//! joined to the row above through a union-find forest whose roots are
+//! always a component's first pixel in raster order.
+use super::{Pts, Stripe};
+
+pub(super) const NONE: u32 = u32::MAX;
+
+pub(super) fn find(parent: &mut [u32], i: u32) -> u32 {
+    find_in(parent, 0, i)
+}
+
+/// Joins two components; the smaller index becomes the root, so a root is
+/// always its component's first pixel in raster order.
+pub(super) fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        parent[hi as usize] = lo;
+    }
+}
+
+/// The next marked pixel of `mask` in `from..end` (`end` without one):
+/// eight mask bytes at a time, since most of a frame is not obstacle.
+#[inline(always)]
+pub(super) fn next_marked(mask: &[u8], mut from: usize, end: usize) -> usize {
+    while from + 8 <= end {
+        let word = u64::from_le_bytes(mask[from..from + 8].try_into().expect("eight bytes"));
+        if word != 0 {
+            return from + (word.trailing_zeros() / 8) as usize;
+        }
+        from += 8;
+    }
+    while from < end && mask[from] == 0 {
+        from += 1;
+    }
+    from
+}
+
+/// The joining rule of an organized cloud's neighbours.
+pub(super) struct Join<'a> {
+    pub(super) pts: Pts<'a>,
+    /// Camera-frame depths (the gap grows with them).
+    pub(super) cz: &'a [f32],
+    pub(super) g0: f32,
+    pub(super) g1: f32,
+    pub(super) w: usize,
+}
+
+/// A row's link bits, one byte a pixel: bit 0 when it is an obstacle
+/// point (a member of some component), and which of its visited
+/// neighbours it joins.
+const LEFT: u8 = 2;
+const UP_LEFT: u8 = 4;
+const UP: u8 = 8;
+const UP_RIGHT: u8 = 16;
+
+/// A stripe's rows: the members of this row and the one above, and this
+/// row's link bits; kept between frames.
+#[derive(Default)]
+pub(super) struct Rows {
+    member: Vec<u8>,
+    above: Vec<u8>,
+    bits: Vec<u8>,
+    bits_above: Vec<u8>,
+}
+
+impl Join<'_> {
+    /// Whether pixels `i` and `j` (both valid) are close enough to join.
+    #[inline(always)]
+    fn close(&self, i: usize, j: usize) -> bool {
+        let (x, y, z) = (self.pts.x, self.pts.y, self.pts.z);
+        let (dx, dy, dz) = (x[i] - x[j], y[i] - y[j], z[i] - z[j]);
+        let (ci, cj) = (self.cz[i], self.cz[j]);
+        let gap = self.g0 + self.g1 * if cj > ci { cj } else { ci };
+        dx * dx + dy * dy + dz * dz < gap * gap
+    }
+
+    /// Into `r.bits`, row `v`'s link bits: each pixel's member bit (an
+    /// obstacle with a valid point), and which of its visited neighbours
+    /// (left, and when `up` the three above) it joins. [`Join::close`]
+    /// over whole rows, without a branch, so the loops vectorize (AVX2 when
+    /// present); the union-find then reads only the bits.
+    fn link_bits(&self, mask: &[u8], v: usize, up: bool, r: &mut Rows) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::lanes::has_avx2() {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.link_bits_avx2(mask, v, up, r) };
+        }
+        self.link_bits_in(mask, v, up, r)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn link_bits_avx2(&self, mask: &[u8], v: usize, up: bool, r: &mut Rows) {
+        self.link_bits_in(mask, v, up, r)
+    }
+
+    #[inline(always)]
+    fn link_bits_in(&self, mask: &[u8], v: usize, up: bool, r: &mut Rows) {
+        let (w, row) = (self.w, v * self.w);
+        // This row's members and bits become the next row's `above`.
+        std::mem::swap(&mut r.member, &mut r.above);
+        std::mem::swap(&mut r.bits, &mut r.bits_above);
+        // One byte more than the row: past its end nothing is linked (the
+        // row loop reads its right neighbour above without a test).
+        for b in [&mut r.member, &mut r.above, &mut r.bits, &mut r.bits_above] {
+            b.resize(w + 1, 0);
+        }
+        let (x, y, z) = (&self.pts.x[row..row + w], &self.pts.y[row..row + w], &self.pts.z[row..row + w]);
+        let (mask, member) = (&mask[row..row + w], &mut r.member[..w]);
+        for u in 0..w {
+            member[u] = ((mask[u] != 0) & self.pts.valid([x[u], y[u], z[u]])) as u8;
+        }
+        let (member, above, bits) = (&r.member[..w], &r.above[..w], &mut r.bits[..w]);
+        bits.copy_from_slice(member);
+        if up {
+            self.join_bits(row, row - w, member, above, bits, UP);
+        }
+        if w < 2 {
+            return; // no left neighbours, and above only the pixel up
+        }
+        self.join_bits(row + 1, row, &member[1..], &member[..w - 1], &mut bits[1..], LEFT);
+        if up {
+            let a = row - w;
+            self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
+            self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
+        }
+    }
+
+    /// `bit` into `out[k]` where pixels `i0 + k` and `j0 + k` are both
+    /// members (`mi`, `mj`) and close.
+    #[inline(always)]
+    fn join_bits(&self, i0: usize, j0: usize, mi: &[u8], mj: &[u8], out: &mut [u8], bit: u8) {
+        let n = out.len().min(mi.len()).min(mj.len());
+        let (x, y, z, c) = (self.pts.x, self.pts.y, self.pts.z, self.cz);
+        let (xi, yi, zi, ci) = (&x[i0..i0 + n], &y[i0..i0 + n], &z[i0..i0 + n], &c[i0..i0 + n]);
+        let (xj, yj, zj, cj) = (&x[j0..j0 + n], &y[j0..j0 + n], &z[j0..j0 + n], &c[j0..j0 + n]);
+        let (mi, mj, out) = (&mi[..n], &mj[..n], &mut out[..n]);
+        for k in 0..n {
+            // `close`'s operations in its order (the same f32 values).
+            let (dx, dy, dz) = (xi[k] - xj[k], yi[k] - yj[k], zi[k] - zj[k]);
+            let gap = self.g0 + self.g1 * if cj[k] > ci[k] { cj[k] } else { ci[k] };
+            let close = dx * dx + dy * dy + dz * dz < gap * gap;
+            out[k] |= (mi[k] & mj[k] & close as u8) * bit;
+        }
+    }
+
+    /// Row `v`'s obstacle pixels, each joined to its visited neighbours:
+    /// left, and (when `up`) up-left, up and up-right. `part` holds the
+    /// parents of pixels `base..`, every neighbour looked at among them.
+    /// Pixels joined to their left neighbour, one after the other, are one
+    /// run (one component): each run goes to `st.runs` (first pixel, length),
+    /// and its pixels' parent is its root.
+    pub(super) fn row(&self, mask: &[u8], part: &mut [u32], base: usize, v: usize, up: bool, st: &mut Stripe) {
+        let (r, runs) = (&mut st.rows, &mut st.runs);
+        self.link_bits(mask, v, up, r);
+        let (w, row) = (self.w, v * self.w);
+        let (bits, above) = (&r.bits[..w], &r.bits_above[..w + 1]);
+        let mut u = next_marked(bits, 0, w);
+        while u < w {
+            let start = u;
+            let mut root = NONE;
+            loop {
+                let (b, i) = (bits[u], row + u);
+                // Pixels above already known to be in the run's component
+                // need no join: what the left pixel joined (its up is this
+                // one's up-left, its up-right this one's up), and the
+                // neighbours of a joined pixel above that it is linked to
+                // (their LEFT bits in the row above).
+                let mut known = 0;
+                if u > start {
+                    known |= (bits[u - 1] & (UP | UP_RIGHT)) >> 1;
+                }
+                if up {
+                    known |= UP * ((b & UP_LEFT != 0) & (above[u] & LEFT != 0)) as u8;
+                    known |= UP_RIGHT * ((b & UP != 0) & (above[u + 1] & LEFT != 0)) as u8;
+                }
+                let mut ups = b & !known & (UP_LEFT | UP | UP_RIGHT);
+                while ups != 0 {
+                    // UP_LEFT, UP, UP_RIGHT: bits 2, 3, 4, pixels i − w − 1 …
+                    let j = (i + ups.trailing_zeros() as usize) - w - 3;
+                    ups &= ups - 1;
+                    // Already in this run's component (a parent equal to its
+                    // root): joining changes nothing.
+                    let pj = part[j - base];
+                    let r = if pj == root { root } else { find_in(part, base, j as u32) };
+                    root = match root {
+                        NONE => r,
+                        // Two components meet: the later root joins the earlier.
+                        root if root != r => {
+                            let (lo, hi) = if r < root { (r, root) } else { (root, r) };
+                            part[hi as usize - base] = lo;
+                            lo
+                        }
+                        root => root,
+                    };
+                }
+                u += 1;
+                if u == w || bits[u] & LEFT == 0 {
+                    break;
+                }
+            }
+            // Roots above are earlier pixels: a run joined to none is its
+            // own component, rooted at its first pixel.
+            let first = row + start;
+            let root = if root == NONE { first as u32 } else { root };
+            part[first - base..row + u - base].fill(root);
+            runs.push((first as u32, (u - start) as u32));
+            u = next_marked(bits, u, w);
+        }
+    }
+
+    /// Row `v`'s obstacle pixels joined to the row above (a stripe's first
+    /// row to the stripe before it).
+    pub(super) fn across(&self, mask: &[u8], parent: &mut [u32], v: usize) {
+        let w = self.w;
+        let (row, end) = (v * w, v * w + w);
+        let mut i = next_marked(mask, row, end);
+        while i < end {
+            if parent[i] != NONE {
+                let (u, above) = (i - row, i - w);
+                let first = if u > 0 { above - 1 } else { above };
+                let last = if u + 1 < w { above + 1 } else { above };
+                for j in first..=last {
+                    if parent[j] != NONE && self.close(i, j) {
+                        union(parent, i as u32, j as u32);
+                    }
+                }
+            }
+            i = next_marked(mask, i + 1, end);
+        }
+    }
+}
+
+/// [`find`] in the parents of pixels `base..` (every index given is there).
+fn find_in(part: &mut [u32], base: usize, mut i: u32) -> u32 {
+    let at = |i: u32| i as usize - base;
+    while part[at(i)] != i {
+        let p = part[at(i)];
+        part[at(i)] = part[at(p)]; // path halving
+        i = p;
+    }
+    i
+}
