@@ -5,7 +5,7 @@
 //! plane and hence the same mask. The plane must face the camera from below
 //! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
-use crate::chunks::split_at_ends;
+use crate::chunks::{split_at_ends, Slots};
 use crate::cloud::{is_valid_for, Cloud};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -114,13 +114,14 @@ impl Plane {
 }
 
 /// Points as columns (x, y, z and each one's tolerance `t`): the loops
-/// over them vectorize, four f64 a step with AVX2.
+/// over them vectorize, four f64 a step with AVX2. The columns only grow
+/// (`Slots`): a frame writes only the points it holds.
 #[derive(Default)]
 struct Points {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    t: Vec<f64>,
+    x: Slots<f64>,
+    y: Slots<f64>,
+    z: Slots<f64>,
+    t: Slots<f64>,
 }
 
 impl Points {
@@ -131,9 +132,20 @@ impl Points {
     /// `n` points, to be overwritten (no pass to clear them).
     fn resize(&mut self, n: usize) {
         for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.t] {
-            v.truncate(n);
-            v.resize(n, 0.0);
+            v.reset(n);
         }
+    }
+
+    /// The first `k` points.
+    fn truncate(&mut self, k: usize) {
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.t] {
+            v.truncate(k);
+        }
+    }
+
+    /// The columns, x, y, z, t.
+    fn columns(&self) -> [&[f64]; 4] {
+        [self.x.as_slice(), self.y.as_slice(), self.z.as_slice(), self.t.as_slice()]
     }
 
     /// How many points lie within their tolerance of the plane `n·p + d =
@@ -156,7 +168,8 @@ impl Points {
     #[inline(always)]
     fn count_near_in(&self, n: &Vector3<f64>, d: f64) -> usize {
         let m = self.len();
-        let (x, y, z, t) = (&self.x[..m], &self.y[..m], &self.z[..m], &self.t[..m]);
+        let [x, y, z, t] = self.columns();
+        let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
         let mut count = 0;
         for i in 0..m {
             count += (distance(n, d, [x[i], y[i], z[i]]) <= t[i]) as usize;
@@ -171,17 +184,17 @@ impl Points {
         // Each point is written at the next free slot, which advances only
         // past an inlier: one slot more than points.
         out.resize(m + 1);
-        let (x, y, z, t) = (&self.x[..m], &self.y[..m], &self.z[..m], &self.t[..m]);
-        let (ox, oy, oz) = (&mut out.x[..m + 1], &mut out.y[..m + 1], &mut out.z[..m + 1]);
+        let [x, y, z, t] = self.columns();
+        let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
+        let (ox, oy, oz) = (out.x.as_mut_slice(), out.y.as_mut_slice(), out.z.as_mut_slice());
+        let (ox, oy, oz) = (&mut ox[..m + 1], &mut oy[..m + 1], &mut oz[..m + 1]);
         let mut k = 0;
         for i in 0..m {
             let p = [x[i], y[i], z[i]];
             (ox[k], oy[k], oz[k]) = (p[0], p[1], p[2]);
             k += (distance(n, d, p) <= t[i]) as usize;
         }
-        for v in [&mut out.x, &mut out.y, &mut out.z, &mut out.t] {
-            v.truncate(k);
-        }
+        out.truncate(k);
     }
 }
 
@@ -196,7 +209,7 @@ fn distance(n: &Vector3<f64>, d: f64, p: [f64; 3]) -> f64 {
 #[derive(Default)]
 pub struct Buffers {
     /// Per chunk of pixels: its valid ones.
-    valid: Vec<Vec<u32>>,
+    valid: Vec<Slots<u32>>,
     hyp: Points,
     refine: Points,
     inliers: Points,
@@ -220,22 +233,21 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let (cx, cy, cz) = (&cloud.x[..pixels], &cloud.y[..pixels], &cloud.z[..pixels]);
     let chunks = pixels.div_ceil(CHUNK);
     // Each chunk's valid pixels, without a branch per pixel.
-    b.valid.resize_with(chunks, Vec::new);
-    b.valid[..chunks].par_iter_mut().enumerate().for_each(|(c, out)| {
+    b.valid.resize_with(chunks, Slots::default);
+    b.valid[..chunks].par_iter_mut().enumerate().for_each(|(c, list)| {
         let r = crate::chunks::range(c, CHUNK, pixels);
         let (x, y, z) = (&cx[r.clone()], &cy[r.clone()], &cz[r.clone()]);
         // Every slot up to the count is written below: no clearing pass.
-        out.truncate(x.len());
-        out.resize(x.len(), 0);
+        let out = list.reset(x.len());
         let mut k = 0;
         for j in 0..x.len().min(y.len()).min(z.len()).min(out.len()) {
             out[k] = (r.start + j) as u32;
             k += is_valid_for(scanner, x[j], y[j], z[j]) as usize;
         }
-        out.truncate(k);
+        list.truncate(k);
     });
     let lists = &b.valid[..chunks];
-    let valid: usize = lists.iter().map(Vec::len).sum();
+    let valid: usize = lists.iter().map(Slots::len).sum();
     if valid < 3 {
         return Err(format!("no floor plane: {valid} valid points"));
     }
@@ -255,6 +267,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             ends.push(first.div_ceil(step) as u32);
         }
         let Points { x, y, z, t } = out;
+        let (x, y, z, t) = (x.as_mut_slice(), y.as_mut_slice(), z.as_mut_slice(), t.as_mut_slice());
         split_at_ends(x, &ends)
             .into_par_iter()
             .zip(split_at_ends(y, &ends))
@@ -263,6 +276,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             .zip(lists)
             .zip(&firsts)
             .for_each(|(((((x, y), z), t), list), &first)| {
+                let list = list.as_slice();
                 let picks = (first.next_multiple_of(step) - first..list.len()).step_by(step);
                 for ((((k, x), y), z), t) in picks.zip(x).zip(y).zip(z).zip(t) {
                     let p = point(list[k]);
@@ -278,7 +292,8 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let min_cos = MAX_TILT_DEG.to_radians().cos();
     let mut rng = SplitMix(SEED);
     let draws: Vec<[usize; 3]> = (0..HYPOTHESES).map(|_| [0; 3].map(|_| rng.below(hyp.len()))).collect();
-    let at = |i: usize| Vector3::new(hyp.x[i], hyp.y[i], hyp.z[i]);
+    let [hx, hy, hz, _] = hyp.columns();
+    let at = |i: usize| Vector3::new(hx[i], hy[i], hz[i]);
     // The first hypothesis with the most inliers.
     let best = draws
         .par_iter()
@@ -351,7 +366,8 @@ fn oriented(m: &Vector3<f64>, p: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
 /// are distinct (q_i q_j = q_j q_i exactly).
 fn fit(points: &Points) -> Option<(Vector3<f64>, f64)> {
     let m = points.len();
-    let (x, y, z) = (&points.x[..m], &points.y[..m], &points.z[..m]);
+    let [x, y, z, _] = points.columns();
+    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
     for i in 0..m {
         (sx, sy, sz) = (sx + x[i], sy + y[i], sz + z[i]);
@@ -408,11 +424,14 @@ mod tests {
         for m in [3, 10, 1000, 65536] {
             let mut pts = Points::default();
             pts.resize(m);
-            for i in 0..m {
-                (pts.x[i], pts.y[i], pts.z[i]) = (next() * 4.0 - 2.0, 1.2 + 0.01 * next(), next() * 5.0);
+            let v: Vec<Vector3<f64>> = (0..m)
+                .map(|i| {
+                    Vector3::new(if i == 0 { -0.0 } else { next() * 4.0 - 2.0 }, 1.2 + 0.01 * next(), next() * 5.0)
+                })
+                .collect();
+            for (c, col) in [&mut pts.x, &mut pts.y, &mut pts.z].into_iter().enumerate() {
+                col.as_mut_slice().iter_mut().zip(&v).for_each(|(o, p)| *o = p[c]);
             }
-            pts.x[0] = -0.0;
-            let v: Vec<Vector3<f64>> = (0..m).map(|i| Vector3::new(pts.x[i], pts.y[i], pts.z[i])).collect();
             let c = v.iter().fold(Vector3::zeros(), |s, p| s + *p) / m as f64;
             let cov = v.iter().fold(Matrix3::zeros(), |s, p| {
                 let q = *p - c;
