@@ -395,3 +395,73 @@ fn objects_are_the_components_of_a_flood_fill() {
         }
     }
 }
+
+/// An unorganized scan's objects against all pairs: clusters from 1 to
+/// 60 m away (gaps from 6 cm to 1.8 m, so every level of the search in
+/// space), spread about their gap so that some points join and some not.
+#[test]
+fn objects_in_space_are_the_components_of_all_pairs() {
+    let params = Params { focal: 525.0, ..Preset::Lidar.params() };
+    let options = ObjectOptions { min_points: 1, ..ObjectOptions::default() };
+    let (g0, g1) = (options.gap_m as f32, options.gap_per_m as f32);
+    for seed in [2u64, 7] {
+        let mut rng = common::Rng(seed * 15_485_863);
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        for _ in 0..40 {
+            let (r, a, e) =
+                (1.0 + 59.0 * rng.next_f32(), std::f32::consts::TAU * rng.next_f32(), 0.6 * rng.next_f32() - 0.3);
+            let c = [r * a.cos() * e.cos(), r * e.sin(), r * a.sin() * e.cos()];
+            let spread = 2.0 * (g0 + g1 * r);
+            for _ in 0..35 {
+                let o = [0, 1, 2].map(|_| spread * (rng.next_f32() - 0.5));
+                x.push(if rng.next_f32() < 0.02 { f32::NAN } else { c[0] + o[0] });
+                y.push(c[1] + o[1]);
+                z.push(c[2] + o[2]);
+            }
+        }
+        let n = x.len();
+        let cloud = obsdet::Cloud::new(n as u32, 1, x, y, z).unwrap().into_unorganized().into_scanner();
+        let mut d = Detector::new(Backend::CpuFull, params).unwrap().detect_with(&cloud, Level::Camera).unwrap();
+        d.mask.data = (0..n).map(|_| (rng.next_f32() < 0.8) as u8).collect();
+        let scene = Scene::new(&cloud, &d, params.ht, None).unwrap();
+        let mut ex = Extractor::new();
+        let objects = ex.objects(&scene, &options).unwrap();
+        // All pairs, the rule as documented: the gap at the larger range.
+        let member: Vec<bool> = (0..n).map(|i| d.mask.data[i] != 0 && cloud.is_valid(i)).collect();
+        let range = |i: usize| {
+            let p = cloud.point(i);
+            ((p[0] * p[0] + p[1] * p[1]) + p[2] * p[2]).sqrt()
+        };
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                i = parent[i];
+            }
+            i
+        }
+        for i in (0..n).filter(|&i| member[i]) {
+            for j in (i + 1..n).filter(|&j| member[j]) {
+                let (p, q) = (cloud.point(i), cloud.point(j));
+                let gap = g0 + g1 * range(i).max(range(j));
+                let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                if dx * dx + dy * dy + dz * dz < gap * gap {
+                    let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        let (mut want, mut ids) = (vec![0u32; n], std::collections::HashMap::new());
+        for i in (0..n).filter(|&i| member[i]) {
+            let r = root(&mut parent, i);
+            let next = ids.len() as u32 + 1;
+            want[i] = *ids.entry(r).or_insert(next);
+        }
+        assert_eq!(ex.labels(), &want[..], "seed {seed}");
+        assert_eq!(objects.len(), ids.len(), "seed {seed}");
+        assert!(
+            objects.len() > 40 && objects.len() < member.iter().filter(|&&m| m).count() / 3,
+            "seed {seed}: {}",
+            objects.len()
+        );
+    }
+}

@@ -103,7 +103,9 @@ impl<'a> Search<'a> {
     fn pair<const AVX2: bool>(&self, p: usize, b: &Leaf) -> bool {
         let g = self.grid;
         let pp = [g.x[p], g.y[p], g.z[p]];
-        if !self.reach.may_match(pp.map(f64::from), b.lo, b.hi) {
+        // A short leaf is one step of the predicate, about the cost of this
+        // test: only longer ones are worth it.
+        if b.end - b.start > LANES as u32 && !self.reach.may_match(pp.map(f64::from), b.lo, b.hi) {
             return false;
         }
         match self.hit::<AVX2>(pp, b) {

@@ -15,7 +15,7 @@ use super::{Pts, Scene};
 use crate::error::Result;
 use join::{find, Join, Rows, NONE};
 use rayon::prelude::*;
-use space::link_in_space;
+use space::{link_in_space, Space};
 use stats::{resolve, Acc};
 
 /// How obstacle pixels join into objects.
@@ -70,10 +70,8 @@ pub struct Buffers {
     pub labels: Vec<u32>,
     acc: Vec<Acc>,
     ids: Vec<u32>,
-    /// Unorganized clouds: (cell key, point, depth) of the obstacle points,
-    /// sorted, and their depths for the median.
-    cells: Vec<(u64, u32, f32)>,
-    depths: Vec<f32>,
+    /// Unorganized clouds: the search in space.
+    space: Space,
     /// Each row stripe's buffers.
     stripes: Vec<Stripe>,
     /// Each stripe's local components: the first's index in `comp`, and
@@ -146,7 +144,7 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
     } else {
         parent.fill(NONE);
         labels.fill(0);
-        link_in_space(s, pts, (g0, g1), &mut b.cells, &mut b.depths, parent);
+        link_in_space(s, pts, (g0, g1), &mut b.space, parent);
         // Each point a run of its own.
         let st = &mut b.stripes[0];
         st.runs.clear();
