@@ -142,10 +142,11 @@ pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
         let nan = || crate::cloud::try_filled(n, f32::NAN, "level-frame cloud");
         *out = Cloud::new_unchecked(cloud.width(), cloud.height(), nan()?, nan()?, nan()?);
     }
-    // Row blocks in parallel: every frame of the level frame pays for this.
+    // Blocks of points in parallel: every frame of the level frame pays
+    // for this. A fixed size, not rows: an unorganized scan is one row.
     // Plain slices and no branch per point, so the loop is vectorized.
     use rayon::prelude::*;
-    let block = (cloud.width() as usize).max(1) * 16;
+    let block = 1 << 14;
     let scanner = cloud.is_scanner();
     let n = cloud.len();
     let (cx, cy, cz) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
