@@ -178,8 +178,11 @@ impl Points {
     }
 
     /// Into `out`, in order, the points within their tolerance of the
-    /// plane, without a branch per point.
-    fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Points) {
+    /// plane, without a branch per point; their sums (x, y, z), in order.
+    /// A point left out adds −0.0, the exact identity of IEEE addition
+    /// (x + −0.0 = x for every x, +0.0 included), so the sums are those of
+    /// the inliers alone, bit for bit, without a second pass.
+    fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Points) -> [f64; 3] {
         let m = self.len();
         // Each point is written at the next free slot, which advances only
         // past an inlier: one slot more than points.
@@ -188,13 +191,18 @@ impl Points {
         let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
         let (ox, oy, oz) = (out.x.as_mut_slice(), out.y.as_mut_slice(), out.z.as_mut_slice());
         let (ox, oy, oz) = (&mut ox[..m + 1], &mut oy[..m + 1], &mut oz[..m + 1]);
-        let mut k = 0;
+        let (mut k, mut sum) = (0, [0.0f64; 3]);
         for i in 0..m {
             let p = [x[i], y[i], z[i]];
             (ox[k], oy[k], oz[k]) = (p[0], p[1], p[2]);
-            k += (distance(n, d, p) <= t[i]) as usize;
+            let inlier = distance(n, d, p) <= t[i];
+            k += inlier as usize;
+            for a in 0..3 {
+                sum[a] += if inlier { p[a] } else { -0.0 };
+            }
         }
         out.truncate(k);
+        sum
     }
 }
 
@@ -314,11 +322,11 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // normal is the covariance's smallest eigenvector.
     for _ in 0..3 {
         let inliers = &mut b.inliers;
-        refine.near_into(&n, d, inliers);
+        let sums = refine.near_into(&n, d, inliers);
         if inliers.len() < 3 {
             break;
         }
-        let Some((m, e)) = fit(inliers) else { break };
+        let Some((m, e)) = fit_about(inliers, sums) else { break };
         if -m.y < min_cos {
             break;
         }
@@ -364,14 +372,22 @@ fn oriented(m: &Vector3<f64>, p: &Vector3<f64>) -> Option<(Vector3<f64>, f64)> {
 /// eigenvector of the covariance. The sums run in the points' order and
 /// equal nalgebra's fold of `q qᵀ` bit for bit: six of its nine entries
 /// are distinct (q_i q_j = q_j q_i exactly).
+#[cfg(test)]
 fn fit(points: &Points) -> Option<(Vector3<f64>, f64)> {
     let m = points.len();
     let [x, y, z, _] = points.columns();
-    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
     for i in 0..m {
         (sx, sy, sz) = (sx + x[i], sy + y[i], sz + z[i]);
     }
+    fit_about(points, [sx, sy, sz])
+}
+
+/// [`fit`] given the points' sums (x, y, z) in their order.
+fn fit_about(points: &Points, [sx, sy, sz]: [f64; 3]) -> Option<(Vector3<f64>, f64)> {
+    let m = points.len();
+    let [x, y, z, _] = points.columns();
+    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let c = Vector3::new(sx, sy, sz) / m as f64;
     let mut s = [0.0f64; 6];
     for i in 0..m {
@@ -441,6 +457,33 @@ mod tests {
             let want = oriented(&eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned(), &c);
             assert_eq!(fit(&pts), want, "{m} points");
         }
+    }
+
+    /// `near_into`'s sums are the inliers' own, bit for bit: negative
+    /// zeros and all, the points left out adding nothing.
+    #[test]
+    fn near_sums_are_the_sums_of_the_inliers() {
+        let mut next = rng(5);
+        let mut pts = Points::default();
+        let m = 5000;
+        pts.resize(m);
+        for (c, col) in [&mut pts.x, &mut pts.y, &mut pts.z, &mut pts.t].into_iter().enumerate() {
+            for (i, v) in col.as_mut_slice().iter_mut().enumerate() {
+                *v = match (c, i % 7) {
+                    (3, _) => 0.02,
+                    (1, _) => 1.0 + 0.05 * (next() - 0.5),
+                    (_, 0) => -0.0,
+                    _ => 4.0 * next() - 2.0,
+                };
+            }
+        }
+        let (n, d) = (Vector3::new(0.0, -1.0, 0.0), 1.0);
+        let mut inliers = Points::default();
+        let sums = pts.near_into(&n, d, &mut inliers);
+        assert!(inliers.len() > 100 && inliers.len() < m, "{}", inliers.len());
+        let [x, y, z, _] = inliers.columns();
+        let want = [x, y, z].map(|v| v.iter().fold(0.0, |s, &v| s + v));
+        assert_eq!(sums.map(f64::to_bits), want.map(f64::to_bits));
     }
 
     /// A pitched camera over a noisy floor with a box: the same plane, bit
