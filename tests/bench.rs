@@ -43,9 +43,12 @@ fn num(cell: &str) -> f64 {
     cell.trim_end_matches('×').parse().unwrap_or_else(|_| panic!("not a number: {cell:?}"))
 }
 
+/// A table's cell (three decimals) is the JSON value rounded: within half
+/// its last place, and a hair more for the value's own binary rounding (a
+/// value on a half, 0.0255, prints as 0.026 or 0.025).
 fn close(cell: &str, value: &Value) -> bool {
     let v = value.as_f64().unwrap();
-    (num(cell) - v).abs() <= 5e-4 * v.abs().max(1.0)
+    (num(cell) - v).abs() <= 5e-4 * v.abs().max(1.0) + 1e-9
 }
 
 #[test]
