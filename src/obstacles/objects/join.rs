@@ -4,8 +4,10 @@
 //! always a component's first pixel in raster order.
 use super::{Pts, Stripe};
 
+/// A parent that is no pixel: not an obstacle point.
 pub(super) const NONE: u32 = u32::MAX;
 
+/// The root of `i`'s component (path halving on the way).
 pub(super) fn find(parent: &mut [u32], i: u32) -> u32 {
     find_in(parent, 0, i)
 }

@@ -9,6 +9,9 @@ fn is_halo(floor_y: f64, ht: f64, y: f32) -> bool {
     floor_y - (y as f64) < ht
 }
 
+/// One component's statistics so far: its points, those of its body (not
+/// halo), the body's sums and bounds, the squared horizontal distance of
+/// its nearest body point, and its pixel box.
 #[derive(Clone, Copy)]
 pub(super) struct Acc {
     pub(super) points: usize,
