@@ -82,7 +82,7 @@ const BLOCK: usize = 256;
 const CHUNK: usize = 1 << 15;
 
 /// The map axes' bounds (x min, y min, x max, y max) of the points of
-/// pixels `r` kept by `keep`, the camera's (0, 0) included.
+/// pixels `r` that count ([`kept`]), the camera's (0, 0) included.
 fn bounds(pts: &Pts, r: std::ops::Range<usize>, max2: f32) -> [f32; 4] {
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::lanes::has_avx2() {

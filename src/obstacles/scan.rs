@@ -4,6 +4,7 @@
 //! the vertical axis from the camera's heading (+z), positive to the left
 //! (−x), as REP 103 has it; `+inf` where a bin has no obstacle.
 use super::{Frame, Pts, Scene};
+use crate::chunks::Slots;
 use crate::error::{Error, Result};
 
 /// The most bins a scan may have.
@@ -100,12 +101,11 @@ pub struct Buffers {
     returns: Vec<Returns>,
 }
 
-/// A chunk's returns: (angle, range) in `slots[..len]` (the slots only
-/// grow, so a stream writes no more than its returns), its nearest per bin.
+/// A chunk's returns, (angle, range) (kept between frames, so a stream
+/// writes no more than its returns), and its nearest range per bin.
 #[derive(Default)]
 struct Returns {
-    slots: Vec<(f32, f32)>,
-    len: usize,
+    slots: Slots<(f32, f32)>,
     nearest: Vec<f32>,
 }
 
@@ -159,10 +159,7 @@ fn returns_in(
     let (mut lo, mut hi, mut far) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0.0f32; 8]);
     // Each pixel is written at the next free slot, which advances only
     // past a return: one slot more than pixels.
-    if out.slots.len() <= mask.len() {
-        out.slots.resize(mask.len() + 1, (0.0, 0.0));
-    }
-    let slots = &mut out.slots[..mask.len() + 1];
+    let slots = out.slots.reset(mask.len() + 1);
     let mut k = 0;
     let (mut angle, mut range, mut keep) = ([0f32; BLOCK], [0f32; BLOCK], [false; BLOCK]);
     for b0 in (0..mask.len()).step_by(BLOCK) {
@@ -197,7 +194,7 @@ fn returns_in(
             k += keep[j] as usize;
         }
     }
-    out.len = k;
+    out.slots.truncate(k);
     let fold = |v: [f32; 8], f: fn(f32, f32) -> f32| v.into_iter().reduce(f).expect("eight lanes");
     [fold(lo, f32::min), fold(hi, f32::max), fold(far, f32::max)]
 }
@@ -280,7 +277,7 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
     let angle_min = first * inc;
     // Each chunk's nearest per bin, then the nearest of those (a minimum
     // in any order is the same).
-    b.returns.par_iter_mut().for_each(|r| nearest_into(&r.slots[..r.len], angle_min, inc, bins, &mut r.nearest));
+    b.returns.par_iter_mut().for_each(|r| nearest_into(r.slots.as_slice(), angle_min, inc, bins, &mut r.nearest));
     let mut ranges = vec![f32::INFINITY; bins];
     let chunks = &b.returns;
     ranges.par_chunks_mut(1 << 12).enumerate().for_each(|(c, out)| {

@@ -54,7 +54,20 @@ impl Acc {
     }
 
     #[inline(always)]
-    fn of_run_in(x: &[f32], y: &[f32], z: &[f32], (floor_y, ht): (f64, f64)) -> Acc {
+    fn of_run_in(x: &[f32], y: &[f32], z: &[f32], halo: (f64, f64)) -> Acc {
+        // Most runs hold no halo point: their loop has no test and no select.
+        let n = x.len().min(y.len()).min(z.len());
+        if y[..n].iter().all(|&y| !is_halo(halo.0, halo.1, y)) {
+            Self::lanes::<false>(x, y, z, halo)
+        } else {
+            Self::lanes::<true>(x, y, z, halo)
+        }
+    }
+
+    /// [`Acc::of_run`]'s lanes; `HALO`: whether some point may be halo
+    /// (without, every point is body and the selects fold away).
+    #[inline(always)]
+    fn lanes<const HALO: bool>(x: &[f32], y: &[f32], z: &[f32], (floor_y, ht): (f64, f64)) -> Acc {
         const INF: f32 = f32::INFINITY;
         let n = x.len().min(y.len()).min(z.len());
         let (mut sx, mut sy, mut sz) = ([0f64; 4], [0f64; 4], [0f64; 4]);
@@ -62,40 +75,17 @@ impl Acc {
         let (mut hx, mut hy, mut hz) = ([-INF; 4], [-INF; 4], [-INF; 4]);
         let (mut near, mut body) = ([f64::INFINITY; 4], [0u32; 4]);
         let whole = n - n % 4;
-        // Most runs hold no halo point: their loop has no select.
-        let halo_free = y[..n].iter().all(|&y| !is_halo(floor_y, ht, y));
-        if halo_free {
-            for j0 in (0..whole).step_by(4) {
-                let (x, y, z) = (&x[j0..j0 + 4], &y[j0..j0 + 4], &z[j0..j0 + 4]);
-                for l in 0..4 {
-                    let (px, py, pz) = (x[l], y[l], z[l]);
-                    (sx[l], sy[l], sz[l]) = (sx[l] + px as f64, sy[l] + py as f64, sz[l] + pz as f64);
-                    (lx[l], ly[l], lz[l]) = (
-                        if px < lx[l] { px } else { lx[l] },
-                        if py < ly[l] { py } else { ly[l] },
-                        if pz < lz[l] { pz } else { lz[l] },
-                    );
-                    (hx[l], hy[l], hz[l]) = (
-                        if px > hx[l] { px } else { hx[l] },
-                        if py > hy[l] { py } else { hy[l] },
-                        if pz > hz[l] { pz } else { hz[l] },
-                    );
-                    let d = (px as f64).powi(2) + (pz as f64).powi(2);
-                    near[l] = if d < near[l] { d } else { near[l] };
-                }
-            }
-            body = [whole as u32 / 4; 4];
-        }
-        for j0 in (0..if halo_free { 0 } else { whole }).step_by(4) {
+        for j0 in (0..whole).step_by(4) {
             let (x, y, z) = (&x[j0..j0 + 4], &y[j0..j0 + 4], &z[j0..j0 + 4]);
             for l in 0..4 {
-                // A halo point adds 0 and bounds nothing (selects, no branch).
-                let keep = !is_halo(floor_y, ht, y[l]);
+                // A halo point adds −0.0 (the identity) and bounds nothing:
+                // selects, no branch.
+                let keep = !HALO || !is_halo(floor_y, ht, y[l]);
                 body[l] += keep as u32;
                 let (px, py, pz) = (x[l], y[l], z[l]);
-                sx[l] += if keep { px as f64 } else { 0.0 };
-                sy[l] += if keep { py as f64 } else { 0.0 };
-                sz[l] += if keep { pz as f64 } else { 0.0 };
+                sx[l] += if keep { px as f64 } else { -0.0 };
+                sy[l] += if keep { py as f64 } else { -0.0 };
+                sz[l] += if keep { pz as f64 } else { -0.0 };
                 let (ax, ay, az) = if keep { (px, py, pz) } else { (INF, INF, INF) };
                 let (bx, by, bz) = if keep { (px, py, pz) } else { (-INF, -INF, -INF) };
                 (lx[l], ly[l], lz[l]) = (
@@ -115,7 +105,7 @@ impl Acc {
             }
         }
         for j in whole..n {
-            if !is_halo(floor_y, ht, y[j]) {
+            if !HALO || !is_halo(floor_y, ht, y[j]) {
                 body[0] += 1;
                 (sx[0], sy[0], sz[0]) = (sx[0] + x[j] as f64, sy[0] + y[j] as f64, sz[0] + z[j] as f64);
                 (lx[0], ly[0], lz[0]) = (lx[0].min(x[j]), ly[0].min(y[j]), lz[0].min(z[j]));
