@@ -5,7 +5,7 @@
 //! point stands, free where the floor was seen (a valid point that is not
 //! an obstacle, within H_T of the floor when it is known, or the halo the
 //! definition marks at an object's foot), unknown elsewhere.
-use super::{Frame, Pts, Scene};
+use super::{threshold, Frame, Pts, Scene};
 use crate::error::{Error, Result};
 
 /// The most cells a grid may have.
@@ -142,9 +142,31 @@ struct Raster {
     width: usize,
     height: usize,
     max2: f32,
-    /// The floor's y and H_T (no floor: y = NaN, so no point is halo or off the floor).
-    floor_y: f64,
-    ht: f64,
+    /// Points at `y ≥ halo_from` are within H_T above the floor (the
+    /// halo), those up to `floor_to` within H_T below it: [`Floor`].
+    floor: Floor,
+}
+
+/// Which heights are floor, as thresholds on y (y down; [`super::threshold`]).
+#[derive(Clone, Copy)]
+struct Floor {
+    /// No floor known: every point is floor, none is halo.
+    none: bool,
+    /// `floor_y − y < H_T` (in f64) from here on: the halo.
+    halo_from: f32,
+    /// `floor_y − y > −H_T` up to here.
+    floor_to: f32,
+}
+
+impl Floor {
+    fn new(floor_y: Option<f64>, ht: f64) -> Floor {
+        let fy = floor_y.unwrap_or(f64::NAN);
+        Floor {
+            none: floor_y.is_none(),
+            halo_from: threshold::halo_from(fy, ht),
+            floor_to: threshold::last(|y| fy - y as f64 > -ht),
+        }
+    }
 }
 
 impl Raster {
@@ -189,11 +211,11 @@ impl Raster {
                 };
                 let (cx, cy) = (index(mx - self.origin[0], last_x), index(my - self.origin[1], last_y));
                 cell[j] = ((self.height as i32 - 1 - cy) * self.width as i32 + cx) as u32;
-                let h = self.floor_y - p[1] as f64;
-                let (marked, halo) = (m[j] != 0, h < self.ht);
+                let (marked, halo) = (m[j] != 0, p[1] >= self.floor.halo_from);
                 // The halo at an object's foot is floor that was seen:
-                // free. No floor known: every point is floor (h is NaN).
-                let floor = (h.abs() < self.ht) | h.is_nan();
+                // free. No floor known: every point is floor. (A NaN y is
+                // no point kept.)
+                let floor = self.floor.none | (halo & (p[1] <= self.floor.floor_to));
                 let (free, occupied) = (kept(pts, p, self.max2) & (marked | floor), marked & !halo);
                 // UNKNOWN, FREE or OCCUPIED as arithmetic (−1, 0, 100), not a branch.
                 seen[j] = UNKNOWN + free as i8 * (1 + occupied as i8 * (OCCUPIED - FREE));
@@ -238,15 +260,7 @@ pub(crate) fn grid(s: &Scene, pts: Pts, o: &GridOptions) -> Result<Grid> {
     }
     use std::sync::atomic::AtomicI8;
     let cells: Vec<AtomicI8> = (0..width * height).map(|_| AtomicI8::new(UNKNOWN)).collect();
-    let raster = Raster {
-        origin: [origin[0], origin[1]],
-        r,
-        width,
-        height,
-        max2,
-        floor_y: s.floor_y.unwrap_or(f64::NAN),
-        ht: s.ht,
-    };
+    let raster = Raster { origin: [origin[0], origin[1]], r, width, height, max2, floor: Floor::new(s.floor_y, s.ht) };
     (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .for_each(|c| raster.points(&pts, &s.mask.data, crate::chunks::range(c, CHUNK, n), &cells));

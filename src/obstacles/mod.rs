@@ -6,6 +6,7 @@
 pub mod grid;
 pub mod objects;
 pub mod scan;
+mod threshold;
 
 use crate::cloud::Cloud;
 use crate::detector::Detection;

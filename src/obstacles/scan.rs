@@ -3,8 +3,8 @@
 //! points whose height above the floor lies in a band. Angles turn about
 //! the vertical axis from the camera's heading (+z), positive to the left
 //! (−x), as REP 103 has it; `+inf` where a bin has no obstacle.
+use super::threshold::{last, switch};
 use super::{Frame, Pts, Scene};
-use crate::chunks::Slots;
 use crate::error::{Error, Result};
 
 /// The most bins a scan may have.
@@ -94,58 +94,125 @@ fn atan2(y: f32, x: f32) -> f32 {
     }
 }
 
-/// Buffers kept between frames: per chunk of pixels, its returns and
-/// their nearest range per bin.
+/// Buffers kept between frames: per chunk of pixels, the nearest range
+/// of its returns per bin.
 #[derive(Default)]
 pub struct Buffers {
-    returns: Vec<Returns>,
-}
-
-/// A chunk's returns, (angle, range) (kept between frames, so a stream
-/// writes no more than its returns), and its nearest range per bin.
-#[derive(Default)]
-struct Returns {
-    slots: Slots<(f32, f32)>,
-    nearest: Vec<f32>,
+    chunks: Vec<Vec<f32>>,
+    /// Frames whose returns reached past the field of view's sample, so
+    /// that their bins had to be found in a second pass.
+    pub(crate) second_passes: usize,
 }
 
 /// Pixels per chunk of the returns' parallel pass.
 const CHUNK: usize = 1 << 15;
 
+/// Copies of each bin's nearest range a chunk keeps, pixel `j` in copy
+/// `j % COPIES`: neighbouring pixels mostly fall in one bin, and a single
+/// copy would make each minimum wait for the one before it in memory.
+const COPIES: usize = 4;
+
 /// `x.round().max(0.0).min(last) as u32` (halves away from zero; `last`
-/// a whole number of bins below 2^32) without libm's `round`, a call per
-/// return without SSE4.1, and without a branch: x is clamped to
+/// a whole number of bins below [`MAX_BINS`]) without libm's `round`, a
+/// call per return without SSE4.1, and without a branch: x is clamped to
 /// [0, last] first (NaN to 0; rounding is monotonic and keeps whole
 /// numbers), then its truncation and the exact fraction x − ⌊x⌋ decide.
 #[inline(always)]
 fn nearest_bin(x: f64, last: f64) -> u32 {
     let x = if x > 0.0 { x } else { 0.0 };
     let x = if x < last { x } else { last };
-    let t = x as u32;
-    t + (x - t as f64 >= 0.5) as u32
+    // SAFETY (what it buys: the saturating cast is a dozen instructions a
+    // lane in the returns' vectorized loop): x is within [0, last] and
+    // last < MAX_BINS < 2^31, so it fits an i32.
+    let t = unsafe { x.to_int_unchecked::<i32>() };
+    t as u32 + (x - t as f64 >= 0.5) as u32
 }
 
 /// Pixels per block of [`returns_into`]: one vectorized pass computes
-/// their returns, a second keeps those that count.
+/// their returns and bins, a second takes the minima.
 const BLOCK: usize = 256;
 
-/// Into `out`, in pixel order, (angle, range) of the obstacle pixels
-/// `start..` (`mask`) that are valid, in the band (`fy − y` within
-/// `blo..=bhi`) and at least `range_min` away; the span of their angles
-/// and their farthest range.
-fn returns_into(pts: &Pts, mask: &[u8], start: usize, band: (f64, f64, f64, f64), out: &mut Returns) -> [f32; 3] {
+/// The bins of a scan: `bins` of `inc` radians from `first · inc`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Bins {
+    first: f64,
+    bins: usize,
+    inc: f64,
+}
+
+impl Bins {
+    /// The bins spanning angles `lo..=hi` (none seen, `lo > hi`: the bin of 0).
+    fn spanning(lo: f32, hi: f32, inc: f64) -> Bins {
+        let (lo, hi) = if lo > hi { (0.0, 0.0) } else { (lo as f64, hi as f64) };
+        let first = (lo / inc).floor();
+        Bins { first, bins: ((hi / inc).ceil() - first) as usize + 1, inc }
+    }
+
+    fn angle_min(&self) -> f64 {
+        self.first * self.inc
+    }
+}
+
+/// What counts as a return: obstacle pixels valid, in the band (`fy − y`
+/// within `blo..=bhi`, in f64) and at least `range_min` away (`r as f64 ≥
+/// range_min`). Both tests are monotonic in the f32 they test, so each is
+/// the same as comparing that f32 with thresholds found once per frame
+/// (f32 comparisons, where the f64 ones were a fifth of the returns' pass).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Rule {
+    /// In the band: `y_min ≤ y ≤ y_max` (NaN: no y is).
+    y_min: f32,
+    y_max: f32,
+    /// Far enough: `r ≥ r_min` (NaN: no r is).
+    r_min: f32,
+}
+
+impl Rule {
+    fn new(fy: f64, blo: f64, bhi: f64, range_min: f64) -> Rule {
+        Rule {
+            y_min: switch(|y| fy - y as f64 <= bhi).unwrap_or(f32::NAN),
+            y_max: last(|y| fy - y as f64 >= blo),
+            r_min: switch(|r| r as f64 >= range_min).unwrap_or(f32::NAN),
+        }
+    }
+
+    #[inline(always)]
+    fn keeps(&self, y: f32, r: f32) -> bool {
+        (y >= self.y_min) & (y <= self.y_max) & r.is_finite() & (r >= self.r_min)
+    }
+}
+
+/// The span of the angles of the returns among pixels `start..` (`mask`)
+/// and their farthest range; with `bins`, also each bin's nearest range
+/// into `nearest` (`COPIES` per bin, `+inf` first; returns outside the
+/// bins go to the nearer end).
+fn returns_into(
+    pts: &Pts,
+    mask: &[u8],
+    start: usize,
+    rule: Rule,
+    bins: Option<Bins>,
+    nearest: &mut Vec<f32>,
+) -> [f32; 3] {
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::lanes::has_avx2() {
         // SAFETY: the CPU was just checked to support AVX2.
-        return unsafe { returns_avx2(pts, mask, start, band, out) };
+        return unsafe { returns_avx2(pts, mask, start, rule, bins, nearest) };
     }
-    returns_in(pts, mask, start, band, out)
+    returns_in(pts, mask, start, rule, bins, nearest)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn returns_avx2(pts: &Pts, mask: &[u8], start: usize, band: (f64, f64, f64, f64), out: &mut Returns) -> [f32; 3] {
-    returns_in(pts, mask, start, band, out)
+fn returns_avx2(
+    pts: &Pts,
+    mask: &[u8],
+    start: usize,
+    rule: Rule,
+    bins: Option<Bins>,
+    nearest: &mut Vec<f32>,
+) -> [f32; 3] {
+    returns_in(pts, mask, start, rule, bins, nearest)
 }
 
 #[inline(always)]
@@ -153,15 +220,15 @@ fn returns_in(
     pts: &Pts,
     mask: &[u8],
     start: usize,
-    (fy, blo, bhi, range_min): (f64, f64, f64, f64),
-    out: &mut Returns,
+    rule: Rule,
+    bins: Option<Bins>,
+    nearest: &mut Vec<f32>,
 ) -> [f32; 3] {
     let (mut lo, mut hi, mut far) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0.0f32; 8]);
-    // Each pixel is written at the next free slot, which advances only
-    // past a return: one slot more than pixels.
-    let slots = out.slots.reset(mask.len() + 1);
-    let mut k = 0;
-    let (mut angle, mut range, mut keep) = ([0f32; BLOCK], [0f32; BLOCK], [false; BLOCK]);
+    let (angle_min, inc, last) = bins.map_or((0.0, 1.0, 0.0), |b| (b.angle_min(), b.inc, (b.bins - 1) as f64));
+    nearest.clear();
+    nearest.resize(bins.map_or(0, |b| b.bins * COPIES), f32::INFINITY);
+    let (mut angle, mut range, mut bin) = ([0f32; BLOCK], [f32::INFINITY; BLOCK], [0u32; BLOCK]);
     for b0 in (0..mask.len()).step_by(BLOCK) {
         let m = &mask[b0..(b0 + BLOCK).min(mask.len())];
         if m.iter().all(|&v| v == 0) {
@@ -169,53 +236,42 @@ fn returns_in(
         }
         let i0 = start + b0;
         let (x, y, z) = (&pts.x[i0..i0 + m.len()], &pts.y[i0..i0 + m.len()], &pts.z[i0..i0 + m.len()]);
-        // Every pixel of the block, without a branch (this loop vectorizes)...
+        // Every pixel of the block without a branch (this loop
+        // vectorizes): its angle, its range (+inf when it is no return)
+        // and its bin.
         for j in 0..m.len() {
             let p = [x[j], y[j], z[j]];
-            let h = fy - p[1] as f64;
             let r = (p[0] * p[0] + p[2] * p[2]).sqrt();
-            let ok = (m[j] != 0) & pts.valid(p) & (h >= blo) & (h <= bhi) & r.is_finite() & (r as f64 >= range_min);
-            (angle[j], range[j], keep[j]) = (angle_of(p), r, ok);
+            let ok = (m[j] != 0) & pts.valid(p) & rule.keeps(p[1], r);
+            let a = angle_of(p);
+            (angle[j], range[j]) = (if ok { a } else { f32::NAN }, if ok { r } else { f32::INFINITY });
+            bin[j] = nearest_bin((a as f64 - angle_min) / inc, last);
         }
-        keep[m.len()..].fill(false);
+        range[m.len()..].fill(f32::INFINITY);
+        angle[m.len()..].fill(f32::NAN);
         // ...their span, eight lanes at a time (a select per lane: the
-        // lanes' chains are independent and this vectorizes too)...
-        for ((a, r), ok) in angle.chunks_exact(8).zip(range.chunks_exact(8)).zip(keep.chunks_exact(8)) {
+        // lanes' chains are independent and this vectorizes too; a pixel
+        // that is no return has a NaN angle and an infinite range)...
+        for (a, r) in angle.chunks_exact(8).zip(range.chunks_exact(8)) {
             for l in 0..8 {
-                let (a_lo, a_hi, r) = if ok[l] { (a[l], a[l], r[l]) } else { (f32::INFINITY, f32::NEG_INFINITY, 0.0) };
-                lo[l] = if a_lo < lo[l] { a_lo } else { lo[l] };
-                hi[l] = if a_hi > hi[l] { a_hi } else { hi[l] };
-                far[l] = if r > far[l] { r } else { far[l] };
+                lo[l] = if a[l] < lo[l] { a[l] } else { lo[l] };
+                hi[l] = if a[l] > hi[l] { a[l] } else { hi[l] };
+                far[l] = if r[l] > far[l] && r[l].is_finite() { r[l] } else { far[l] };
             }
         }
-        // ...then the returns kept.
-        for j in 0..m.len() {
-            slots[k] = (angle[j], range[j]);
-            k += keep[j] as usize;
+        // ...then each bin's nearest (an infinite range changes nothing).
+        if bins.is_some() {
+            // (Past the block's end the ranges are +inf: whole steps.)
+            for (b, r) in bin.chunks_exact(COPIES).zip(range.chunks_exact(COPIES)).take(m.len().div_ceil(COPIES)) {
+                for c in 0..COPIES {
+                    let v = &mut nearest[b[c] as usize * COPIES + c];
+                    *v = if r[c] < *v { r[c] } else { *v };
+                }
+            }
         }
     }
-    out.slots.truncate(k);
     let fold = |v: [f32; 8], f: fn(f32, f32) -> f32| v.into_iter().reduce(f).expect("eight lanes");
     [fold(lo, f32::min), fold(hi, f32::max), fold(far, f32::max)]
-}
-
-/// Into `nearest` (one per bin, `+inf` first), the nearest range of
-/// `returns` per bin of `inc` radians from `angle_min`.
-fn nearest_into(returns: &[(f32, f32)], angle_min: f64, inc: f64, bins: usize, nearest: &mut Vec<f32>) {
-    nearest.clear();
-    nearest.resize(bins, f32::INFINITY);
-    let last = (bins - 1) as f64;
-    let mut bin = [0u32; BLOCK];
-    for block in returns.chunks(BLOCK) {
-        // The bins first (this loop vectorizes), then the minima.
-        for (b, &(a, _)) in bin.iter_mut().zip(block) {
-            *b = nearest_bin((a as f64 - angle_min) / inc, last);
-        }
-        for (&b, &(_, r)) in bin.iter().zip(block) {
-            let v = &mut nearest[b as usize];
-            *v = if r < *v { r } else { *v };
-        }
-    }
 }
 
 /// `pts`: every pixel's point in the scene's frame.
@@ -232,32 +288,16 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
         (Some(_), None) => Some([s.ht, 2.0]),
     };
     let inc = o.increment_deg.to_radians();
-    // The returns: obstacle points in the band, chunk by chunk in
-    // parallel (each its own buffer, kept in pixel order), with the span
-    // of their angles (min and max: exact in any order).
-    use rayon::prelude::*;
-    let n = s.mask.data.len().min(pts.len());
-    b.returns.resize_with(n.div_ceil(CHUNK), Returns::default);
     let (fy, [blo, bhi]) = match band {
         // Without a band every height passes (h is finite for a valid point).
         None => (0.0, [f64::NEG_INFINITY, f64::INFINITY]),
         Some(b) => (s.floor_y.unwrap_or(0.0), b),
     };
-    let range_min = o.range_min;
-    let [lo, hi, far] = b
-        .returns
-        .par_iter_mut()
-        .enumerate()
-        .map(|(c, out)| {
-            let r = crate::chunks::range(c, CHUNK, n);
-            returns_into(&pts, &s.mask.data[r.clone()], r.start, (fy, blo, bhi, range_min), out)
-        })
-        .reduce(|| [f32::INFINITY, f32::NEG_INFINITY, 0.0], |a, b| [a[0].min(b[0]), a[1].max(b[1]), a[2].max(b[2])]);
-    let (mut lo, mut hi, mut far) = (lo, hi, far);
-    // The span of what the sensor saw: the returns, and every 8th row and
-    // column of valid points (the field of view; each return's own angle
-    // is inside the span by construction).
+    let rule = Rule::new(fy, blo, bhi, o.range_min);
+    // The span is that of the returns and of what the sensor saw: every
+    // 8th row and column of valid points (the field of view).
     let w = s.cloud.width().max(1) as usize;
+    let (mut lo, mut hi, mut far) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f32);
     for row in (0..pts.len()).step_by(w).step_by(8) {
         for p in (row..(row + w).min(pts.len())).step_by(8).filter_map(|i| pts.get(i)) {
             let a = angle_of(p);
@@ -265,35 +305,59 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
             far = far.max((p[0] * p[0] + p[2] * p[2]).sqrt());
         }
     }
-    if lo > hi {
-        (lo, hi) = (0.0, 0.0);
+    // The bins are known only once the returns' span is, but it mostly
+    // lies within the field of view's: the returns are binned in the same
+    // pass by the field of view's bins, and binned again only when the
+    // span turns out wider (the same bins, the same arithmetic: the same
+    // scan either way).
+    let guess = Some(Bins::spanning(lo, hi, inc)).filter(|g| g.bins <= MAX_BINS);
+    use rayon::prelude::*;
+    let n = s.mask.data.len().min(pts.len());
+    b.chunks.resize_with(n.div_ceil(CHUNK), Vec::new);
+    let pass = |chunks: &mut [Vec<f32>], bins: Option<Bins>| {
+        chunks
+            .par_iter_mut()
+            .enumerate()
+            .map(|(c, nearest)| {
+                let r = crate::chunks::range(c, CHUNK, n);
+                returns_into(&pts, &s.mask.data[r.clone()], r.start, rule, bins, nearest)
+            })
+            .reduce(|| [f32::INFINITY, f32::NEG_INFINITY, 0.0], |a, b| [a[0].min(b[0]), a[1].max(b[1]), a[2].max(b[2])])
+    };
+    // (min and max are exact in any order: chunks in parallel.)
+    let [r_lo, r_hi, r_far] = pass(&mut b.chunks, guess);
+    let bins = Bins::spanning(lo.min(r_lo), hi.max(r_hi), inc);
+    if bins.bins > MAX_BINS {
+        return Err(Error::param(
+            "scan",
+            format!("{} bins of {}°: use a coarser increment", bins.bins, o.increment_deg),
+        ));
     }
-    let (lo, hi) = (lo as f64, hi as f64);
-    let first = (lo / inc).floor();
-    let bins = ((hi / inc).ceil() - first) as usize + 1;
-    if bins > MAX_BINS {
-        return Err(Error::param("scan", format!("{bins} bins of {}°: use a coarser increment", o.increment_deg)));
+    if guess != Some(bins) {
+        b.second_passes += 1;
+        pass(&mut b.chunks, Some(bins));
     }
-    let angle_min = first * inc;
-    // Each chunk's nearest per bin, then the nearest of those (a minimum
-    // in any order is the same).
-    b.returns.par_iter_mut().for_each(|r| nearest_into(r.slots.as_slice(), angle_min, inc, bins, &mut r.nearest));
-    let mut ranges = vec![f32::INFINITY; bins];
-    let chunks = &b.returns;
+    // The nearest of every chunk's copies per bin (a minimum in any order
+    // is the same).
+    let mut ranges = vec![f32::INFINITY; bins.bins];
+    let chunks = &b.chunks;
     ranges.par_chunks_mut(1 << 12).enumerate().for_each(|(c, out)| {
-        for r in chunks {
-            for (o, &v) in out.iter_mut().zip(&r.nearest[c << 12..]) {
-                *o = if v < *o { v } else { *o };
+        for near in chunks {
+            for (o, v) in out.iter_mut().zip(near[(c << 12) * COPIES..].chunks_exact(COPIES)) {
+                for &v in v {
+                    *o = if v < *o { v } else { *o };
+                }
             }
         }
     });
+    let angle_min = bins.angle_min();
     Ok(Scan {
         frame: s.frame,
         angle_min,
-        angle_max: angle_min + (bins - 1) as f64 * inc,
+        angle_max: angle_min + (bins.bins - 1) as f64 * inc,
         angle_increment: inc,
         range_min: o.range_min,
-        range_max: far as f64,
+        range_max: far.max(r_far) as f64,
         band,
         ranges,
     })
@@ -301,6 +365,86 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
 
 #[cfg(test)]
 mod tests {
+    /// Returns beyond the field of view's sample (the last columns, which
+    /// every 8th column misses) are binned in a second pass, and the scan
+    /// is the brute-force nearest per bin whether they are or not.
+    #[test]
+    fn returns_beyond_the_sample_are_binned_again() {
+        use crate::obstacles::{Extractor, Scene};
+        use crate::{Backend, Cloud, Detector, Level, Params, Preset};
+        let (w, h) = (83u32, 40u32);
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        for v in 0..h {
+            for u in 0..w {
+                let d = 1.0 + 0.01 * ((u * 7 + v * 3) % 11) as f32;
+                x.push((u as f32 - 41.0) / 50.0 * d);
+                y.push((v as f32 - 20.0) / 50.0 * d);
+                z.push(d);
+            }
+        }
+        let cloud = Cloud::new(w, h, x, y, z).unwrap();
+        let params = Params { focal: 50.0, ..Preset::Kinect.params() };
+        let mut d = Detector::new(Backend::CpuFull, params).unwrap().detect_with(&cloud, Level::Camera).unwrap();
+        let o = super::ScanOptions { band: None, increment_deg: 0.25, range_min: 0.0 };
+        for (columns, second) in [(0..8, 0), (75..83, 1), (80..83, 1), (30..50, 0)] {
+            for (i, m) in d.mask.data.iter_mut().enumerate() {
+                *m = columns.contains(&(i as u32 % w)) as u8;
+            }
+            let scene = Scene::new(&cloud, &d, params.ht, None).unwrap();
+            let mut leveled = None;
+            let pts = Extractor::points(&mut leveled, &scene).unwrap();
+            let mut b = super::Buffers::default();
+            let sc = super::scan(&scene, pts, &o, &mut b).unwrap();
+            assert_eq!(b.second_passes, second, "columns {columns:?}");
+            let mut want = vec![f32::INFINITY; sc.ranges.len()];
+            for i in (0..cloud.len()).filter(|&i| d.mask.data[i] != 0) {
+                let p = cloud.point(i);
+                let k = ((super::angle_of(p) as f64 - sc.angle_min) / sc.angle_increment).round() as usize;
+                want[k] = want[k].min((p[0] * p[0] + p[2] * p[2]).sqrt());
+            }
+            assert_eq!(sc.ranges, want, "columns {columns:?}");
+            assert!(want.iter().filter(|r| r.is_finite()).count() >= 3);
+        }
+    }
+
+    /// The thresholds keep exactly what the f64 tests keep: values beside
+    /// each threshold, at random, zeros, infinities and NaN, for bands
+    /// with and without a floor, and ranges.
+    #[test]
+    fn the_thresholds_are_the_f64_tests() {
+        let mut random = crate::test_rng::uniform(11);
+        let cases = [
+            (1.234_567_891_234, 0.05, 2.0, 0.0),
+            (0.8, 0.1, 0.4, 0.3),
+            (0.0, f64::NEG_INFINITY, f64::INFINITY, 0.0),
+            (-3.3, -1e-9, 1e-9, 1e30),
+            (2.5, 3.0, 4.0, f64::NAN),
+            (1e39, 0.0, 1.0, -1.0),
+        ];
+        for (fy, blo, bhi, range_min) in cases {
+            let rule = super::Rule::new(fy, blo, bhi, range_min);
+            let mut v = vec![0.0f32, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, f32::MAX, f32::MIN_POSITIVE];
+            for t in [rule.y_min, rule.y_max, rule.r_min, (fy - blo) as f32, (fy - bhi) as f32, range_min as f32] {
+                if t.is_finite() {
+                    let k = super::super::threshold::key(t);
+                    v.extend((k.saturating_sub(3)..=k.saturating_add(3)).map(super::super::threshold::of_key));
+                }
+            }
+            v.extend((0..2000).map(|_| ((random() - 0.5) * 10.0) as f32));
+            for &y in &v {
+                for &r in &v {
+                    let h = fy - y as f64;
+                    let want = (h >= blo) & (h <= bhi) & r.is_finite() & (r as f64 >= range_min);
+                    assert_eq!(
+                        rule.keeps(y, r),
+                        want,
+                        "y {y:e} r {r:e} in {fy} − ({blo}, {bhi}), {range_min}: {rule:?}"
+                    );
+                }
+            }
+        }
+    }
+
     /// `nearest_bin` is `round().max(0).min(last)` on halves, their
     /// neighbours, negatives, zero, NaN and beyond the last bin.
     #[test]

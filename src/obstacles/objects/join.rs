@@ -12,16 +12,6 @@ pub(super) fn find(parent: &mut [u32], i: u32) -> u32 {
     find_in(parent, 0, i)
 }
 
-/// Joins two components; the smaller index becomes the root, so a root is
-/// always its component's first pixel in raster order.
-pub(super) fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        parent[hi as usize] = lo;
-    }
-}
-
 /// The next marked pixel of `mask` in `from..end` (`end` without one):
 /// eight mask bytes at a time, since most of a frame is not obstacle.
 #[inline(always)]
@@ -68,19 +58,9 @@ pub(super) struct Rows {
 }
 
 impl Join<'_> {
-    /// Whether pixels `i` and `j` (both valid) are close enough to join.
-    #[inline(always)]
-    fn close(&self, i: usize, j: usize) -> bool {
-        let (x, y, z) = (self.pts.x, self.pts.y, self.pts.z);
-        let (dx, dy, dz) = (x[i] - x[j], y[i] - y[j], z[i] - z[j]);
-        let (ci, cj) = (self.cz[i], self.cz[j]);
-        let gap = self.g0 + self.g1 * if cj > ci { cj } else { ci };
-        dx * dx + dy * dy + dz * dz < gap * gap
-    }
-
     /// Into `r.bits`, row `v`'s link bits: each pixel's member bit (an
     /// obstacle with a valid point), and which of its visited neighbours
-    /// (left, and when `up` the three above) it joins. [`Join::close`]
+    /// (left, and when `up` the three above) it joins. [`Join::join_bits`]
     /// over whole rows, without a branch, so the loops vectorize (AVX2 when
     /// present); the union-find then reads only the bits.
     fn link_bits(&self, mask: &[u8], v: usize, up: bool, r: &mut Rows) {
@@ -131,7 +111,8 @@ impl Join<'_> {
     }
 
     /// `bit` into `out[k]` where pixels `i0 + k` and `j0 + k` are both
-    /// members (`mi`, `mj`) and close.
+    /// members (`mi`, `mj`) and close: their squared distance below the
+    /// squared gap, `g0 + g1 ·` the larger of their camera-frame depths.
     #[inline(always)]
     fn join_bits(&self, i0: usize, j0: usize, mi: &[u8], mj: &[u8], out: &mut [u8], bit: u8) {
         let n = out.len().min(mi.len()).min(mj.len());
@@ -140,7 +121,6 @@ impl Join<'_> {
         let (xj, yj, zj, cj) = (&x[j0..j0 + n], &y[j0..j0 + n], &z[j0..j0 + n], &c[j0..j0 + n]);
         let (mi, mj, out) = (&mi[..n], &mj[..n], &mut out[..n]);
         for k in 0..n {
-            // `close`'s operations in its order (the same f32 values).
             let (dx, dy, dz) = (xi[k] - xj[k], yi[k] - yj[k], zi[k] - zj[k]);
             let gap = self.g0 + self.g1 * if cj[k] > ci[k] { cj[k] } else { ci[k] };
             let close = dx * dx + dy * dy + dz * dz < gap * gap;
@@ -214,23 +194,48 @@ impl Join<'_> {
     }
 
     /// Row `v`'s obstacle pixels joined to the row above (a stripe's first
-    /// row to the stripe before it).
-    pub(super) fn across(&self, mask: &[u8], parent: &mut [u32], v: usize) {
-        let w = self.w;
-        let (row, end) = (v * w, v * w + w);
-        let mut i = next_marked(mask, row, end);
-        while i < end {
-            if parent[i] != NONE {
-                let (u, above) = (i - row, i - w);
-                let first = if u > 0 { above - 1 } else { above };
-                let last = if u + 1 < w { above + 1 } else { above };
-                for j in first..=last {
-                    if parent[j] != NONE && self.close(i, j) {
-                        union(parent, i as u32, j as u32);
-                    }
+    /// row to the stripe before it): the links found for the whole row at
+    /// once, as in [`Join::row`], then a union per link whose target is not
+    /// already in the pixel's component. `r`: buffers kept between frames.
+    pub(super) fn across(&self, parent: &mut [u32], v: usize, r: &mut Rows) {
+        let (w, row) = (self.w, v * self.w);
+        let a = row - w;
+        for b in [&mut r.member, &mut r.above, &mut r.bits] {
+            b.resize(w, 0);
+        }
+        let (member, above, bits) = (&mut r.member[..w], &mut r.above[..w], &mut r.bits[..w]);
+        for (m, &p) in member.iter_mut().zip(&parent[row..row + w]) {
+            *m = (p != NONE) as u8;
+        }
+        for (m, &p) in above.iter_mut().zip(&parent[a..a + w]) {
+            *m = (p != NONE) as u8;
+        }
+        bits.fill(0);
+        self.join_bits(row, a, member, above, bits, UP);
+        if w > 1 {
+            self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
+            self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
+        }
+        let mut u = next_marked(bits, 0, w);
+        while u < w {
+            let i = row + u;
+            let mut root = find(parent, i as u32);
+            let mut ups = bits[u];
+            while ups != 0 {
+                let j = (i + ups.trailing_zeros() as usize) - w - 3;
+                ups &= ups - 1;
+                if parent[j] == root {
+                    continue;
+                }
+                let rj = find(parent, j as u32);
+                if rj != root {
+                    // The later root joins the earlier (a root is always its component's first pixel).
+                    let (lo, hi) = if rj < root { (rj, root) } else { (root, rj) };
+                    parent[hi as usize] = lo;
+                    root = lo;
                 }
             }
-            i = next_marked(mask, i + 1, end);
+            u = next_marked(bits, u + 1, w);
         }
     }
 }

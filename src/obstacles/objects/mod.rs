@@ -74,6 +74,8 @@ pub struct Buffers {
     space: Space,
     /// Each row stripe's buffers.
     stripes: Vec<Stripe>,
+    /// The rows of the joins across stripes.
+    across: Rows,
     /// Each stripe's local components: the first's index in `comp`, and
     /// each one's component.
     first: Vec<u32>,
@@ -139,7 +141,7 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
             },
         );
         for v in (rows..h).step_by(rows) {
-            join.across(mask, parent, v);
+            join.across(parent, v, &mut b.across);
         }
     } else {
         parent.fill(NONE);

@@ -2,11 +2,12 @@
 //! of a stripe resolved to their components in raster order.
 use super::{Pts, Scene, Stripe};
 
-/// `Scene::is_halo` of a point at height `y` (y down) without its Option:
-/// no floor is a NaN `floor_y`, and then no point is halo.
+/// `Scene::is_halo` of a point at height `y` (y down), by the threshold
+/// [`crate::obstacles::threshold::halo_from`] (NaN without a floor: then no
+/// point is halo).
 #[inline(always)]
-fn is_halo(floor_y: f64, ht: f64, y: f32) -> bool {
-    floor_y - (y as f64) < ht
+fn is_halo(halo_from: f32, y: f32) -> bool {
+    y >= halo_from
 }
 
 /// One component's statistics so far: its points, those of its body (not
@@ -35,39 +36,39 @@ impl Acc {
     };
 
     /// The statistics of a run's points (its pixel box is the caller's);
-    /// those within H_T of the floor (`halo`: the floor's y and H_T) are
+    /// those within H_T of the floor (at `y ≥ halo_from`) are
     /// left out of the body. Four lanes, each its own sums and bounds, then
     /// the lanes in order: the same values on any machine.
-    fn of_run(x: &[f32], y: &[f32], z: &[f32], halo: (f64, f64)) -> Acc {
+    fn of_run(x: &[f32], y: &[f32], z: &[f32], halo_from: f32) -> Acc {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { Self::of_run_avx2(x, y, z, halo) };
+            return unsafe { Self::of_run_avx2(x, y, z, halo_from) };
         }
-        Self::of_run_in(x, y, z, halo)
+        Self::of_run_in(x, y, z, halo_from)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn of_run_avx2(x: &[f32], y: &[f32], z: &[f32], halo: (f64, f64)) -> Acc {
-        Self::of_run_in(x, y, z, halo)
+    fn of_run_avx2(x: &[f32], y: &[f32], z: &[f32], halo_from: f32) -> Acc {
+        Self::of_run_in(x, y, z, halo_from)
     }
 
     #[inline(always)]
-    fn of_run_in(x: &[f32], y: &[f32], z: &[f32], halo: (f64, f64)) -> Acc {
+    fn of_run_in(x: &[f32], y: &[f32], z: &[f32], halo_from: f32) -> Acc {
         // Most runs hold no halo point: their loop has no test and no select.
         let n = x.len().min(y.len()).min(z.len());
-        if y[..n].iter().all(|&y| !is_halo(halo.0, halo.1, y)) {
-            Self::lanes::<false>(x, y, z, halo)
+        if y[..n].iter().all(|&y| !is_halo(halo_from, y)) {
+            Self::lanes::<false>(x, y, z, halo_from)
         } else {
-            Self::lanes::<true>(x, y, z, halo)
+            Self::lanes::<true>(x, y, z, halo_from)
         }
     }
 
     /// [`Acc::of_run`]'s lanes; `HALO`: whether some point may be halo
     /// (without, every point is body and the selects fold away).
     #[inline(always)]
-    fn lanes<const HALO: bool>(x: &[f32], y: &[f32], z: &[f32], (floor_y, ht): (f64, f64)) -> Acc {
+    fn lanes<const HALO: bool>(x: &[f32], y: &[f32], z: &[f32], halo_from: f32) -> Acc {
         const INF: f32 = f32::INFINITY;
         let n = x.len().min(y.len()).min(z.len());
         let (mut sx, mut sy, mut sz) = ([0f64; 4], [0f64; 4], [0f64; 4]);
@@ -80,7 +81,7 @@ impl Acc {
             for l in 0..4 {
                 // A halo point adds −0.0 (the identity) and bounds nothing:
                 // selects, no branch.
-                let keep = !HALO || !is_halo(floor_y, ht, y[l]);
+                let keep = !HALO || !is_halo(halo_from, y[l]);
                 body[l] += keep as u32;
                 let (px, py, pz) = (x[l], y[l], z[l]);
                 sx[l] += if keep { px as f64 } else { -0.0 };
@@ -105,7 +106,7 @@ impl Acc {
             }
         }
         for j in whole..n {
-            if !HALO || !is_halo(floor_y, ht, y[j]) {
+            if !HALO || !is_halo(halo_from, y[j]) {
                 body[0] += 1;
                 (sx[0], sy[0], sz[0]) = (sx[0] + x[j] as f64, sy[0] + y[j] as f64, sz[0] + z[j] as f64);
                 (lx[0], ly[0], lz[0]) = (lx[0].min(x[j]), ly[0].min(y[j]), lz[0].min(z[j]));
@@ -161,7 +162,7 @@ pub(super) fn resolve(
     let (acc, roots) = (&mut st.acc, &mut st.roots);
     acc.clear();
     roots.clear();
-    let halo = (s.floor_y.unwrap_or(f64::NAN), s.ht);
+    let halo_from = crate::obstacles::threshold::halo_from(s.floor_y.unwrap_or(f64::NAN), s.ht);
     for &(first, len) in &st.runs {
         let (i0, i1) = (first as usize, first as usize + len as usize);
         let parent = part[i0 - base];
@@ -176,7 +177,7 @@ pub(super) fn resolve(
         };
         labels[i0 - base..i1 - base].fill(k);
         let (u, v) = ((i0 % w.max(1)) as u32, (i0 / w.max(1)) as u32);
-        let mut run = Acc::of_run(&pts.x[i0..i1], &pts.y[i0..i1], &pts.z[i0..i1], halo);
+        let mut run = Acc::of_run(&pts.x[i0..i1], &pts.y[i0..i1], &pts.z[i0..i1], halo_from);
         run.pixel_box = [u, v, u + len - 1, v];
         acc[k as usize - 1].merge(&run);
     }
