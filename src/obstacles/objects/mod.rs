@@ -122,16 +122,14 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
     b.stripes.resize_with(stripes.max(1), Stripe::default);
     let (parent, labels) = (&mut b.parent[..n], &mut b.labels[..n]);
     if s.cloud.is_organized() {
-        // Each stripe in parallel: its pixels start unlinked and
-        // unlabelled, join their already visited neighbours inside it, and
-        // are resolved. Then each stripe's first row joins the row above
+        // Each stripe in parallel: its pixels start unlinked, join their
+        // already visited neighbours inside it, and are resolved. Then each stripe's first row joins the row above
         // it. Links only go to earlier pixels and unions keep the smaller
         // root, so the components and roots are those of one raster pass.
         let join = Join { pts, cz, g0, g1, w };
         parent.par_chunks_mut(stripe).zip(labels.par_chunks_mut(stripe)).zip(&mut b.stripes).enumerate().for_each(
             |(k, ((part, labels), st))| {
                 part.fill(NONE);
-                labels.fill(0);
                 let (v0, base) = (k * rows, k * stripe);
                 st.runs.clear();
                 for v in v0..(v0 + rows).min(h) {
@@ -145,7 +143,6 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
         }
     } else {
         parent.fill(NONE);
-        labels.fill(0);
         link_in_space(s, pts, (g0, g1), &mut b.space, parent);
         // Each point a run of its own.
         let st = &mut b.stripes[0];
@@ -203,17 +200,25 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
             pixel_box: a.pixel_box,
         });
     }
-    // Each labelled pixel's local number becomes its object's id (0, no
-    // object, stays 0): through each stripe's table, a load per pixel.
+    // Each run's pixels get its object's id (0: none), through its
+    // stripe's table from the local number its first pixel holds.
     let (ids, comp, first) = (&b.ids, &b.comp, &b.first);
     b.labels[..n].par_chunks_mut(stripe).zip(&mut b.stripes).enumerate().for_each(|(k, (labels, st))| {
         st.ids.clear();
         st.ids.push(0);
         st.ids.extend((0..st.roots.len()).map(|l| ids[comp[first[k] as usize + l] as usize]));
-        let table = &st.ids[..];
-        for l in labels.iter_mut() {
-            *l = table[*l as usize];
+        let (table, base) = (&st.ids[..], k * stripe);
+        // The runs in raster order, and 0 between them: every label
+        // written once (the stripes' passes cleared none).
+        let mut at = 0;
+        for &(i0, len) in &st.runs {
+            let i0 = i0 as usize - base;
+            let id = table[labels[i0] as usize];
+            labels[at..i0].fill(0);
+            labels[i0..i0 + len as usize].fill(id);
+            at = i0 + len as usize;
         }
+        labels[at..].fill(0);
     });
     Ok(out)
 }

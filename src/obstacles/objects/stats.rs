@@ -144,7 +144,7 @@ impl Acc {
 
 /// Resolves a part's runs (pixels `base..` of `part` and `labels`, in
 /// raster order): each run's first pixel's parent becomes its root, its
-/// pixels' label its component's number in this part (1-based, by root,
+/// label its component's number in this part (1-based, by root,
 /// in raster order), and each component's statistics go to `st.acc`, its
 /// root to `st.roots`. A root is always a run's first pixel and never
 /// follows the runs it roots (links go to earlier pixels, unions to the
@@ -175,7 +175,8 @@ pub(super) fn resolve(
             part[i0 - base] = root;
             labels[root as usize - base]
         };
-        labels[i0 - base..i1 - base].fill(k);
+        // (Its first pixel's label only: the final ids fill whole runs.)
+        labels[i0 - base] = k;
         let (u, v) = ((i0 % w.max(1)) as u32, (i0 / w.max(1)) as u32);
         let mut run = Acc::of_run(&pts.x[i0..i1], &pts.y[i0..i1], &pts.z[i0..i1], halo_from);
         run.pixel_box = [u, v, u + len - 1, v];
