@@ -47,14 +47,16 @@ const UP_LEFT: u8 = 4;
 const UP: u8 = 8;
 const UP_RIGHT: u8 = 16;
 
-/// A stripe's rows: the members of this row and the one above, and this
-/// row's link bits; kept between frames.
+/// A stripe's rows: the members of this row and the one above, this
+/// row's link bits and the links above that it needs to join; kept
+/// between frames.
 #[derive(Default)]
 pub(super) struct Rows {
     member: Vec<u8>,
     above: Vec<u8>,
     bits: Vec<u8>,
     bits_above: Vec<u8>,
+    need: Vec<u8>,
 }
 
 impl Join<'_> {
@@ -99,14 +101,34 @@ impl Join<'_> {
         if up {
             self.join_bits(row, row - w, member, above, bits, UP);
         }
-        if w < 2 {
-            return; // no left neighbours, and above only the pixel up
+        if w >= 2 {
+            self.join_bits(row + 1, row, &member[1..], &member[..w - 1], &mut bits[1..], LEFT);
+            if up {
+                let a = row - w;
+                self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
+                self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
+            }
         }
-        self.join_bits(row + 1, row, &member[1..], &member[..w - 1], &mut bits[1..], LEFT);
-        if up {
-            let a = row - w;
-            self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
-            self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
+        // The links above that a pixel needs to join: not those already
+        // known to be in its run's component, what its left pixel in the
+        // run joined (its up is this one's up-left, its up-right this
+        // one's up), and the neighbours of a joined pixel above that it is
+        // linked to (their LEFT bits in the row above). Without a branch,
+        // for the whole row.
+        r.need.resize(w, 0);
+        let (bits, above, need) = (&r.bits[..w], &r.bits_above[..w + 1], &mut r.need[..w]);
+        let known = |b: u8, left: u8, above_here: u8, above_right: u8| {
+            let mut known = if b & LEFT != 0 { (left & (UP | UP_RIGHT)) >> 1 } else { 0 };
+            known |= if (b & UP_LEFT != 0) & (above_here & LEFT != 0) { UP } else { 0 };
+            known |= if (b & UP != 0) & (above_right & LEFT != 0) { UP_RIGHT } else { 0 };
+            b & !known & (UP_LEFT | UP | UP_RIGHT)
+        };
+        // (The first pixel has no left: LEFT is never set there.)
+        if w > 0 {
+            need[0] = known(bits[0], 0, above[0], above[1]);
+        }
+        for u in 1..w {
+            need[u] = known(bits[u], bits[u - 1], above[u], above[u + 1]);
         }
     }
 
@@ -138,27 +160,14 @@ impl Join<'_> {
         let (r, runs) = (&mut st.rows, &mut st.runs);
         self.link_bits(mask, v, up, r);
         let (w, row) = (self.w, v * self.w);
-        let (bits, above) = (&r.bits[..w], &r.bits_above[..w + 1]);
+        let (bits, need) = (&r.bits[..w], &r.need[..w]);
         let mut u = next_marked(bits, 0, w);
         while u < w {
             let start = u;
             let mut root = NONE;
             loop {
-                let (b, i) = (bits[u], row + u);
-                // Pixels above already known to be in the run's component
-                // need no join: what the left pixel joined (its up is this
-                // one's up-left, its up-right this one's up), and the
-                // neighbours of a joined pixel above that it is linked to
-                // (their LEFT bits in the row above).
-                let mut known = 0;
-                if u > start {
-                    known |= (bits[u - 1] & (UP | UP_RIGHT)) >> 1;
-                }
-                if up {
-                    known |= UP * ((b & UP_LEFT != 0) & (above[u] & LEFT != 0)) as u8;
-                    known |= UP_RIGHT * ((b & UP != 0) & (above[u + 1] & LEFT != 0)) as u8;
-                }
-                let mut ups = b & !known & (UP_LEFT | UP | UP_RIGHT);
+                let i = row + u;
+                let mut ups = need[u];
                 while ups != 0 {
                     // UP_LEFT, UP, UP_RIGHT: bits 2, 3, 4, pixels i − w − 1 …
                     let j = (i + ups.trailing_zeros() as usize) - w - 3;
