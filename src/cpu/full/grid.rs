@@ -156,6 +156,10 @@ impl Grid {
                 part.count.fill(0);
                 sized(&mut part.keys, CHUNK, 0);
                 let mut j = 0;
+                // Neighbouring pixels mostly share a cell: a run of them is
+                // counted in a register, its cell's count written once (an
+                // increment per point in memory waits for the one before).
+                let (mut cell, mut run) = (0, 0);
                 for c in part_chunks(p) {
                     let range = chunks::range(c, CHUNK, n);
                     let keys = &mut part.keys[..range.len()];
@@ -163,11 +167,16 @@ impl Grid {
                     for (&key, i) in keys.iter().zip(range) {
                         if key != keys::NONE {
                             out[j] = (key, i as u32);
-                            part.count[(key >> SUB_BITS) as usize] += 1;
                             j += 1;
+                            if key >> SUB_BITS != cell {
+                                part.count[cell as usize] += run;
+                                (cell, run) = (key >> SUB_BITS, 0);
+                            }
+                            run += 1;
                         }
                     }
                 }
+                part.count[cell as usize] += run;
             },
         );
         // The filled cells, and each (cell, part)'s first position: cell
@@ -212,16 +221,25 @@ impl Grid {
         let out = &out;
         split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(&mut self.parts[..parts]).for_each(
             |(keyed, part)| {
+                // The cursor of a run of points of one cell in a register
+                // (as the counts above), written back when the cell changes.
+                let (mut cell, mut at) = (u32::MAX, 0);
                 for &(key, i) in keyed.iter() {
-                    let at = &mut part.count[(key >> SUB_BITS) as usize];
+                    if key >> SUB_BITS != cell {
+                        if cell != u32::MAX {
+                            part.count[cell as usize] = at;
+                        }
+                        cell = key >> SUB_BITS;
+                        at = part.count[cell as usize];
+                    }
                     // SAFETY (what it buys: the scatter in parallel, half
                     // of a serial sort's time): this part's points of cell k
                     // go to its own range of `sorted`, which starts at the
                     // cursor set above and holds exactly its count of them;
                     // ranges of different (cell, part) pairs are disjoint
                     // and all lie below `total`, the buffer's length.
-                    unsafe { out.0.add(*at as usize).write((key & (SUBS as u32 - 1), i)) };
-                    *at += 1;
+                    unsafe { out.0.add(at as usize).write((key & (SUBS as u32 - 1), i)) };
+                    at += 1;
                 }
             },
         );
@@ -247,22 +265,34 @@ impl Grid {
             .zip(self.boxes.par_iter_mut())
             .zip(&self.points[..slots])
             .for_each(|((((((((seg, x), y), z), pixel), leaves), leaf_count), bounds), &base)| {
+                // Counts and cursors per sub-cube, a run of points of one
+                // sub-cube in a register (as the cells' above).
                 let mut start = [0u32; SUBS];
+                let (mut sub, mut run) = (0, 0);
                 for e in seg.iter() {
-                    start[e.0 as usize] += 1;
+                    if e.0 != sub {
+                        start[sub as usize] += run;
+                        (sub, run) = (e.0, 0);
+                    }
+                    run += 1;
                 }
+                start[sub as usize] += run;
                 let count = start;
                 let mut sum = 0;
                 for s in start.iter_mut() {
                     (*s, sum) = (sum, sum + *s);
                 }
                 let mut next = start;
+                let (mut sub, mut at) = (0, next[0]);
                 for e in seg.iter() {
-                    let at = &mut next[e.0 as usize];
-                    let i = e.1 as usize;
-                    (x[*at as usize], y[*at as usize], z[*at as usize], pixel[*at as usize]) =
-                        (px[i], py[i], pz[i], e.1);
-                    *at += 1;
+                    if e.0 != sub {
+                        next[sub as usize] = at;
+                        sub = e.0;
+                        at = next[sub as usize];
+                    }
+                    let (i, k) = (e.1 as usize, at as usize);
+                    (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
+                    at += 1;
                 }
                 let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
                 let mut k = 0;
