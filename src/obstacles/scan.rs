@@ -182,48 +182,35 @@ impl Rule {
     }
 }
 
-/// The span of the angles of the returns among pixels `start..` (`mask`)
-/// and their farthest range; with `bins`, also each bin's nearest range
-/// into `nearest` (`COPIES` per bin, `+inf` first; returns outside the
-/// bins go to the nearer end).
-fn returns_into(
-    pts: &Pts,
-    mask: &[u8],
-    start: usize,
+/// How a pass takes the returns: their rule, and the bins when known.
+#[derive(Clone, Copy)]
+struct Pass {
     rule: Rule,
     bins: Option<Bins>,
-    nearest: &mut Vec<f32>,
-) -> [f32; 3] {
+}
+
+/// The span of the angles of the returns among pixels `start..` (`mask`)
+/// and their farthest range; with the pass's bins, also each bin's
+/// nearest range into `nearest` (`COPIES` per bin, `+inf` first; returns
+/// outside the bins go to the nearer end).
+fn returns_into(pts: &Pts, mask: &[u8], start: usize, pass: Pass, nearest: &mut Vec<f32>) -> [f32; 3] {
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::lanes::has_avx2() {
         // SAFETY: the CPU was just checked to support AVX2.
-        return unsafe { returns_avx2(pts, mask, start, rule, bins, nearest) };
+        return unsafe { returns_avx2(pts, mask, start, pass, nearest) };
     }
-    returns_in(pts, mask, start, rule, bins, nearest)
+    returns_in(pts, mask, start, pass, nearest)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn returns_avx2(
-    pts: &Pts,
-    mask: &[u8],
-    start: usize,
-    rule: Rule,
-    bins: Option<Bins>,
-    nearest: &mut Vec<f32>,
-) -> [f32; 3] {
-    returns_in(pts, mask, start, rule, bins, nearest)
+fn returns_avx2(pts: &Pts, mask: &[u8], start: usize, pass: Pass, nearest: &mut Vec<f32>) -> [f32; 3] {
+    returns_in(pts, mask, start, pass, nearest)
 }
 
 #[inline(always)]
-fn returns_in(
-    pts: &Pts,
-    mask: &[u8],
-    start: usize,
-    rule: Rule,
-    bins: Option<Bins>,
-    nearest: &mut Vec<f32>,
-) -> [f32; 3] {
+fn returns_in(pts: &Pts, mask: &[u8], start: usize, pass: Pass, nearest: &mut Vec<f32>) -> [f32; 3] {
+    let Pass { rule, bins } = pass;
     let (mut lo, mut hi, mut far) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0.0f32; 8]);
     let (angle_min, inc, last) = bins.map_or((0.0, 1.0, 0.0), |b| (b.angle_min(), b.inc, (b.bins - 1) as f64));
     nearest.clear();
@@ -320,7 +307,7 @@ pub(crate) fn scan(s: &Scene, pts: Pts, o: &ScanOptions, b: &mut Buffers) -> Res
             .enumerate()
             .map(|(c, nearest)| {
                 let r = crate::chunks::range(c, CHUNK, n);
-                returns_into(&pts, &s.mask.data[r.clone()], r.start, rule, bins, nearest)
+                returns_into(&pts, &s.mask.data[r.clone()], r.start, Pass { rule, bins }, nearest)
             })
             .reduce(|| [f32::INFINITY, f32::NEG_INFINITY, 0.0], |a, b| [a[0].min(b[0]), a[1].max(b[1]), a[2].max(b[2])])
     };
