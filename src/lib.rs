@@ -24,6 +24,7 @@ pub mod sensor;
 pub mod stages;
 #[cfg(test)]
 mod test_rng;
+mod threshold;
 #[cfg(feature = "vulkan")]
 pub mod vk;
 pub mod window;

@@ -5,8 +5,9 @@
 //! point stands, free where the floor was seen (a valid point that is not
 //! an obstacle, within H_T of the floor when it is known, or the halo the
 //! definition marks at an object's foot), unknown elsewhere.
-use super::{threshold, Frame, Pts, Scene};
+use super::{halo_from, Frame, Pts, Scene};
 use crate::error::{Error, Result};
+use crate::threshold;
 
 /// The most cells a grid may have.
 pub const MAX_CELLS: usize = 1 << 26;
@@ -147,7 +148,7 @@ struct Raster {
     floor: Floor,
 }
 
-/// Which heights are floor, as thresholds on y (y down; [`super::threshold`]).
+/// Which heights are floor, as thresholds on y (y down; [`crate::threshold`]).
 #[derive(Clone, Copy)]
 struct Floor {
     /// No floor known: every point is floor, none is halo.
@@ -163,7 +164,7 @@ impl Floor {
         let fy = floor_y.unwrap_or(f64::NAN);
         Floor {
             none: floor_y.is_none(),
-            halo_from: threshold::halo_from(fy, ht),
+            halo_from: halo_from(floor_y, ht),
             floor_to: threshold::last(|y| fy - y as f64 > -ht),
         }
     }

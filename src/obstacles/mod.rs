@@ -6,7 +6,6 @@
 pub mod grid;
 pub mod objects;
 pub mod scan;
-mod threshold;
 
 use crate::cloud::Cloud;
 use crate::detector::Detection;
@@ -121,6 +120,13 @@ impl<'a> Scene<'a> {
     pub fn is_halo(&self, p: [f32; 3]) -> bool {
         self.height(p).is_some_and(|h| h < self.ht)
     }
+}
+
+/// [`Scene::is_halo`] as a threshold on y (y down): a point is the halo
+/// exactly when `y ≥` this (NaN without a floor: never).
+pub(crate) fn halo_from(floor_y: Option<f64>, ht: f64) -> f32 {
+    let fy = floor_y.unwrap_or(f64::NAN);
+    crate::threshold::switch(|y| fy - (y as f64) < ht).unwrap_or(f32::NAN)
 }
 
 /// Every pixel's point in the scene's frame, as three arrays, with the

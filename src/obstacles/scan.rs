@@ -3,9 +3,9 @@
 //! points whose height above the floor lies in a band. Angles turn about
 //! the vertical axis from the camera's heading (+z), positive to the left
 //! (−x), as REP 103 has it; `+inf` where a bin has no obstacle.
-use super::threshold::{last, switch};
 use super::{Frame, Pts, Scene};
 use crate::error::{Error, Result};
+use crate::threshold::{last, switch};
 
 /// The most bins a scan may have.
 pub const MAX_BINS: usize = 1 << 20;
@@ -413,8 +413,8 @@ mod tests {
             let mut v = vec![0.0f32, -0.0, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, f32::MAX, f32::MIN_POSITIVE];
             for t in [rule.y_min, rule.y_max, rule.r_min, (fy - blo) as f32, (fy - bhi) as f32, range_min as f32] {
                 if t.is_finite() {
-                    let k = super::super::threshold::key(t);
-                    v.extend((k.saturating_sub(3)..=k.saturating_add(3)).map(super::super::threshold::of_key));
+                    let k = crate::threshold::ordered(t);
+                    v.extend((k.saturating_sub(3)..=k.saturating_add(3)).map(crate::threshold::of_ordered));
                 }
             }
             v.extend((0..2000).map(|_| ((random() - 0.5) * 10.0) as f32));

@@ -5,6 +5,7 @@
 //! one instruction; on the base x86-64 it is a libm call).
 use crate::cloud::is_valid_for;
 use crate::cpu::lanes::has_avx2;
+use crate::threshold::{of_ordered, ordered};
 
 /// `NONE` marks a pixel that is not in the grid (keys are below 2^28).
 pub const NONE: u32 = u32::MAX;
@@ -120,20 +121,14 @@ fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
             hi[a] = if u { hi[a].max(o) } else { hi[a] };
         }
     }
-    let back = |o: i32| f32::from_bits(ordered(f32::from_bits(o as u32)) as u32);
     match count {
         0 => Survey { count, lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] },
-        _ => Survey { count, lo: [back(lo[0]), back(lo[1]), back(lo[2])], hi: [back(hi[0]), back(hi[1]), back(hi[2])] },
+        _ => Survey {
+            count,
+            lo: [of_ordered(lo[0]), of_ordered(lo[1]), of_ordered(lo[2])],
+            hi: [of_ordered(hi[0]), of_ordered(hi[1]), of_ordered(hi[2])],
+        },
     }
-}
-
-/// A finite f32 as an i32 of the same order (−0 just below +0): the sign
-/// and magnitude bits, the magnitude flipped for negative values. Its own
-/// inverse.
-#[inline(always)]
-fn ordered(v: f32) -> i32 {
-    let b = v.to_bits() as i32;
-    b ^ ((b >> 31) as u32 >> 1) as i32
 }
 
 /// Into `out` (one per pixel of `range`), each pixel's key, or [`NONE`].

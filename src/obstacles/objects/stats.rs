@@ -3,8 +3,8 @@
 use super::{Pts, Scene, Stripe};
 
 /// `Scene::is_halo` of a point at height `y` (y down), by the threshold
-/// [`crate::obstacles::threshold::halo_from`] (NaN without a floor: then no
-/// point is halo).
+/// [`crate::obstacles::halo_from`] (NaN without a floor: then no point is
+/// halo).
 #[inline(always)]
 fn is_halo(halo_from: f32, y: f32) -> bool {
     y >= halo_from
@@ -162,7 +162,7 @@ pub(super) fn resolve(
     let (acc, roots) = (&mut st.acc, &mut st.roots);
     acc.clear();
     roots.clear();
-    let halo_from = crate::obstacles::threshold::halo_from(s.floor_y.unwrap_or(f64::NAN), s.ht);
+    let halo_from = crate::obstacles::halo_from(s.floor_y, s.ht);
     for &(first, len) in &st.runs {
         let (i0, i1) = (first as usize, first as usize + len as usize);
         let parent = part[i0 - base];
