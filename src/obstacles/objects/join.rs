@@ -99,15 +99,10 @@ impl Join<'_> {
         let (member, above, bits) = (&r.member[..w], &r.above[..w], &mut r.bits[..w]);
         bits.copy_from_slice(member);
         if up {
-            self.join_bits(row, row - w, member, above, bits, UP);
+            self.up_bits(row, member, above, bits);
         }
         if w >= 2 {
             self.join_bits(row + 1, row, &member[1..], &member[..w - 1], &mut bits[1..], LEFT);
-            if up {
-                let a = row - w;
-                self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
-                self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
-            }
         }
         // The links above that a pixel needs to join: not those already
         // known to be in its run's component, what its left pixel in the
@@ -129,6 +124,18 @@ impl Join<'_> {
         }
         for u in 1..w {
             need[u] = known(bits[u], bits[u - 1], above[u], above[u + 1]);
+        }
+    }
+
+    /// Into `bits`, the links of the row at `row` (its `member`s) to the
+    /// row above (its `above` members): UP, UP_LEFT and UP_RIGHT.
+    #[inline(always)]
+    fn up_bits(&self, row: usize, member: &[u8], above: &[u8], bits: &mut [u8]) {
+        let (w, a) = (self.w, row - self.w);
+        self.join_bits(row, a, member, above, bits, UP);
+        if w >= 2 {
+            self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
+            self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
         }
     }
 
@@ -176,16 +183,7 @@ impl Join<'_> {
                     // root): joining changes nothing.
                     let pj = part[j - base];
                     let r = if pj == root { root } else { find_in(part, base, j as u32) };
-                    root = match root {
-                        NONE => r,
-                        // Two components meet: the later root joins the earlier.
-                        root if root != r => {
-                            let (lo, hi) = if r < root { (r, root) } else { (root, r) };
-                            part[hi as usize - base] = lo;
-                            lo
-                        }
-                        root => root,
-                    };
+                    root = if root == NONE { r } else { meet(part, base, root, r) };
                 }
                 u += 1;
                 if u == w || bits[u] & LEFT == 0 {
@@ -220,11 +218,7 @@ impl Join<'_> {
             *m = (p != NONE) as u8;
         }
         bits.fill(0);
-        self.join_bits(row, a, member, above, bits, UP);
-        if w > 1 {
-            self.join_bits(row + 1, a, &member[1..], &above[..w - 1], &mut bits[1..], UP_LEFT);
-            self.join_bits(row, a + 1, &member[..w - 1], &above[1..], &mut bits[..w - 1], UP_RIGHT);
-        }
+        self.up_bits(row, member, above, bits);
         let mut u = next_marked(bits, 0, w);
         while u < w {
             let i = row + u;
@@ -237,16 +231,22 @@ impl Join<'_> {
                     continue;
                 }
                 let rj = find(parent, j as u32);
-                if rj != root {
-                    // The later root joins the earlier (a root is always its component's first pixel).
-                    let (lo, hi) = if rj < root { (rj, root) } else { (root, rj) };
-                    parent[hi as usize] = lo;
-                    root = lo;
-                }
+                root = meet(parent, 0, root, rj);
             }
             u = next_marked(bits, u + 1, w);
         }
     }
+}
+
+/// Two roots of the parents of pixels `base..` joined: the later joins the
+/// earlier (so a root is always its component's first pixel), the root.
+#[inline(always)]
+fn meet(part: &mut [u32], base: usize, a: u32, b: u32) -> u32 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    if lo != hi {
+        part[hi as usize - base] = lo;
+    }
+    lo
 }
 
 /// [`find`] in the parents of pixels `base..` (every index given is there).

@@ -123,9 +123,10 @@ pub(crate) fn objects(s: &Scene, pts: Pts, o: &ObjectOptions, b: &mut Buffers) -
     let (parent, labels) = (&mut b.parent[..n], &mut b.labels[..n]);
     if s.cloud.is_organized() {
         // Each stripe in parallel: its pixels start unlinked, join their
-        // already visited neighbours inside it, and are resolved. Then each stripe's first row joins the row above
-        // it. Links only go to earlier pixels and unions keep the smaller
-        // root, so the components and roots are those of one raster pass.
+        // already visited neighbours inside it, and are resolved. Then each
+        // stripe's first row joins the row above it. Links only go to
+        // earlier pixels and unions keep the smaller root, so the
+        // components and roots are those of one raster pass.
         let join = Join { pts, cz, g0, g1, w };
         parent.par_chunks_mut(stripe).zip(labels.par_chunks_mut(stripe)).zip(&mut b.stripes).enumerate().for_each(
             |(k, ((part, labels), st))| {
