@@ -292,10 +292,15 @@ fn scaling_renders_four_sizes_and_fits_an_exponent() {
     assert_eq!(names, ["cpu-full (camera)", "cpu-full (level)"], "{md}");
     for r in &rows[1..] {
         let ms: Vec<f64> = r[1..5].iter().map(|c| num(c)).collect();
-        assert!(ms.iter().all(|m| *m > 0.0), "{r:?}");
-        // Time grows with the points; the fit lies between constant and quadratic.
-        let b = num(&r[5]);
-        assert!(ms[3] > ms[0] && b > 0.3 && b < 2.5, "{r:?}");
+        assert!(ms.iter().all(|m| m.is_finite() && *m > 0.0), "{r:?}");
+        // The exponent is the least-squares slope of the printed numbers'
+        // logarithms (what the times are is the machine's business, not a
+        // test's): recomputed here from the table, to its rounding.
+        let logs: Vec<(f64, f64)> = valid.iter().zip(&ms).map(|(v, m)| (v.ln(), m.ln())).collect();
+        let (mx, my) = (logs.iter().map(|p| p.0).sum::<f64>() / 4.0, logs.iter().map(|p| p.1).sum::<f64>() / 4.0);
+        let slope = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+            / logs.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+        assert!((num(&r[5]) - slope).abs() < 0.02, "{r:?}: the fit of the row is {slope:.3}");
     }
     assert!(out.join("scaling.png").exists() || text(&o).contains("no plot"), "{}", text(&o));
     // No logs with --scaling.

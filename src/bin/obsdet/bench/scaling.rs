@@ -4,7 +4,8 @@
 //! 1920×1080 with the same horizontal field of view (f = 0.82·width, a
 //! Kinect's), so every size sees the same scene with more points: not
 //! resampled masks.
-//! Each backend is timed at each size (the best of `--repeat`), in the
+//! Each backend is timed at each size (the best of `--repeat`, after one
+//! untimed detection: a size's first run pays for its buffers), in the
 //! camera frame and, for backends that take it, in the level frame (the
 //! floor estimate); the exponent b of ms ≈ a·valid^b is fitted by least
 //! squares on the logarithms. Writes scaling.md and scaling.png.
@@ -149,6 +150,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     }
                     None => detector.insert(Detector::new(b, params)?),
                 };
+                // Untimed: the first detection at a size grows the buffers
+                // and warms the thread pool, a cost a stream pays once.
+                d.detect_with(cloud, level)?;
                 let mut best = f64::INFINITY;
                 for _ in 0..a.repeat {
                     let t = Instant::now();
@@ -186,7 +190,8 @@ fn table(clouds: &[Cloud], series: &[Series], p: &Params) -> String {
     let _ = writeln!(
         t,
         "Ray-cast floor, wall and boxes, camera {CAMERA_HEIGHT} m up pitched {PITCH_DEG}° down, f = 0.82·width \
-         (the same field of view); H_T {} m, H_max {} m, θ_T {}°. Best of the repeats; the exponent b fits \
+         (the same field of view); H_T {} m, H_max {} m, θ_T {}°. Best of the repeats after one untimed \
+         detection per size; the exponent b fits \
          ms ≈ a·valid^b by least squares on the logarithms.\n",
         p.ht, p.hmax, p.theta_deg
     );
@@ -210,4 +215,22 @@ fn table(clouds: &[Cloud], series: &[Series], p: &Params) -> String {
         let _ = writeln!(t, " {:.2} |", exponent(&s.points));
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_exponent_of_a_power_law_is_its_power() {
+        let law = |a: f64, b: f64| -> Vec<(f64, f64)> {
+            [19_000.0, 77_000.0, 310_000.0, 520_000.0].iter().map(|&x: &f64| (x, a * x.powf(b))).collect()
+        };
+        for b in [0.5, 1.0, 1.37, 2.0] {
+            assert!((exponent(&law(3e-4, b)) - b).abs() < 1e-9, "{b}");
+        }
+        // Noise about a line: the least-squares slope, not the end points'.
+        let p = [(1.0f64.exp(), 1.0f64.exp()), (2.0f64.exp(), 3.0f64.exp()), (3.0f64.exp(), 2.0f64.exp())];
+        assert!((exponent(&p) - 0.5).abs() < 1e-9);
+    }
 }
