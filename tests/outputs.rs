@@ -97,9 +97,14 @@ fn inputs_are_checked_before_any_output_is_written() {
     let blocker = dir.join("blocker");
     std::fs::write(&blocker, b"x").unwrap();
     refused(&["detect", s(&v), "--mask", s(&blocker.join("m.png"))], "blocker");
-    let started = std::time::Instant::now();
-    refused(&["demo", "--quick", "--out", s(&blocker.join("demo"))], "blocker");
-    assert!(started.elapsed().as_secs() < 5, "demo checks --out before its work");
+    let o = obsdet(&["demo", "--quick", "--out", s(&blocker.join("demo"))]);
+    assert!(!o.status.success() && text(&o).contains("blocker"), "{}", text(&o));
+    // Refused before its work: no detection was run or reported.
+    assert!(
+        !text(&o).contains("obstacles") && !text(&o).contains(" ms"),
+        "demo checks --out before its work: {}",
+        text(&o)
+    );
 }
 
 /// Files of `dir` whose name marks a temporary file.
