@@ -21,8 +21,8 @@ pub struct Detection {
     pub valid: usize,
     /// Eq. (7): Σ over valid p of w(p)·h(p).
     pub np: u64,
-    /// Wall time of the detection, the orientation (`level.ms`) included,
-    /// milliseconds.
+    /// Wall time of the detection, the orientation (`level.ms`) and the
+    /// count of `valid` and `np` included, milliseconds.
     pub ms: f64,
     /// The frame the heights were measured in, and how it was found.
     pub level: Used,
@@ -259,17 +259,10 @@ impl Detector {
             // Detector::new opens the engine of every vk backend.
             (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
         };
+        // Counted in the time: every detection pays for its report.
+        let (valid, np) = crate::window::valid_and_work(cloud, &self.derived.window);
         let ms = start.elapsed().as_secs_f64() * 1e3;
-        let valid = cloud.valid_count();
-        Ok(Detection {
-            backend: self.backend,
-            mask,
-            valid,
-            np: np_of(cloud, &self.derived, valid),
-            ms,
-            stages,
-            level: used,
-        })
+        Ok(Detection { backend: self.backend, mask, valid, np, ms, stages, level: used })
     }
 }
 
@@ -325,8 +318,8 @@ impl Pipelined<'_> {
         let engine = d.engine.as_mut().ok_or_else(|| Error::Backend(format!("{} has no Vulkan engine", d.backend)))?;
         let leveled = (!used.is_camera()).then_some(&d.leveled);
         let ticket = engine.submit(kernel, cloud, leveled, &d.derived)?;
-        let valid = cloud.valid_count();
-        self.pending.push_back(Pending { ticket, level: used, valid, np: np_of(cloud, &d.derived, valid), start });
+        let (valid, np) = crate::window::valid_and_work(cloud, &d.derived.window);
+        self.pending.push_back(Pending { ticket, level: used, valid, np, start });
         if self.pending.len() >= self.depth {
             return self.pop().map(Some);
         }
@@ -372,44 +365,7 @@ impl Drop for Pipelined<'_> {
     }
 }
 
-/// Eq. (7) of the paper for a cloud. A scanner's points have no pinhole
-/// window (a point behind it has z < 0): each valid point's window is then
-/// every other valid point, the full definition's pairs.
+/// Eq. (7) of the paper for a cloud ([`crate::window::valid_and_work`]).
 pub fn np(cloud: &Cloud, derived: &Derived) -> u64 {
-    np_of(cloud, derived, cloud.valid_count())
-}
-
-/// [`np`] of a cloud with `valid` valid points (a detection counts them
-/// once for both).
-fn np_of(cloud: &Cloud, derived: &Derived, valid: usize) -> u64 {
-    use rayon::prelude::*;
-    if cloud.is_scanner() {
-        let v = valid as u64;
-        return v * v.saturating_sub(1);
-    }
-    let k = cloud.width().max(cloud.height());
-    // A window's size is a function of z alone, and a depth image holds
-    // few distinct depths: each chunk remembers the last work of each of
-    // 1024 depth slots (by bit pattern), so the exact division runs about
-    // once per distinct depth instead of once per pixel (it cost more than
-    // cpu-full's whole detection).
-    const CHUNK: usize = 1 << 15;
-    let n = cloud.len();
-    (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            let mut memo = [(u32::MAX, 0u64); 1024];
-            let mut sum = 0;
-            for i in crate::chunks::range(c, CHUNK, n).filter(|&i| cloud.is_valid(i)) {
-                let z = cloud.z[i];
-                let bits = z.to_bits();
-                let slot = &mut memo[(bits ^ (bits >> 10)) as usize & 1023];
-                if slot.0 != bits {
-                    *slot = (bits, derived.window.work(z, k));
-                }
-                sum += slot.1;
-            }
-            sum
-        })
-        .sum()
+    crate::window::valid_and_work(cloud, &derived.window).1
 }

@@ -73,3 +73,18 @@ fn matches_the_definition_on_a_sweep() {
         z = f32::from_bits(z.to_bits() + 9973);
     }
 }
+
+#[test]
+fn caps_beyond_two_steps_walk_to_the_same_answer() {
+    // A cap of 2^22 or more (an unorganized cloud of millions of points)
+    // takes the walking division; below it, the two-step one.
+    for cap in [(1u32 << 22) - 1, 1 << 22, 1 << 24] {
+        let mut z = 0.01f32;
+        while z < 12.0 {
+            for c in [29.4f32, 84.0, 252.0, f32::from_bits(84.0f32.to_bits() + 1)] {
+                assert_eq!(ceil_div(c, z, cap), ceil_ref(c, z, cap), "ceil c={c} z={z} cap={cap}");
+            }
+            z = f32::from_bits(z.to_bits() + 199_999);
+        }
+    }
+}

@@ -5,6 +5,9 @@
 /// The least `k ≥ 0` with `f32(k) * z ≥ c`, capped at `cap`.
 #[inline]
 pub fn ceil_div(c: f32, z: f32, cap: u32) -> u32 {
+    if in_two_steps(c, cap) && z > 0.0 {
+        return ceil_div_in_two_steps(c, z, 1.0 / z, cap as f32) as u32;
+    }
     let meets = |k: u32| (k as f32) * z >= c;
     let mut k = estimate(c, z, cap, f64::ceil);
     // The estimate is within one or two of the answer; walk to it.
@@ -40,5 +43,39 @@ fn estimate(c: f32, z: f32, cap: u32, round: fn(f64) -> f64) -> u32 {
         0
     } else {
         q.clamp(0.0, cap as f64) as u32
+    }
+}
+
+/// Whether [`ceil_div_in_two_steps`] is exact for `c` and `cap`: a cap
+/// below 2^22 and a normal `c` far from the subnormals.
+#[inline(always)]
+pub(crate) fn in_two_steps(c: f32, cap: u32) -> bool {
+    cap < 1 << 22 && c >= 1e-30 && c.is_finite()
+}
+
+/// [`ceil_div`] without a loop or a branch for z > 0 (any other `z` gives
+/// some k in [0, cap], for callers that mask it out), given `recip` =
+/// `1.0 / z` in f32 (a frame's sizes share it). The estimate ⌈c·recip⌉ is
+/// within one of the answer, so one step down and one up reach it. Why:
+/// with u = 2^-24 and q = c/z, a normal product rounds within u of itself,
+/// so k meets (`f32(k)·z ≥ c`) only if k ≥ q/(1+u), and surely if
+/// k ≥ q/(1−u): the answer a lies in [q/(1+u), q/(1−u) + 1). The estimate
+/// k0 rounds twice, within e ≤ 2^-23 + 2^-48 of q, so k0 ∈ [q(1−e),
+/// q(1+e) + 1), and |a − k0| < 1 + q(u + e) < 2 when q < 2^22 (`in_two_steps`;
+/// a larger q clamps to the cap, which is then the answer). Products below
+/// the normals are below c (normal, ≥ 1e-30) and never meet; a z below 2^-128
+/// has an infinite `recip`, clamped to the cap. `cap` as an f32 (exact below
+/// 2^24). Returns k as an f32, exact.
+#[inline(always)]
+pub(crate) fn ceil_div_in_two_steps(c: f32, z: f32, recip: f32, cap: f32) -> f32 {
+    // A NaN estimate (NaN z) goes to 0: max and min take the number.
+    let mut k = (c * recip).ceil().max(0.0).min(cap);
+    k = if k > 0.0 && (k - 1.0) * z >= c { k - 1.0 } else { k };
+    // `meets` false for a NaN product (0·∞): ∞ is met from k = 1.
+    let meets = k * z >= c;
+    if k < cap && !meets {
+        k + 1.0
+    } else {
+        k
     }
 }

@@ -3,9 +3,11 @@
 //! decides inside it. This module knows nothing of the rule.
 mod division;
 mod policy;
+mod work;
 
 pub use division::{ceil_div, floor_div};
 pub use policy::{Rect, WindowPolicy, CLASS_SIZES, FIXED_SIZE};
+pub use work::valid_and_work;
 
 /// The f32 numerators that size windows (docs/method.md, derived constants).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,0 +1,147 @@
+//! Eq. (7) of the paper for a whole frame: N_p = Σ w(p)·h(p) over the
+//! valid pivots, with the frame's valid count from the same pass. Every
+//! detection reports both, so this runs on every frame: one vectorized
+//! pass over the pixels, a window's two sizes per pixel without a branch
+//! ([`ceil_div_in_two_steps`]). It used to memoize the sizes by depth and
+//! divide by walking, which cost 1.6 ms a Kinect frame and 3.7 ms on the
+//! KITTI stereo frame (its depths have too many values to memoize): as
+//! much as cpu-full's whole detection.
+use super::division::{ceil_div_in_two_steps, in_two_steps};
+use super::WindowConsts;
+use crate::cloud::{is_valid_for, Cloud};
+use rayon::prelude::*;
+
+const CHUNK: usize = 1 << 15;
+
+/// The valid points of `cloud` and their Eq. (7) work. A scanner's points
+/// have no pinhole window (a point behind it has z < 0): each valid
+/// point's window is then every other valid point, the full definition's
+/// pairs.
+pub fn valid_and_work(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
+    if cloud.is_scanner() {
+        let v = cloud.valid_count();
+        return (v, v as u64 * (v as u64).saturating_sub(1));
+    }
+    let k = cloud.width().max(cloud.height());
+    let n = cloud.len();
+    let (xs, ys, zs) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
+    let fast = in_two_steps(c.c_w, k) && in_two_steps(c.c_h, k);
+    let avx2 = crate::cpu::lanes::has_avx2();
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|chunk| {
+            let r = crate::chunks::range(chunk, CHUNK, n);
+            let (x, y, z) = (&xs[r.clone()], &ys[r.clone()], &zs[r]);
+            if !fast {
+                return walking(c, k, [x, y, z]);
+            }
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU was checked to support AVX2 (`has_avx2`).
+                return unsafe { two_steps_avx2(c, k, [x, y, z]) };
+            }
+            let _ = avx2;
+            two_steps(c, k, [x, y, z])
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn two_steps_avx2(c: &WindowConsts, k: u32, v: [&[f32]; 3]) -> (usize, u64) {
+    two_steps(c, k, v)
+}
+
+/// A chunk's count and work, every pixel's sizes computed and the invalid
+/// ones' dropped: exact integers below 2^22 (`in_two_steps`), so their
+/// products (below 2^44) and a chunk's sum (below 2^59) fit a u64.
+#[inline(always)]
+fn two_steps(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
+    let m = x.len().min(y.len()).min(z.len());
+    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+    let cap = k as f32;
+    let (mut count, mut work) = (0usize, 0u64);
+    for i in 0..m {
+        let valid = is_valid_for(false, x[i], y[i], z[i]);
+        let recip = 1.0 / z[i];
+        let w = integer(ceil_div_in_two_steps(c.c_w, z[i], recip, cap));
+        let h = integer(ceil_div_in_two_steps(c.c_h, z[i], recip, cap));
+        count += valid as usize;
+        work += (w * h) & (valid as u64).wrapping_neg();
+    }
+    (count, work)
+}
+
+/// An integer-valued f32 in [0, 2^23) as an integer: k + 2^23 is exact and
+/// its mantissa is k. A bit operation, where `as` (saturating) would not
+/// vectorize.
+#[inline(always)]
+fn integer(k: f32) -> u64 {
+    ((k + 8_388_608.0).to_bits() & 0x7f_ffff) as u64
+}
+
+/// [`two_steps`] for sizes where the two steps are not proven: the
+/// walking division, pixel by pixel.
+fn walking(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
+    let (mut count, mut work) = (0, 0);
+    for i in 0..x.len().min(y.len()).min(z.len()) {
+        if is_valid_for(false, x[i], y[i], z[i]) {
+            count += 1;
+            work += c.work(z[i], k);
+        }
+    }
+    (count, work)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Preset;
+
+    /// The definition: the least k with `f32(k)·z ≥ c` by linear search,
+    /// capped, summed over the valid pixels.
+    fn reference(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
+        let cap = cloud.width().max(cloud.height());
+        let size = |c: f32, z: f32| (0..=cap).find(|&k| k as f32 * z >= c).unwrap_or(cap) as u64;
+        let valid: Vec<usize> = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).collect();
+        (valid.len(), valid.iter().map(|&i| size(c.c_w, cloud.z[i]) * size(c.c_h, cloud.z[i])).sum())
+    }
+
+    #[test]
+    fn the_frame_s_work_is_the_sum_of_its_pivots() {
+        let mut rng = crate::test_rng::uniform(7);
+        for preset in [Preset::Kinect, Preset::Stereo] {
+            let c = preset.params().derived().window;
+            // Depths at every boundary k·z = c of both sizes, a few ulps
+            // either side, then random depths, NaN, zero, negatives, ∞.
+            let mut z = vec![];
+            for cc in [c.c_w, c.c_h] {
+                for k in 1..700u32 {
+                    let b = cc / k as f32;
+                    for step in -3i32..=3 {
+                        z.push(f32::from_bits(b.to_bits().wrapping_add_signed(step)));
+                    }
+                }
+            }
+            z.extend((0..20_000).map(|_| rng() as f32 * 12.0));
+            z.extend([f32::NAN, 0.0, -0.0, -1.0, f32::INFINITY, f32::MIN_POSITIVE, 1e-45, 1e30]);
+            let n = z.len();
+            let (width, height) = (n as u32, 1);
+            let cloud = Cloud::new(width, height, vec![0.5; n], vec![-0.25; n], z.clone()).unwrap();
+            // Square-ish organized clouds too: the cap is the larger side.
+            let side = 640usize;
+            let rows = n.div_ceil(side);
+            let mut zz = z;
+            zz.resize(side * rows, 1.0);
+            let image =
+                Cloud::new(side as u32, rows as u32, vec![0.1; side * rows], vec![0.2; side * rows], zz).unwrap();
+            for cloud in [&cloud, &image] {
+                let got = valid_and_work(cloud, &c);
+                assert_eq!(got, reference(cloud, &c), "{preset:?} {}×{}", cloud.width(), cloud.height());
+                assert_eq!(got.0, cloud.valid_count());
+                let k = cloud.width().max(cloud.height());
+                assert_eq!(walking(&c, k, [&cloud.x, &cloud.y, &cloud.z]), got, "the walking division");
+            }
+        }
+    }
+}
