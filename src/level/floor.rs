@@ -178,31 +178,62 @@ impl Points {
     }
 
     /// Into `out`, in order, the points within their tolerance of the
-    /// plane, without a branch per point; their sums (x, y, z), in order.
-    /// A point left out adds −0.0, the exact identity of IEEE addition
-    /// (x + −0.0 = x for every x, +0.0 included), so the sums are those of
-    /// the inliers alone, bit for bit, without a second pass.
-    fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Points) -> [f64; 3] {
+    /// plane; their sums (x, y, z), in order. The test runs vectorized over
+    /// all points into `flags`, then only the inliers are copied and added:
+    /// the sums are those of the inliers alone, in order, as before (one
+    /// loop over every point that added −0.0 for the others, the identity
+    /// of IEEE addition, cost twice as much in instructions).
+    fn near_into(&self, n: &Vector3<f64>, d: f64, flags: &mut Slots<u8>, out: &mut Points) -> [f64; 3] {
         let m = self.len();
-        // Each point is written at the next free slot, which advances only
-        // past an inlier: one slot more than points.
-        out.resize(m + 1);
-        let [x, y, z, t] = self.columns();
-        let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
+        self.flag_near(n, d, flags.reset(m));
+        out.resize(m);
+        let [x, y, z, _] = self.columns();
         let (ox, oy, oz) = (out.x.as_mut_slice(), out.y.as_mut_slice(), out.z.as_mut_slice());
-        let (ox, oy, oz) = (&mut ox[..m + 1], &mut oy[..m + 1], &mut oz[..m + 1]);
         let (mut k, mut sum) = (0, [0.0f64; 3]);
-        for i in 0..m {
-            let p = [x[i], y[i], z[i]];
-            (ox[k], oy[k], oz[k]) = (p[0], p[1], p[2]);
-            let inlier = distance(n, d, p) <= t[i];
-            k += inlier as usize;
-            for a in 0..3 {
-                sum[a] += if inlier { p[a] } else { -0.0 };
+        let mut add = |i: usize| {
+            (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
+            (sum[0], sum[1], sum[2]) = (sum[0] + x[i], sum[1] + y[i], sum[2] + z[i]);
+            k += 1;
+        };
+        // Eight flags a word, each a 0 or 1 byte: the set bits are the inliers.
+        let words = flags.as_slice().chunks(8);
+        for (w, bytes) in words.enumerate() {
+            let mut word = [0u8; 8];
+            word[..bytes.len()].copy_from_slice(bytes);
+            let mut word = u64::from_le_bytes(word);
+            while word != 0 {
+                add(w * 8 + word.trailing_zeros() as usize / 8);
+                word &= word - 1;
             }
         }
         out.truncate(k);
         sum
+    }
+
+    /// Per point, 1 if it lies within its tolerance of the plane, else 0.
+    fn flag_near(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::lanes::has_avx2() {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.flag_near_avx2(n, d, flags) };
+        }
+        self.flag_near_in(n, d, flags)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn flag_near_avx2(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
+        self.flag_near_in(n, d, flags)
+    }
+
+    #[inline(always)]
+    fn flag_near_in(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
+        let m = self.len().min(flags.len());
+        let [x, y, z, t] = self.columns();
+        let (x, y, z, t, flags) = (&x[..m], &y[..m], &z[..m], &t[..m], &mut flags[..m]);
+        for i in 0..m {
+            flags[i] = (distance(n, d, [x[i], y[i], z[i]]) <= t[i]) as u8;
+        }
     }
 }
 
@@ -221,6 +252,8 @@ pub struct Buffers {
     hyp: Points,
     refine: Points,
     inliers: Points,
+    /// The refinement's inlier flags.
+    flags: Slots<u8>,
 }
 
 /// The floor plane of a frame, or one line saying why there is none.
@@ -322,7 +355,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // normal is the covariance's smallest eigenvector.
     for _ in 0..3 {
         let inliers = &mut b.inliers;
-        let sums = refine.near_into(&n, d, inliers);
+        let sums = refine.near_into(&n, d, &mut b.flags, inliers);
         if inliers.len() < 3 {
             break;
         }
@@ -465,7 +498,7 @@ mod tests {
     fn near_sums_are_the_sums_of_the_inliers() {
         let mut next = rng(5);
         let mut pts = Points::default();
-        let m = 5000;
+        let m = 5003;
         pts.resize(m);
         for (c, col) in [&mut pts.x, &mut pts.y, &mut pts.z, &mut pts.t].into_iter().enumerate() {
             for (i, v) in col.as_mut_slice().iter_mut().enumerate() {
@@ -479,11 +512,20 @@ mod tests {
         }
         let (n, d) = (Vector3::new(0.0, -1.0, 0.0), 1.0);
         let mut inliers = Points::default();
-        let sums = pts.near_into(&n, d, &mut inliers);
+        let sums = pts.near_into(&n, d, &mut Slots::default(), &mut inliers);
         assert!(inliers.len() > 100 && inliers.len() < m, "{}", inliers.len());
         let [x, y, z, _] = inliers.columns();
         let want = [x, y, z].map(|v| v.iter().fold(0.0, |s, &v| s + v));
         assert_eq!(sums.map(f64::to_bits), want.map(f64::to_bits));
+        // The inliers are the points within their tolerance, in order (a
+        // length not a multiple of the flags' words of eight included).
+        let [px, py, pz, pt] = pts.columns();
+        let near: Vec<[u64; 3]> = (0..m)
+            .filter(|&i| distance(&n, d, [px[i], py[i], pz[i]]) <= pt[i])
+            .map(|i| [px[i], py[i], pz[i]].map(f64::to_bits))
+            .collect();
+        let got: Vec<[u64; 3]> = (0..inliers.len()).map(|i| [x[i], y[i], z[i]].map(f64::to_bits)).collect();
+        assert_eq!(got, near);
     }
 
     /// A pitched camera over a noisy floor with a box: the same plane, bit
