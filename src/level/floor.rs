@@ -237,6 +237,59 @@ impl Points {
     }
 }
 
+/// Into `out` (as long as the points), in order, `first + j` for each
+/// valid point j of the columns; how many. The validity of 64 points at a
+/// time is computed vectorized into bytes, then read eight at a time: a
+/// word of none or all valid (most, in a depth image's invalid regions and
+/// surfaces) is skipped or written at once, the others bit by bit. (A loop
+/// that wrote every point's index and advanced past the valid ones cost a
+/// store and an add per pixel, a third of the floor estimate on KITTI.)
+fn valid_indices(scanner: bool, v: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::lanes::has_avx2() {
+        // SAFETY: the CPU was just checked to support AVX2.
+        return unsafe { valid_indices_avx2(scanner, v, first, out) };
+    }
+    valid_indices_in(scanner, v, first, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn valid_indices_avx2(scanner: bool, v: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
+    valid_indices_in(scanner, v, first, out)
+}
+
+#[inline(always)]
+fn valid_indices_in(scanner: bool, [x, y, z]: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
+    const ALL: u64 = 0x0101_0101_0101_0101;
+    let m = x.len().min(y.len()).min(z.len()).min(out.len());
+    let mut k = 0;
+    for start in (0..m).step_by(64) {
+        let end = (start + 64).min(m);
+        let mut flags = [0u8; 64];
+        for (f, j) in flags.iter_mut().zip(start..end) {
+            *f = is_valid_for(scanner, x[j], y[j], z[j]) as u8;
+        }
+        for (w, bytes) in flags.chunks_exact(8).enumerate() {
+            let at = first + (start + 8 * w) as u32;
+            let mut word = u64::from_le_bytes(bytes.try_into().expect("eight bytes"));
+            if word == ALL {
+                for (t, o) in out[k..k + 8].iter_mut().enumerate() {
+                    *o = at + t as u32;
+                }
+                k += 8;
+                continue;
+            }
+            while word != 0 {
+                out[k] = at + word.trailing_zeros() / 8;
+                k += 1;
+                word &= word - 1;
+            }
+        }
+    }
+    k
+}
+
 /// |n·p + d|, `n.dot(p)` in nalgebra's order: (x + y) + z.
 #[inline(always)]
 fn distance(n: &Vector3<f64>, d: f64, p: [f64; 3]) -> f64 {
@@ -279,12 +332,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
         let r = crate::chunks::range(c, CHUNK, pixels);
         let (x, y, z) = (&cx[r.clone()], &cy[r.clone()], &cz[r.clone()]);
         // Every slot up to the count is written below: no clearing pass.
-        let out = list.reset(x.len());
-        let mut k = 0;
-        for j in 0..x.len().min(y.len()).min(z.len()).min(out.len()) {
-            out[k] = (r.start + j) as u32;
-            k += is_valid_for(scanner, x[j], y[j], z[j]) as usize;
-        }
+        let k = valid_indices(scanner, [x, y, z], r.start as u32, list.reset(x.len()));
         list.truncate(k);
     });
     let lists = &b.valid[..chunks];
@@ -464,6 +512,36 @@ mod tests {
     fn rng(seed: u64) -> impl FnMut() -> f64 {
         let mut s = SplitMix(seed);
         move || (s.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The valid points' indices, in order, for runs of valid and invalid
+    /// points (whole words of eight and parts), either validity rule, and
+    /// lengths that end inside a word and a block.
+    #[test]
+    fn valid_indices_are_the_valid_points_in_order() {
+        let mut next = rng(3);
+        for m in [0usize, 1, 7, 8, 63, 64, 65, 1000, 4099] {
+            let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+            for i in 0..m {
+                // Runs of 0 to 40 points alike, then a random one.
+                let run = (i / 23) % 4;
+                let (a, b) = (next(), next());
+                let p = match run {
+                    0 => [1.0, 0.5, 2.0],
+                    1 => [f32::NAN, 0.5, 2.0],
+                    2 if a < 0.5 => [0.1, 0.2, -(b as f32)],
+                    _ => [a as f32 - 0.5, 0.3, (b - 0.2) as f32],
+                };
+                (x.push(p[0]), y.push(p[1]), z.push(p[2]));
+            }
+            for scanner in [false, true] {
+                let mut out = vec![u32::MAX; m];
+                let k = valid_indices(scanner, [&x, &y, &z], 100, &mut out);
+                let want: Vec<u32> =
+                    (0..m).filter(|&j| is_valid_for(scanner, x[j], y[j], z[j])).map(|j| 100 + j as u32).collect();
+                assert_eq!(&out[..k], &want[..], "m {m} scanner {scanner}");
+            }
+        }
     }
 
     /// The six column sums are nalgebra's fold of `q qᵀ`, bit for bit.
