@@ -532,7 +532,9 @@ mod tests {
                     2 if a < 0.5 => [0.1, 0.2, -(b as f32)],
                     _ => [a as f32 - 0.5, 0.3, (b - 0.2) as f32],
                 };
-                (x.push(p[0]), y.push(p[1]), z.push(p[2]));
+                x.push(p[0]);
+                y.push(p[1]);
+                z.push(p[2]);
             }
             for scanner in [false, true] {
                 let mut out = vec![u32::MAX; m];
