@@ -101,6 +101,32 @@ impl Plane {
         count
     }
 
+    /// How many of the points at `at` (valid ones) lie on the plane.
+    fn count_holding_at(&self, scanner: bool, v: [&[f32]; 3], at: &[u32]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::lanes::has_avx2() {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.count_holding_at_avx2(scanner, v, at) };
+        }
+        self.count_holding_at_in(scanner, v, at)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn count_holding_at_avx2(&self, scanner: bool, v: [&[f32]; 3], at: &[u32]) -> usize {
+        self.count_holding_at_in(scanner, v, at)
+    }
+
+    #[inline(always)]
+    fn count_holding_at_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3], at: &[u32]) -> usize {
+        let mut count = 0;
+        for &i in at {
+            let i = i as usize;
+            count += self.holds_for(scanner, [x[i], y[i], z[i]]) as usize;
+        }
+        count
+    }
+
     /// Gravity's direction if the plane is level: minus its normal.
     pub fn down(&self) -> super::Down {
         let n = self.normal;
@@ -417,8 +443,15 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let inliers: usize = (0..chunks)
         .into_par_iter()
         .map(|c| {
-            let r = crate::chunks::range(c, CHUNK, pixels);
-            plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]])
+            // A chunk mostly invalid (a stereo frame's sky, a scan's
+            // distant rings) is counted at its valid points: 0.5 → 0.2 ms
+            // on KITTI; a dense one by a pass over every pixel.
+            let (r, list) = (crate::chunks::range(c, CHUNK, pixels), lists[c].as_slice());
+            if 2 * list.len() < r.len() {
+                plane.count_holding_at(scanner, [cx, cy, cz], list)
+            } else {
+                plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]])
+            }
         })
         .sum();
     let share = inliers as f64 / valid as f64;
@@ -639,5 +672,12 @@ mod tests {
             .collect();
         assert!(planes[0].inliers > 10_000, "{:?}", planes[0]);
         assert!(planes.iter().all(|p| p == &planes[0]), "{planes:?}");
+        // The count, at the valid points of the first chunk (its rows above
+        // the horizon invalid) and over every pixel of the others, is the
+        // count over every valid point.
+        let first = &cloud.z[..1 << 14];
+        assert!(first.iter().filter(|z| z.is_nan()).count() > first.len() / 2);
+        let holding = (0..cloud.len()).filter(|&i| cloud.is_valid(i) && planes[0].holds(cloud.point(i))).count();
+        assert_eq!(planes[0].inliers, holding);
     }
 }
