@@ -71,8 +71,8 @@ pub struct Grid {
     parts: Vec<Part>,
     /// Per chunk of pixels: its usable points' count and bounds.
     surveys: Vec<Survey>,
-    /// Points per cell, all parts together.
-    total: Vec<u32>,
+    /// The cells some part touched, ascending.
+    touched: Vec<u32>,
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
@@ -82,11 +82,24 @@ fn sized<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
 }
 
 /// One part of the parallel passes (a thread's): its keys of a chunk, and
-/// its points per cell (then its cursors).
+/// its points per cell (then its cursors), zero between frames but for
+/// the cells it touched, which it lists.
 #[derive(Default)]
 struct Part {
     keys: Vec<u32>,
     count: Vec<u32>,
+    touched: Vec<u32>,
+}
+
+/// Adds a run of `run` points of `cell` to a part's counts (a first one
+/// lists the cell as touched).
+#[inline(always)]
+fn add_run(count: &mut [u32], touched: &mut Vec<u32>, cell: u32, run: u32) {
+    let c = &mut count[cell as usize];
+    if *c == 0 && run != 0 {
+        touched.push(cell);
+    }
+    *c += run;
 }
 
 /// The `sorted` buffer shared by the parts of the parallel scatter.
@@ -150,11 +163,22 @@ impl Grid {
         }
         sized(&mut self.keyed, total, (0, 0));
         self.parts.resize_with(parts, Part::default);
+        // Most cells stay empty (a scene's grid spans its farthest point,
+        // a wall 6 m off: 1.7 % of 373 k cells filled). The arrays over all
+        // cells are cleared only where the last frame wrote them: no pass
+        // over every cell (which cost a millisecond there).
+        for &k in &self.filled {
+            if let Some(s) = self.slot.get_mut(k as usize) {
+                *s = u32::MAX;
+            }
+        }
         split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(&mut self.parts[..parts]).enumerate().for_each(
             |(p, (out, part))| {
+                // All zero (see the scatter below).
                 sized(&mut part.count, cells, 0);
-                part.count.fill(0);
+                part.touched.clear();
                 sized(&mut part.keys, CHUNK, 0);
+                let Part { keys: part_keys, count, touched } = part;
                 let mut j = 0;
                 // Neighbouring pixels mostly share a cell: a run of them is
                 // counted in a register, its cell's count written once (an
@@ -162,59 +186,66 @@ impl Grid {
                 let (mut cell, mut run) = (0, 0);
                 for c in part_chunks(p) {
                     let range = chunks::range(c, CHUNK, n);
-                    let keys = &mut part.keys[..range.len()];
+                    let keys = &mut part_keys[..range.len()];
                     keys::keys(&inputs, &rule, range.clone(), keys);
                     for (&key, i) in keys.iter().zip(range) {
                         if key != keys::NONE {
                             out[j] = (key, i as u32);
                             j += 1;
                             if key >> SUB_BITS != cell {
-                                part.count[cell as usize] += run;
+                                add_run(count, touched, cell, run);
                                 (cell, run) = (key >> SUB_BITS, 0);
                             }
                             run += 1;
                         }
                     }
                 }
-                part.count[cell as usize] += run;
+                add_run(count, touched, cell, run);
             },
         );
         // The filled cells, and each (cell, part)'s first position: cell
         // by cell, part by part, so the order is the serial counting
         // sort's (pixel order within a cell).
         sized(&mut self.slot, cells, u32::MAX);
-        self.slot.fill(u32::MAX);
         self.filled.clear();
         self.points.clear();
         self.points.push(0);
         self.leaf_base.clear();
         self.leaf_base.push(0);
-        // Most cells are empty: their totals first (a vectorized sum of the
-        // parts' counts), then only the filled ones get positions, sixteen
-        // empty cells skipped at a time.
-        sized(&mut self.total, cells, 0);
-        self.total.copy_from_slice(&self.parts[0].count[..cells]);
-        for part in &self.parts[1..parts] {
-            for (t, &c) in self.total.iter_mut().zip(&part.count[..cells]) {
-                *t += c;
-            }
+        // Only the touched cells, ascending: the filled ones.
+        self.touched.clear();
+        for part in &self.parts[..parts] {
+            self.touched.extend_from_slice(&part.touched);
         }
+        self.touched.sort_unstable();
+        self.touched.dedup();
         let mut sum = 0;
-        for (block, totals) in self.total.chunks(16).enumerate() {
-            if totals.iter().fold(0, |a, &t| a | t) == 0 {
-                continue;
-            }
-            for (j, &t) in totals.iter().enumerate().filter(|(_, &t)| t != 0) {
-                let k = block * 16 + j;
-                for part in &mut self.parts[..parts] {
-                    (part.count[k], sum) = (sum, sum + part.count[k]);
+        for &k in &self.touched {
+            let (k, first) = (k as usize, sum);
+            // A part without points here keeps its zero (its cursor would
+            // be unused, and left set for the next frame).
+            for part in &mut self.parts[..parts] {
+                let c = part.count[k];
+                if c != 0 {
+                    (part.count[k], sum) = (sum, sum + c);
                 }
-                self.slot[k] = self.filled.len() as u32;
-                self.filled.push(k as u32);
-                self.points.push(sum);
-                let leaves = self.leaf_base.last().copied().unwrap_or(0) + t.min(SUBS as u32);
-                self.leaf_base.push(leaves);
             }
+            self.slot[k] = self.filled.len() as u32;
+            self.filled.push(k as u32);
+            self.points.push(sum);
+            let leaves = self.leaf_base.last().copied().unwrap_or(0) + (sum - first).min(SUBS as u32);
+            self.leaf_base.push(leaves);
+        }
+        if sum as usize != total {
+            // Counts left set by a build that never finished (a panic on
+            // another thread): each count is at least its cell's, so a sum
+            // past the points says so. Clear every table, build again.
+            for part in &mut self.parts {
+                part.count.fill(0);
+            }
+            self.slot.fill(u32::MAX);
+            self.filled.clear();
+            return self.build(cloud, pts, wanted_cell);
         }
         sized(&mut self.sorted, total, (0, 0));
         let out = Scatter(self.sorted.as_mut_ptr());
@@ -235,11 +266,16 @@ impl Grid {
                     // SAFETY (what it buys: the scatter in parallel, half
                     // of a serial sort's time): this part's points of cell k
                     // go to its own range of `sorted`, which starts at the
-                    // cursor set above and holds exactly its count of them;
+                    // cursor set above and holds exactly its count of them
+                    // (the counts sum to the points: checked above);
                     // ranges of different (cell, part) pairs are disjoint
                     // and all lie below `total`, the buffer's length.
                     unsafe { out.0.add(at as usize).write((key & (SUBS as u32 - 1), i)) };
                     at += 1;
+                }
+                // The cursors are done with: zero again for the next frame.
+                for &k in &part.touched {
+                    part.count[k as usize] = 0;
                 }
             },
         );
@@ -369,5 +405,67 @@ impl Grid {
     fn coord(&self, axis: usize, value: f64) -> usize {
         let r = fine_of(value, self.inv) as i64 - self.lo[axis] as i64;
         (r.max(0) >> self.shift).min(self.dims[axis] as i64 - 1) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cloud of `n` random points in a box of side `spread` m, a few
+    /// invalid.
+    fn cloud(n: usize, spread: f64, seed: u64) -> Cloud {
+        let mut next = crate::test_rng::uniform(seed);
+        let mut v = |lo: f64| (0..n).map(|_| (lo + next() * spread) as f32).collect::<Vec<f32>>();
+        let (x, y, mut z) = (v(-spread / 2.0), v(-spread / 2.0), v(0.5));
+        for z in z.iter_mut().step_by(17) {
+            *z = f32::NAN;
+        }
+        Cloud::new(n as u32, 1, x, y, z).unwrap()
+    }
+
+    /// The grid built in reused buffers, over frames whose cells change in
+    /// number and place, is the grid built in fresh ones: its tables over
+    /// every cell are cleared where the frame before wrote them.
+    #[test]
+    fn reused_buffers_build_the_fresh_grid() {
+        // Frames of more than one chunk, on three threads: three parts.
+        let frames = [
+            cloud(70_000, 2.0, 1),
+            cloud(500, 9.0, 2),
+            cloud(90_000, 0.5, 3),
+            cloud(10, 30.0, 4),
+            cloud(70_000, 3.0, 5),
+        ];
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let mut reused = Grid::default();
+        for (k, c) in frames.iter().enumerate() {
+            pool.install(|| reused.build(c, c, 0.2 / 3.0));
+            let mut fresh = Grid::default();
+            pool.install(|| fresh.build(c, c, 0.2 / 3.0));
+            assert!(k % 2 == 1 || reused.parts.len() == 3, "frame {k}: {} parts", reused.parts.len());
+            let g = [&reused, &fresh];
+            assert_eq!(g[0].slot, g[1].slot, "frame {k}: slots");
+            assert_eq!(
+                (&g[0].filled, &g[0].points, &g[0].pixel),
+                (&g[1].filled, &g[1].points, &g[1].pixel),
+                "frame {k}"
+            );
+            assert_eq!((&g[0].leaf_base, &g[0].leaf_count), (&g[1].leaf_base, &g[1].leaf_count), "frame {k}");
+            assert_eq!(g[0].boxes, g[1].boxes, "frame {k}");
+            for part in &reused.parts {
+                assert!(part.count.iter().all(|&c| c == 0), "frame {k}: a part's counts left set");
+            }
+        }
+        // Counts left set (as by a build that panicked) are found and
+        // cleared: the grid is still the fresh one.
+        for part in &mut reused.parts {
+            part.count.iter_mut().step_by(7).for_each(|c| *c = 3);
+        }
+        let c = &frames[0];
+        pool.install(|| reused.build(c, c, 0.2 / 3.0));
+        let mut fresh = Grid::default();
+        pool.install(|| fresh.build(c, c, 0.2 / 3.0));
+        assert_eq!((&reused.slot, &reused.points, &reused.pixel), (&fresh.slot, &fresh.points, &fresh.pixel));
     }
 }
