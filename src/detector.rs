@@ -19,7 +19,7 @@ pub struct Detection {
     pub mask: Mask,
     /// Valid points of the input.
     pub valid: usize,
-    /// Eq. (7): Σ over valid p of w(p)·h(p).
+    /// Eq. (7): Σ over valid p of w(p)·h(p) (saturating at `u64::MAX`).
     pub np: u64,
     /// Wall time of the detection, the orientation (`level.ms`) and the
     /// count of `valid` and `np` included, milliseconds.

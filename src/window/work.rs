@@ -16,11 +16,13 @@ const CHUNK: usize = 1 << 15;
 /// The valid points of `cloud` and their Eq. (7) work. A scanner's points
 /// have no pinhole window (a point behind it has z < 0): each valid
 /// point's window is then every other valid point, the full definition's
-/// pairs.
+/// pairs. The work saturates at `u64::MAX` (a cloud of millions of points
+/// whose windows are capped at millions of pixels: 2^22 points of 2^22 ×
+/// 2^22 windows are 2^66).
 pub fn valid_and_work(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
     if cloud.is_scanner() {
         let v = cloud.valid_count();
-        return (v, v as u64 * (v as u64).saturating_sub(1));
+        return (v, (v as u64).saturating_mul((v as u64).saturating_sub(1)));
     }
     let k = cloud.width().max(cloud.height());
     let n = cloud.len();
@@ -43,7 +45,7 @@ pub fn valid_and_work(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
             let _ = avx2;
             two_steps(c, k, [x, y, z])
         })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1.saturating_add(b.1)))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -87,7 +89,8 @@ fn walking(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
     for i in 0..x.len().min(y.len()).min(z.len()) {
         if is_valid_for(false, x[i], y[i], z[i]) {
             count += 1;
-            work += c.work(z[i], k);
+            // Caps of 2^22 and more: a chunk's sum can pass 2^64.
+            work = c.work(z[i], k).saturating_add(work);
         }
     }
     (count, work)
@@ -97,6 +100,18 @@ fn walking(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
 mod tests {
     use super::*;
     use crate::params::Preset;
+
+    /// 2^22 points one row long (an unorganized cloud), each at a depth
+    /// whose windows are the whole row: 2^66 of work, saturated rather
+    /// than wrapped (to 0), on both divisions' sides of 2^22.
+    #[test]
+    fn the_work_of_huge_clouds_saturates() {
+        let c = Preset::Kinect.params().derived().window;
+        for n in [(1usize << 22) - 1, 1 << 22] {
+            let cloud = Cloud::new(n as u32, 1, vec![0.0; n], vec![0.0; n], vec![1e-30; n]).unwrap();
+            assert_eq!(valid_and_work(&cloud, &c), (n, u64::MAX), "{n} points");
+        }
+    }
 
     /// The definition: the least k with `f32(k)·z ≥ c` by linear search,
     /// capped, summed over the valid pixels.
