@@ -74,55 +74,38 @@ impl Plane {
         self.height_of(p).abs() <= tolerance_at(scanner, &v)
     }
 
-    /// How many of the points (x, y, z columns) are valid and on the plane.
-    fn count_holding(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
+    /// How many of the points (x, y, z columns) are valid and on the plane;
+    /// with `at`, how many of those points are on it.
+    fn count_holding(&self, scanner: bool, v: [&[f32]; 3], at: Option<&[u32]>) -> usize {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.count_holding_avx2(scanner, v) };
+            return unsafe { self.count_holding_avx2(scanner, v, at) };
         }
-        self.count_holding_in(scanner, v)
+        self.count_holding_in(scanner, v, at)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn count_holding_avx2(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
-        self.count_holding_in(scanner, v)
+    fn count_holding_avx2(&self, scanner: bool, v: [&[f32]; 3], at: Option<&[u32]>) -> usize {
+        self.count_holding_in(scanner, v, at)
     }
 
+    /// Over every point (a vectorized pass), or only at `at` (valid ones).
     #[inline(always)]
-    fn count_holding_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3]) -> usize {
+    fn count_holding_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3], at: Option<&[u32]>) -> usize {
+        let mut count = 0;
+        if let Some(at) = at {
+            for &i in at {
+                let i = i as usize;
+                count += self.holds_for(scanner, [x[i], y[i], z[i]]) as usize;
+            }
+            return count;
+        }
         let m = x.len().min(y.len()).min(z.len());
         let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
-        let mut count = 0;
         for i in 0..m {
             count += (is_valid_for(scanner, x[i], y[i], z[i]) & self.holds_for(scanner, [x[i], y[i], z[i]])) as usize;
-        }
-        count
-    }
-
-    /// How many of the points at `at` (valid ones) lie on the plane.
-    fn count_holding_at(&self, scanner: bool, v: [&[f32]; 3], at: &[u32]) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::lanes::has_avx2() {
-            // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.count_holding_at_avx2(scanner, v, at) };
-        }
-        self.count_holding_at_in(scanner, v, at)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn count_holding_at_avx2(&self, scanner: bool, v: [&[f32]; 3], at: &[u32]) -> usize {
-        self.count_holding_at_in(scanner, v, at)
-    }
-
-    #[inline(always)]
-    fn count_holding_at_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3], at: &[u32]) -> usize {
-        let mut count = 0;
-        for &i in at {
-            let i = i as usize;
-            count += self.holds_for(scanner, [x[i], y[i], z[i]]) as usize;
         }
         count
     }
@@ -175,30 +158,42 @@ impl Points {
     }
 
     /// How many points lie within their tolerance of the plane `n·p + d =
-    /// 0`: 256 hypotheses × 4096 points a frame.
-    fn count_near(&self, n: &Vector3<f64>, d: f64) -> usize {
+    /// 0`: 256 hypotheses × 4096 points a frame. With `flags`, also each
+    /// point's 1 (within) or 0 (a refit's inliers).
+    fn count_near(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.count_near_avx2(n, d) };
+            return unsafe { self.count_near_avx2(n, d, flags) };
         }
-        self.count_near_in(n, d)
+        self.count_near_in(n, d, flags)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn count_near_avx2(&self, n: &Vector3<f64>, d: f64) -> usize {
-        self.count_near_in(n, d)
+    fn count_near_avx2(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
+        self.count_near_in(n, d, flags)
     }
 
     #[inline(always)]
-    fn count_near_in(&self, n: &Vector3<f64>, d: f64) -> usize {
+    fn count_near_in(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
         let m = self.len();
         let [x, y, z, t] = self.columns();
         let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
+        let near = |i: usize| distance(n, d, [x[i], y[i], z[i]]) <= t[i];
         let mut count = 0;
-        for i in 0..m {
-            count += (distance(n, d, [x[i], y[i], z[i]]) <= t[i]) as usize;
+        match flags {
+            Some(flags) => {
+                for (i, f) in flags[..m].iter_mut().enumerate() {
+                    *f = near(i) as u8;
+                    count += *f as usize;
+                }
+            }
+            None => {
+                for i in 0..m {
+                    count += near(i) as usize;
+                }
+            }
         }
         count
     }
@@ -211,7 +206,7 @@ impl Points {
     /// of IEEE addition, cost twice as much in instructions).
     fn near_into(&self, n: &Vector3<f64>, d: f64, flags: &mut Slots<u8>, out: &mut Points) -> [f64; 3] {
         let m = self.len();
-        self.flag_near(n, d, flags.reset(m));
+        self.count_near(n, d, Some(flags.reset(m)));
         out.resize(m);
         let [x, y, z, _] = self.columns();
         let (ox, oy, oz) = (out.x.as_mut_slice(), out.y.as_mut_slice(), out.z.as_mut_slice());
@@ -221,45 +216,13 @@ impl Points {
             (sum[0], sum[1], sum[2]) = (sum[0] + x[i], sum[1] + y[i], sum[2] + z[i]);
             k += 1;
         };
-        // Eight flags a word, each a 0 or 1 byte: the set bits are the inliers.
-        let words = flags.as_slice().chunks(8);
-        for (w, bytes) in words.enumerate() {
+        for (w, bytes) in flags.as_slice().chunks(8).enumerate() {
             let mut word = [0u8; 8];
             word[..bytes.len()].copy_from_slice(bytes);
-            let mut word = u64::from_le_bytes(word);
-            while word != 0 {
-                add(w * 8 + word.trailing_zeros() as usize / 8);
-                word &= word - 1;
-            }
+            each_set(u64::from_le_bytes(word), |j| add(w * 8 + j));
         }
         out.truncate(k);
         sum
-    }
-
-    /// Per point, 1 if it lies within its tolerance of the plane, else 0.
-    fn flag_near(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::cpu::lanes::has_avx2() {
-            // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.flag_near_avx2(n, d, flags) };
-        }
-        self.flag_near_in(n, d, flags)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn flag_near_avx2(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
-        self.flag_near_in(n, d, flags)
-    }
-
-    #[inline(always)]
-    fn flag_near_in(&self, n: &Vector3<f64>, d: f64, flags: &mut [u8]) {
-        let m = self.len().min(flags.len());
-        let [x, y, z, t] = self.columns();
-        let (x, y, z, t, flags) = (&x[..m], &y[..m], &z[..m], &t[..m], &mut flags[..m]);
-        for i in 0..m {
-            flags[i] = (distance(n, d, [x[i], y[i], z[i]]) <= t[i]) as u8;
-        }
     }
 }
 
@@ -298,7 +261,7 @@ fn valid_indices_in(scanner: bool, [x, y, z]: [&[f32]; 3], first: u32, out: &mut
         }
         for (w, bytes) in flags.chunks_exact(8).enumerate() {
             let at = first + (start + 8 * w) as u32;
-            let mut word = u64::from_le_bytes(bytes.try_into().expect("eight bytes"));
+            let word = u64::from_le_bytes(bytes.try_into().expect("eight bytes"));
             if word == ALL {
                 for (t, o) in out[k..k + 8].iter_mut().enumerate() {
                     *o = at + t as u32;
@@ -306,14 +269,23 @@ fn valid_indices_in(scanner: bool, [x, y, z]: [&[f32]; 3], first: u32, out: &mut
                 k += 8;
                 continue;
             }
-            while word != 0 {
-                out[k] = at + word.trailing_zeros() / 8;
+            each_set(word, |j| {
+                out[k] = at + j as u32;
                 k += 1;
-                word &= word - 1;
-            }
+            });
         }
     }
     k
+}
+
+/// `f(j)` for each byte j (0..8, ascending) that is 1 in a word of eight
+/// 0-or-1 flag bytes.
+#[inline(always)]
+fn each_set(mut word: u64, mut f: impl FnMut(usize)) {
+    while word != 0 {
+        f(word.trailing_zeros() as usize / 8);
+        word &= word - 1;
+    }
 }
 
 /// |n·p + d|, `n.dot(p)` in nalgebra's order: (x + y) + z.
@@ -419,7 +391,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             if -n.y < min_cos {
                 return None; // not below the camera, or too steep
             }
-            Some((hyp.count_near(&n, d), std::cmp::Reverse(k), n, d))
+            Some((hyp.count_near(&n, d, None), std::cmp::Reverse(k), n, d))
         })
         .max_by_key(|h| (h.0, h.1));
     let Some((_, _, mut n, mut d)) = best else {
@@ -448,9 +420,9 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             // on KITTI; a dense one by a pass over every pixel.
             let (r, list) = (crate::chunks::range(c, CHUNK, pixels), lists[c].as_slice());
             if 2 * list.len() < r.len() {
-                plane.count_holding_at(scanner, [cx, cy, cz], list)
+                plane.count_holding(scanner, [cx, cy, cz], Some(list))
             } else {
-                plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]])
+                plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]], None)
             }
         })
         .sum();
