@@ -251,7 +251,10 @@ impl Detector {
         let leveled = (!used.is_camera()).then_some(&self.leveled);
         let pts = leveled.unwrap_or(cloud);
         let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
-            (Engine::CpuProper, _) => (cpu::proper::detect(cloud, pts, consts, &self.derived.predicate), None),
+            (Engine::CpuProper, _) => {
+                let full = self.full.detect(cloud, pts, &self.derived.predicate);
+                (cpu::proper::detect_within(cloud, pts, consts, &self.derived.predicate, &full), None)
+            }
             (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
             (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
             (Engine::CpuMulti, _) => (cpu::multi::detect(cloud, pts, policy, consts, &rule), None),

@@ -17,6 +17,15 @@
 //!   from 0 to 1 and each is justified, so the final mask does not depend on
 //!   the order; a pixel already marked skips its searches.
 //!
+//! - **Only points of the full mask.** Every compatible pair of the proper
+//!   policy is a compatible pair, so both its points are in the `full`
+//!   mask (computed first by cpu-full's grid, a few ms). A point outside
+//!   it is an obstacle of no policy and the partner of no point: it is
+//!   neither searched for nor searched among (it is treated as invalid),
+//!   and the tiles' boxes hold only the full mask's points. What is left
+//!   to search is the full mask, most of it found at once; the exhaustive
+//!   searches are only those of its points with no partner in a window.
+//!
 //! Pruning inside both searches:
 //!
 //! - **Tile bounds.** 8×8-pixel tiles keep the min/max of x, y, z of their
@@ -85,7 +94,8 @@ struct Tiled<'a> {
 }
 
 impl<'a> Tiled<'a> {
-    fn new(cloud: &Cloud, pts: &'a Cloud, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
+    /// `live`: the full mask, the only points searched or searched among.
+    fn new(cloud: &Cloud, pts: &'a Cloud, live: &Mask, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
         let (w, h) = (cloud.width() as usize, cloud.height() as usize);
         let k = w.max(h) as u32;
         let n = w * h;
@@ -106,7 +116,8 @@ impl<'a> Tiled<'a> {
                 let mut seen = [(u32::MAX, [0u32; 3]); 256];
                 for u in 0..w {
                     let i = v * w + u;
-                    if cloud.is_valid(i) {
+                    // The full mask holds valid points only.
+                    if live.data[i] != 0 {
                         let z = cloud.z[i];
                         yv[u] = pts.y[i];
                         let bits = z.to_bits();
@@ -367,7 +378,14 @@ fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> O
 /// The proper mask of `cloud` with the predicate on `pts` (the cloud
 /// itself, or its level-frame rotation with NaN where invalid).
 pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
-    let f = Tiled::new(cloud, pts, consts, c);
+    detect_within(cloud, pts, consts, c, &super::full::detect(cloud, pts, c))
+}
+
+/// [`detect`] given the full mask of the same cloud, frame and predicate
+/// (from cpu-full's reused buffers): the proper mask is a subset of it.
+pub fn detect_within(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts, full: &Mask) -> Mask {
+    assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
+    let f = Tiled::new(cloud, pts, full, consts, c);
     let (w, h) = (f.w, f.h);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,
@@ -386,7 +404,7 @@ pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateCo
                 pairs.start(ty * f.across + tx);
                 for v in ty * TILE..(ty * TILE + TILE).min(h) {
                     for x in v * w + tx * TILE..v * w + (tx * TILE + TILE).min(w) {
-                        if !cloud.is_valid(x) || marked(x) {
+                        if full.data[x] == 0 || marked(x) {
                             continue;
                         }
                         if let Some(q) = search(x, search_kind, &mut pairs) {
