@@ -252,8 +252,8 @@ impl Detector {
         let pts = leveled.unwrap_or(cloud);
         let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
             (Engine::CpuProper, _) => {
-                let full = self.full.detect(cloud, pts, &self.derived.predicate);
-                (cpu::proper::detect_within(cloud, pts, consts, &self.derived.predicate, &full), None)
+                let (full, partner) = self.full.detect_with_partners(cloud, pts, &self.derived.predicate);
+                (cpu::proper::detect_within(cloud, pts, consts, &self.derived.predicate, &full, partner), None)
             }
             (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
             (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),

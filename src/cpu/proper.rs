@@ -46,6 +46,7 @@
 //! antisymmetric), and every pair tested is decided by it, with the pivot
 //! first as in cpu-multi.
 use super::bounds::Reach;
+pub use super::full::NO_PARTNER;
 use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
@@ -186,39 +187,33 @@ impl<'a> Tiled<'a> {
 
     /// A partner of the valid pivot `x` inside its own window.
     #[inline(always)]
-    fn upward<const AVX2: bool>(&self, x: usize, pairs: &mut TilePairs) -> Option<usize> {
+    fn upward<const AVX2: bool>(&self, x: usize, hint: usize, pairs: &mut TilePairs) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         // The window: rows v − o_hi … v − o_lo, columns u ± a.
         let (o_lo, o_hi, a) = (self.o_lo[x] as usize, self.o_hi[x] as usize, self.a[x] as usize);
         let (u0, u1) = (u.saturating_sub(a), (u + a).min(self.w - 1));
         let v1 = v.checked_sub(o_lo)?;
         let v0 = v.saturating_sub(o_hi);
-        let (p, pf) = (self.pts.point(x), self.pts.point(x).map(|c| c as f64));
+        let p = self.pts.point(x);
+        // First the eight lanes around the last pivot's partner: neighbours
+        // share partners, and which pair is found does not change the mask.
+        let (hu, hv) = (hint % self.w, hint / self.w);
+        let left = hu / TILE * TILE;
+        if hint != usize::MAX && (v0..=v1).contains(&hv) && left <= u1 && left + TILE > u0 {
+            if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), hv, left) {
+                return Some(q);
+            }
+        }
+        let pf = p.map(|c| c as f64);
         for ty in v0 / TILE..=v1 / TILE {
             for tx in u0 / TILE..=u1 / TILE {
                 let t = ty * self.across + tx;
                 if !pairs.allows(self, t) || !self.may_match(t, pf) {
                     continue;
                 }
-                let (c0, c1) = ((tx * TILE).max(u0), (tx * TILE + TILE - 1).min(u1));
                 for vq in (ty * TILE).max(v0)..=(ty * TILE + TILE - 1).min(v1) {
-                    let row = vq * self.w;
-                    if tx * TILE + LANES <= self.w {
-                        // Lanes c0..=c1 of the tile row, not the pivot itself.
-                        let mut keep = (u32::MAX >> (31 - (c1 - tx * TILE))) & (u32::MAX << (c0 - tx * TILE));
-                        if vq == v {
-                            keep &= !(1 << (u - tx * TILE));
-                        }
-                        let hits = self.lanes::<AVX2>(p, row + tx * TILE) & keep;
-                        if hits != 0 {
-                            return Some(row + tx * TILE + hits.trailing_zeros() as usize);
-                        }
-                        continue;
-                    }
-                    for q in row + c0..=row + c1 {
-                        if q != x && compatible(self.c, p, self.q(q)) {
-                            return Some(q);
-                        }
+                    if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), vq, tx * TILE) {
+                        return Some(q);
                     }
                 }
             }
@@ -226,12 +221,45 @@ impl<'a> Tiled<'a> {
         None
     }
 
+    /// A partner of pivot `x` (at `p`) in row `vq`, columns `u0..=u1` (of
+    /// its window) of the tile starting at column `left`.
+    #[inline(always)]
+    fn up_row<const AVX2: bool>(
+        &self,
+        x: usize,
+        p: [f32; 3],
+        (u0, u1): (usize, usize),
+        vq: usize,
+        left: usize,
+    ) -> Option<usize> {
+        let row = vq * self.w;
+        let (c0, c1) = (left.max(u0), (left + TILE - 1).min(u1));
+        if left + LANES <= self.w {
+            // Lanes c0..=c1 of the tile row, not the pivot itself.
+            let mut keep = (u32::MAX >> (31 - (c1 - left))) & (u32::MAX << (c0 - left));
+            if (row + left..row + left + LANES).contains(&x) {
+                keep &= !(1 << (x - row - left));
+            }
+            let hits = self.lanes::<AVX2>(p, row + left) & keep;
+            return (hits != 0).then(|| row + left + hits.trailing_zeros() as usize);
+        }
+        (row + c0..=row + c1).find(|&q| q != x && compatible(self.c, p, self.q(q)))
+    }
+
     /// A pivot below the valid pixel `x` whose window holds it and that is
     /// compatible with it.
     #[inline(always)]
-    fn downward<const AVX2: bool>(&self, x: usize, pairs: &mut TilePairs) -> Option<usize> {
+    fn downward<const AVX2: bool>(&self, x: usize, hint: usize, pairs: &mut TilePairs) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
-        let (xp, xf) = (self.pts.point(x), self.pts.point(x).map(|c| c as f64));
+        let xp = self.pts.point(x);
+        // First the eight lanes around the last pixel's partner.
+        let (hu, hv) = (hint % self.w, hint / self.w);
+        if hint != usize::MAX && hv >= v {
+            if let Some(y) = self.down_row::<AVX2>(x, xp, hv, hu / TILE * TILE) {
+                return Some(y);
+            }
+        }
+        let xf = xp.map(|c| c as f64);
         for ty in v / TILE..self.h.div_ceil(TILE) {
             let (row_hi, row_a) = self.row_reach[ty];
             let top = ty * TILE;
@@ -256,38 +284,55 @@ impl<'a> Tiled<'a> {
                     continue;
                 }
                 for vy in top.max(v)..=bottom {
-                    let row = vy * self.w;
-                    if left + LANES <= self.w {
-                        let dv = (vy - v) as u32;
-                        let start = row + left;
-                        let lane = |v: &[u32]| -> [u32; LANES] { v[start..start + LANES].try_into().expect("eight") };
-                        let (lo, hi, reach) = (lane(&self.o_lo), lane(&self.o_hi), lane(&self.a));
-                        let mut inside = 0u32;
-                        for i in 0..LANES {
-                            let du = ((left + i) as u32).abs_diff(u as u32);
-                            inside |= (((dv >= lo[i]) & (dv <= hi[i]) & (du <= reach[i])) as u32) << i;
-                        }
-                        if vy == v && (left..left + LANES).contains(&u) {
-                            inside &= !(1 << (u - left));
-                        }
-                        // Symmetric bit for bit: x against y is y against x.
-                        let hits = if inside != 0 { self.lanes::<AVX2>(xp, start) & inside } else { 0 };
-                        if hits != 0 {
-                            return Some(start + hits.trailing_zeros() as usize);
-                        }
-                        continue;
-                    }
-                    for y in row + left..=row + right.min(self.w - 1) {
-                        let (uy, dv) = (y - row, (vy - v) as u32);
-                        let inside = dv >= self.o_lo[y] && dv <= self.o_hi[y] && (uy.abs_diff(u) as u32) <= self.a[y];
-                        if inside && y != x && compatible(self.c, self.q(y), xp) {
-                            return Some(y);
-                        }
+                    if let Some(y) = self.down_row::<AVX2>(x, xp, vy, left) {
+                        return Some(y);
                     }
                 }
             }
         }
         None
+    }
+}
+
+impl Tiled<'_> {
+    /// Whether `q` is in the window of `x` or `x` in the window of `q`
+    /// (both live, distinct pixels).
+    fn related(&self, x: usize, q: usize) -> bool {
+        let holds = |p: usize, y: usize| {
+            let (up, vp, uy, vy) = (p % self.w, p / self.w, y % self.w, y / self.w);
+            vy + self.o_lo[p] as usize <= vp
+                && vy + self.o_hi[p] as usize >= vp
+                && up.abs_diff(uy) <= self.a[p] as usize
+        };
+        x != q && (holds(x, q) || holds(q, x))
+    }
+
+    /// A pivot in row `vy` (≥ x's row) of the tile starting at column
+    /// `left` whose window holds the pixel `x` (at `xp`), compatible with it.
+    #[inline(always)]
+    fn down_row<const AVX2: bool>(&self, x: usize, xp: [f32; 3], vy: usize, left: usize) -> Option<usize> {
+        let (u, v) = (x % self.w, x / self.w);
+        let (row, dv) = (vy * self.w, (vy - v) as u32);
+        if left + LANES <= self.w {
+            let start = row + left;
+            let lane = |v: &[u32]| -> [u32; LANES] { v[start..start + LANES].try_into().expect("eight") };
+            let (lo, hi, reach) = (lane(&self.o_lo), lane(&self.o_hi), lane(&self.a));
+            let mut inside = 0u32;
+            for i in 0..LANES {
+                let du = ((left + i) as u32).abs_diff(u as u32);
+                inside |= (((dv >= lo[i]) & (dv <= hi[i]) & (du <= reach[i])) as u32) << i;
+            }
+            if (start..start + LANES).contains(&x) {
+                inside &= !(1 << (x - start));
+            }
+            // Symmetric bit for bit: x against y is y against x.
+            let hits = if inside != 0 { self.lanes::<AVX2>(xp, start) & inside } else { 0 };
+            return (hits != 0).then(|| start + hits.trailing_zeros() as usize);
+        }
+        (row + left..row + self.w).find(|&y| {
+            let inside = dv >= self.o_lo[y] && dv <= self.o_hi[y] && ((y - row).abs_diff(u) as u32) <= self.a[y];
+            inside && y != x && compatible(self.c, self.q(y), xp)
+        })
     }
 }
 
@@ -341,10 +386,10 @@ enum Search {
 
 impl Tiled<'_> {
     #[inline(always)]
-    fn search<const AVX2: bool>(&self, x: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
+    fn search<const AVX2: bool>(&self, x: usize, hint: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
         match search {
-            Search::Upward => self.upward::<AVX2>(x, pairs),
-            Search::Downward => self.downward::<AVX2>(x, pairs),
+            Search::Upward => self.upward::<AVX2>(x, hint, pairs),
+            Search::Downward => self.downward::<AVX2>(x, hint, pairs),
         }
     }
 
@@ -353,38 +398,50 @@ impl Tiled<'_> {
     /// source, and Rust never contracts `*` and `+` into fused multiply-adds.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn search_avx2(&self, x: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
-        self.search::<true>(x, search, pairs)
+    fn search_avx2(&self, x: usize, hint: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
+        self.search::<true>(x, hint, search, pairs)
     }
 }
 
 /// The searches for this CPU: AVX2 when it has it (checked once per frame).
-fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
+fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
     let avx2 = false;
-    move |x, search, pairs| {
+    move |x, hint, search, pairs| {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { f.search_avx2(x, search, pairs) };
+            return unsafe { f.search_avx2(x, hint, search, pairs) };
         }
         let _ = avx2;
-        f.search::<false>(x, search, pairs)
+        f.search::<false>(x, hint, search, pairs)
     }
 }
 
 /// The proper mask of `cloud` with the predicate on `pts` (the cloud
 /// itself, or its level-frame rotation with NaN where invalid).
 pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
-    detect_within(cloud, pts, consts, c, &super::full::detect(cloud, pts, c))
+    let mut full = super::full::Full::new();
+    let (mask, partner) = full.detect_with_partners(cloud, pts, c);
+    detect_within(cloud, pts, consts, c, &mask, partner)
 }
 
 /// [`detect`] given the full mask of the same cloud, frame and predicate
-/// (from cpu-full's reused buffers): the proper mask is a subset of it.
-pub fn detect_within(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts, full: &Mask) -> Mask {
+/// (from cpu-full's reused buffers: the proper mask is a subset of it) and
+/// a partner per pixel ([`NO_PARTNER`] or any pixel: only a hint, each
+/// tried pair is decided by the predicate).
+pub fn detect_within(
+    cloud: &Cloud,
+    pts: &Cloud,
+    consts: &WindowConsts,
+    c: &PredicateConsts,
+    full: &Mask,
+    partner: &[u32],
+) -> Mask {
     assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
+    assert_eq!(partner.len(), cloud.len(), "a partner per pixel");
     let f = Tiled::new(cloud, pts, full, consts, c);
     let (w, h) = (f.w, f.h);
     // A pair found by one search marks both its points (the predicate is
@@ -400,6 +457,7 @@ pub fn detect_within(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &Pred
     let pass = |search_kind: Search| {
         (0..h.div_ceil(TILE)).into_par_iter().for_each(|ty| {
             let mut pairs = TilePairs::new(f.tiles.len());
+            let mut hint = usize::MAX;
             for tx in 0..f.across {
                 pairs.start(ty * f.across + tx);
                 for v in ty * TILE..(ty * TILE + TILE).min(h) {
@@ -407,15 +465,27 @@ pub fn detect_within(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &Pred
                         if full.data[x] == 0 || marked(x) {
                             continue;
                         }
-                        if let Some(q) = search(x, search_kind, &mut pairs) {
+                        if let Some(q) = search(x, hint, search_kind, &mut pairs) {
                             mark(x);
                             mark(q);
+                            hint = q;
                         }
                     }
                 }
             }
         })
     };
+    // First each point's partner in the full mask, where its window or
+    // the partner's holds the other (most of them).
+    (0..h).into_par_iter().for_each(|v| {
+        for x in v * w..v * w + w {
+            let q = partner[x] as usize;
+            if full.data[x] != 0 && q < w * h && !marked(x) && f.related(x, q) && compatible(c, f.q(x), f.q(q)) {
+                mark(x);
+                mark(q);
+            }
+        }
+    });
     pass(Search::Upward);
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);

@@ -23,7 +23,7 @@ use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
 use grid::Grid;
 use rayon::prelude::*;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU32};
 
 /// cpu-full's buffers, kept from frame to frame: a stream allocates
 /// nothing but its masks once the first frame of a size is done.
@@ -31,7 +31,14 @@ use std::sync::atomic::AtomicBool;
 pub struct Full {
     grid: Grid,
     found: Vec<AtomicBool>,
+    /// Per sorted point, a partner's pixel ([`Full::detect_with_partners`]).
+    partner: Vec<AtomicU32>,
+    /// Per pixel, a partner's pixel or [`NO_PARTNER`].
+    partner_of_pixel: Vec<u32>,
 }
+
+/// No partner (the pixel is not in the full mask).
+pub const NO_PARTNER: u32 = u32::MAX;
 
 impl Full {
     /// Empty buffers (they grow to the first frame).
@@ -45,12 +52,34 @@ impl Full {
     /// all finite (an f32 overflow of the rotation) is compatible with
     /// nothing: every comparison with an infinite or NaN difference is false.
     pub fn detect(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
+        self.search(cloud, pts, c, false)
+    }
+
+    /// [`Full::detect`], and for each pixel of the mask the pixel of one
+    /// of its partners (found by the search, any of them), [`NO_PARTNER`]
+    /// elsewhere: where the `cpu` backend looks first.
+    pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (Mask, &[u32]) {
+        let mask = self.search(cloud, pts, c, true);
+        self.partner_of_pixel.clear();
+        self.partner_of_pixel.resize(cloud.len(), NO_PARTNER);
+        for (p, &q) in self.partner.iter_mut().zip(&self.grid.pixel) {
+            self.partner_of_pixel[q as usize] = *p.get_mut();
+        }
+        (mask, &self.partner_of_pixel)
+    }
+
+    fn search(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, partners: bool) -> Mask {
         self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
         let n = self.grid.len();
         self.found.truncate(n);
         self.found.iter_mut().for_each(|f| *f.get_mut() = false);
         self.found.resize_with(n, || AtomicBool::new(false));
-        search::Search::run(&self.grid, c, &self.found);
+        if partners {
+            self.partner.truncate(n);
+            self.partner.iter_mut().for_each(|f| *f.get_mut() = NO_PARTNER);
+            self.partner.resize_with(n, || AtomicU32::new(NO_PARTNER));
+        }
+        search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
         let mut data = vec![0u8; cloud.len()];
         for (f, &q) in self.found.iter_mut().zip(&self.grid.pixel) {
             data[q as usize] = *f.get_mut() as u8;

@@ -8,7 +8,7 @@ use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
 use crate::params::PredicateConsts;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering::Relaxed};
 
 /// One frame's search.
 pub struct Search<'a> {
@@ -19,6 +19,10 @@ pub struct Search<'a> {
     /// justified by a compatible pair, so neither the order of the cells
     /// nor a lost race between threads changes the final mask.
     found: &'a [AtomicBool],
+    /// Per sorted point, when asked for: the pixel of a partner found for
+    /// it (any of them, each write a compatible pair), for the `cpu`
+    /// backend to try first.
+    partner: Option<&'a [AtomicU32]>,
 }
 
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates.
@@ -27,8 +31,19 @@ type Scratch = (Vec<u32>, Vec<(u32, u32)>);
 impl<'a> Search<'a> {
     /// Marks in `found` (one per sorted point, all false) every point of
     /// `grid` with a partner under the predicate `c`.
-    pub fn run(grid: &'a Grid, c: &PredicateConsts, found: &'a [AtomicBool]) {
-        Search { grid, reach: Reach::new(c, grid.cell * SLACK), c: *c, found }.all()
+    pub fn run(grid: &'a Grid, c: &PredicateConsts, found: &'a [AtomicBool], partner: Option<&'a [AtomicU32]>) {
+        Search { grid, reach: Reach::new(c, grid.cell * SLACK), c: *c, found, partner }.all()
+    }
+
+    /// Marks `p` and `q`, a compatible pair.
+    #[inline(always)]
+    fn pair_found(&self, p: usize, q: usize) {
+        self.found[p].store(true, Relaxed);
+        self.found[q].store(true, Relaxed);
+        if let Some(partner) = self.partner {
+            partner[p].store(self.grid.pixel[q], Relaxed);
+            partner[q].store(self.grid.pixel[p], Relaxed);
+        }
     }
 
     fn all(&self) {
@@ -77,6 +92,12 @@ impl<'a> Search<'a> {
                         for q in (a.start..a.end).chain(b.start..b.end) {
                             self.found[q as usize].store(true, Relaxed);
                         }
+                        if let Some(partner) = self.partner {
+                            // Every point of a with every point of b.
+                            let (pa, pb) = (grid.pixel[a.start as usize], grid.pixel[b.start as usize]);
+                            (a.start..a.end).for_each(|p| partner[p as usize].store(pb, Relaxed));
+                            (b.start..b.end).for_each(|q| partner[q as usize].store(pa, Relaxed));
+                        }
                         break 'cells;
                     }
                     // The pivots still without a partner, kept in place
@@ -110,8 +131,7 @@ impl<'a> Search<'a> {
         }
         match self.hit::<AVX2>(pp, b) {
             Some(q) => {
-                self.found[p].store(true, Relaxed);
-                self.found[q].store(true, Relaxed);
+                self.pair_found(p, q);
                 true
             }
             None => false,
