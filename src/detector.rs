@@ -56,6 +56,8 @@ pub struct Detector {
     leveled: Cloud,
     /// cpu-full's grid and marks, reused.
     full: cpu::full::Full,
+    /// The cpu backend's tables and marks, reused.
+    proper: cpu::proper::Proper,
     /// The floor estimate's subsamples, reused.
     floor: floor::Buffers,
     /// Whether `leveled` holds the last detection's points (it was not in
@@ -97,6 +99,7 @@ impl Detector {
             last_auto: None,
             leveled,
             full: cpu::full::Full::new(),
+            proper: Default::default(),
             floor: floor::Buffers::default(),
             leveled_current: false,
         })
@@ -253,7 +256,7 @@ impl Detector {
         let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
             (Engine::CpuProper, _) => {
                 let (full, partner) = self.full.detect_with_partners(cloud, pts, &self.derived.predicate);
-                (cpu::proper::detect_within(cloud, pts, consts, &self.derived.predicate, &full, partner), None)
+                (self.proper.detect_within(cloud, pts, consts, &self.derived.predicate, &full, partner), None)
             }
             (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
             (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),

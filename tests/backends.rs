@@ -190,3 +190,65 @@ fn cpu_equals_cpu_multi_on_adversarial_scenes() {
     // The scenes must exercise the predicate: the wall is an obstacle.
     assert!(detect(&scenes[0].1, k, Backend::Cpu).count() > n / 2);
 }
+
+/// The Kinect preset for a generated scene of `width` columns (its focal
+/// length is 0.8·width): windows of a few pixels to tens.
+fn scene_params(width: u32) -> Params {
+    Params { focal: 0.8 * width as f64, ..Preset::Kinect.params() }
+}
+
+/// One cpu detector over frames that change size and content (a stream's
+/// reused tables and marks): each mask equals cpu-multi's.
+#[test]
+fn cpu_buffers_reused_across_frames_equal_cpu_multi() {
+    // An empty frame after one of its size: a mark left over would show.
+    let empty = |w: u32, h: u32| {
+        let n = (w * h) as usize;
+        Cloud::new(w, h, vec![f32::NAN; n], vec![0.0; n], vec![0.0; n]).unwrap()
+    };
+    let frames = [
+        common::scene(64, 48, 3),
+        empty(64, 48),
+        common::scene(37, 21, 5),
+        common::scene(80, 60, 9),
+        empty(40, 30),
+        common::scene(37, 21, 4),
+    ];
+    let mut reused = Detector::new(Backend::Cpu, scene_params(64)).unwrap();
+    for (k, cloud) in frames.iter().enumerate() {
+        let params = scene_params(cloud.width());
+        reused.set_params(params).unwrap();
+        let m = reused.detect(cloud).unwrap().mask;
+        let multi = detect(cloud, params, Backend::CpuMulti);
+        assert_same(&m, &multi, &format!("frame {k}"));
+        assert_eq!(multi.count() == 0, cloud.valid_count() == 0, "frame {k} has obstacles unless empty");
+    }
+}
+
+/// The partners the cpu backend tries first are hints: wrong ones (other
+/// pixels, invalid ones, past the image) or none change nothing.
+#[test]
+fn cpu_partner_hints_do_not_change_the_mask() {
+    // Windows a quarter of the scene's: some pairs fall outside them.
+    let params = Params { focal: 0.2 * 72.0, ..Preset::Kinect.params() };
+    let derived = params.derived();
+    let cloud = common::scene(72, 54, 11);
+    let multi = detect(&cloud, params, Backend::CpuMulti);
+    let full_count = detect(&cloud, params, Backend::CpuFull).count();
+    assert!(multi.count() > 100 && full_count > multi.count() + 20, "obstacles, some only in the full mask");
+    let mut buffers = full::Full::new();
+    let (full_mask, found) = buffers.detect_with_partners(&cloud, &cloud, &derived.predicate);
+    let found = found.to_vec();
+    let n = cloud.len() as u32;
+    let hints: [Vec<u32>; 4] = [
+        found,
+        vec![full::NO_PARTNER; cloud.len()],
+        (0..n).map(|i| (i * 7919 + 13) % n).collect(),
+        (0..n).map(|i| if i % 3 == 0 { n + i } else { n - 1 - i }).collect(),
+    ];
+    let mut proper = obsdet::cpu::proper::Proper::default();
+    for (k, hint) in hints.iter().enumerate() {
+        let m = proper.detect_within(&cloud, &cloud, &derived.window, &derived.predicate, &full_mask, hint);
+        assert_same(&m, &multi, &format!("hints {k}"));
+    }
+}

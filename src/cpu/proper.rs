@@ -73,6 +73,18 @@ struct TileInfo {
     a: u32,
 }
 
+/// The `cpu` backend's per-pixel and per-tile tables and marks, kept from
+/// frame to frame (a stream allocates only its masks).
+#[derive(Default)]
+pub struct Proper {
+    y_valid: Vec<f32>,
+    o_lo: Vec<u32>,
+    o_hi: Vec<u32>,
+    a: Vec<u32>,
+    tiles: Vec<TileInfo>,
+    marks: Vec<AtomicU8>,
+}
+
 /// The cloud prepared for the searches: each pixel's window and each
 /// tile's bounds, computed once a frame.
 struct Tiled<'a> {
@@ -83,78 +95,102 @@ struct Tiled<'a> {
     reach: Reach,
     w: usize,
     h: usize,
-    y_valid: Vec<f32>,
+    y_valid: &'a [f32],
     /// Each pixel's window, as structure of arrays for eight-lane tests.
-    o_lo: Vec<u32>,
-    o_hi: Vec<u32>,
-    a: Vec<u32>,
+    o_lo: &'a [u32],
+    o_hi: &'a [u32],
+    a: &'a [u32],
     across: usize,
-    tiles: Vec<TileInfo>,
+    tiles: &'a [TileInfo],
     /// Per row of tiles: the largest o_hi and a of its pivots.
     row_reach: Vec<(u32, u32)>,
 }
 
 impl<'a> Tiled<'a> {
     /// `live`: the full mask, the only points searched or searched among.
-    fn new(cloud: &Cloud, pts: &'a Cloud, live: &Mask, consts: &WindowConsts, c: &'a PredicateConsts) -> Self {
+    /// The tables are written into `b` (every entry, so nothing is left
+    /// from the last frame).
+    fn new(
+        b: &'a mut Proper,
+        cloud: &Cloud,
+        pts: &'a Cloud,
+        live: &Mask,
+        consts: &WindowConsts,
+        c: &'a PredicateConsts,
+    ) -> Self {
         let (w, h) = (cloud.width() as usize, cloud.height() as usize);
         let k = w.max(h) as u32;
         let n = w * h;
-        // Per pixel, row-parallel: y or NaN, and the window (o_lo > o_hi,
-        // an empty window, for invalid pixels).
-        let (mut y_valid, mut o_lo, mut o_hi, mut a) = (vec![f32::NAN; n], vec![1u32; n], vec![0u32; n], vec![0u32; n]);
-        y_valid
-            .par_chunks_mut(w)
-            .zip(o_lo.par_chunks_mut(w))
-            .zip(o_hi.par_chunks_mut(w))
-            .zip(a.par_chunks_mut(w))
+        let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
+        let empty = TileInfo { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3], o_lo: u32::MAX, o_hi: 0, a: 0 };
+        for v in [&mut b.o_lo, &mut b.o_hi, &mut b.a] {
+            v.resize(n, 0);
+        }
+        b.y_valid.resize(n, 0.0);
+        b.tiles.clear();
+        b.tiles.resize(across * down, empty);
+        // Per tile row, in parallel: each pixel's y or NaN and its window
+        // (o_lo > o_hi, an empty window, outside the full mask), and the
+        // bounds of each tile's points and windows.
+        let rows = TILE * w;
+        b.y_valid
+            .par_chunks_mut(rows)
+            .zip(b.o_lo.par_chunks_mut(rows))
+            .zip(b.o_hi.par_chunks_mut(rows))
+            .zip(b.a.par_chunks_mut(rows))
+            .zip(b.tiles.par_chunks_mut(across))
             .enumerate()
-            .for_each(|(v, (((yv, lo), hi), reach))| {
+            .for_each(|(ty, ((((yv, lo), hi), reach), tiles))| {
                 // Depth sensors quantize z, so a row holds few distinct
                 // depths: the window is a function of z alone, kept in a
                 // small table keyed by z's bits.
                 // (u32::MAX is a NaN, never a valid z: an empty slot.)
                 let mut seen = [(u32::MAX, [0u32; 3]); 256];
-                for u in 0..w {
-                    let i = v * w + u;
+                for j in 0..yv.len() {
+                    let i = ty * rows + j;
                     // The full mask holds valid points only.
-                    if live.data[i] != 0 {
-                        let z = cloud.z[i];
-                        yv[u] = pts.y[i];
-                        let bits = z.to_bits();
-                        let slot = &mut seen[(bits ^ bits >> 8 ^ bits >> 16) as usize & 255];
-                        if slot.0 != bits {
-                            let window =
-                                [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
-                            *slot = (bits, window);
-                        }
-                        let window = slot.1;
-                        [lo[u], hi[u], reach[u]] = window;
+                    if live.data[i] == 0 {
+                        (yv[j], lo[j], hi[j], reach[j]) = (f32::NAN, 1, 0, 0);
+                        continue;
                     }
-                }
-            });
-        let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
-        let empty = TileInfo { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3], o_lo: u32::MAX, o_hi: 0, a: 0 };
-        let mut tiles = vec![empty; across * down];
-        tiles.par_chunks_mut(across).enumerate().for_each(|(ty, row)| {
-            for v in ty * TILE..(ty * TILE + TILE).min(h) {
-                for u in 0..w {
-                    let i = v * w + u;
-                    if y_valid[i].is_nan() {
-                        continue; // invalid
+                    let z = cloud.z[i];
+                    yv[j] = pts.y[i];
+                    let bits = z.to_bits();
+                    let slot = &mut seen[(bits ^ bits >> 8 ^ bits >> 16) as usize & 255];
+                    if slot.0 != bits {
+                        let window =
+                            [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
+                        *slot = (bits, window);
                     }
-                    let t = &mut row[u / TILE];
+                    let [wl, wh, wa] = slot.1;
+                    [lo[j], hi[j], reach[j]] = slot.1;
+                    let t = &mut tiles[(j % w) / TILE];
                     for (axis, value) in pts.point(i).into_iter().enumerate() {
                         t.lo[axis] = t.lo[axis].min(value);
                         t.hi[axis] = t.hi[axis].max(value);
                     }
-                    (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(o_lo[i]), t.o_hi.max(o_hi[i]), t.a.max(a[i]));
+                    (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(wl), t.o_hi.max(wh), t.a.max(wa));
                 }
-            }
-        });
-        let row_reach =
-            tiles.chunks(across).map(|row| row.iter().fold((0, 0), |(o, a), t| (o.max(t.o_hi), a.max(t.a)))).collect();
-        Tiled { pts, c, reach: Reach::new(c, 1e-6), w, h, y_valid, o_lo, o_hi, a, across, tiles, row_reach }
+            });
+        let row_reach = b
+            .tiles
+            .chunks(across)
+            .map(|row| row.iter().fold((0, 0), |(o, a), t| (o.max(t.o_hi), a.max(t.a))))
+            .collect();
+        Tiled {
+            pts,
+            c,
+            reach: Reach::new(c, 1e-6),
+            w,
+            h,
+            y_valid: &b.y_valid,
+            o_lo: &b.o_lo,
+            o_hi: &b.o_hi,
+            a: &b.a,
+            across,
+            tiles: &b.tiles,
+            row_reach,
+        }
     }
 
     /// Bit i set when candidate `start + i` is compatible with `p` (and
@@ -422,35 +458,48 @@ fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TilePair
 
 /// The proper mask of `cloud` with the predicate on `pts` (the cloud
 /// itself, or its level-frame rotation with NaN where invalid).
+/// With fresh buffers ([`Proper::detect_within`] reuses them).
 pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
     let mut full = super::full::Full::new();
     let (mask, partner) = full.detect_with_partners(cloud, pts, c);
-    detect_within(cloud, pts, consts, c, &mask, partner)
+    Proper::default().detect_within(cloud, pts, consts, c, &mask, partner)
 }
 
-/// [`detect`] given the full mask of the same cloud, frame and predicate
-/// (from cpu-full's reused buffers: the proper mask is a subset of it) and
-/// a partner per pixel ([`NO_PARTNER`] or any pixel: only a hint, each
-/// tried pair is decided by the predicate).
-pub fn detect_within(
-    cloud: &Cloud,
-    pts: &Cloud,
-    consts: &WindowConsts,
-    c: &PredicateConsts,
-    full: &Mask,
-    partner: &[u32],
-) -> Mask {
-    assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
-    assert_eq!(partner.len(), cloud.len(), "a partner per pixel");
-    let f = Tiled::new(cloud, pts, full, consts, c);
-    let (w, h) = (f.w, f.h);
+impl Proper {
+    /// [`detect`] given the full mask of the same cloud, frame and
+    /// predicate (from cpu-full's reused buffers: the proper mask is a
+    /// subset of it) and a partner per pixel ([`NO_PARTNER`] or any pixel:
+    /// only a hint, each tried pair is decided by the predicate).
+    pub fn detect_within(
+        &mut self,
+        cloud: &Cloud,
+        pts: &Cloud,
+        consts: &WindowConsts,
+        c: &PredicateConsts,
+        full: &Mask,
+        partner: &[u32],
+    ) -> Mask {
+        assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
+        assert_eq!(partner.len(), cloud.len(), "a partner per pixel");
+        let mut marks = std::mem::take(&mut self.marks);
+        marks.iter_mut().for_each(|m| *m.get_mut() = 0);
+        marks.resize_with(cloud.len(), || AtomicU8::new(0));
+        let mask = search(&Tiled::new(self, cloud, pts, full, consts, c), full, partner, &marks);
+        self.marks = marks;
+        mask
+    }
+}
+
+/// The proper mask from the prepared tables, the full mask and its
+/// partners, with `marks` (all 0) for the marks.
+fn search(f: &Tiled, full: &Mask, partner: &[u32], marks: &[AtomicU8]) -> Mask {
+    let (w, h, c) = (f.w, f.h, f.c);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,
     // each justified by a compatible pair of the proper policy, so neither
     // the order nor a lost race changes the final mask; a pixel marked
     // already skips its searches.
-    let search = searcher(&f);
-    let marks: Vec<AtomicU8> = (0..w * h).map(|_| AtomicU8::new(0)).collect();
+    let search = searcher(f);
     let mark = |i: usize| marks[i].store(1, Ordering::Relaxed);
     let marked = |i: usize| marks[i].load(Ordering::Relaxed) != 0;
     // Pivots go tile by tile, so that each tile pair is bounded once.
@@ -489,5 +538,5 @@ pub fn detect_within(
     pass(Search::Upward);
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);
-    Mask::new(w as u32, h as u32, marks.into_iter().map(AtomicU8::into_inner).collect())
+    Mask::new(w as u32, h as u32, marks.iter().map(|m| m.load(Ordering::Relaxed)).collect())
 }
