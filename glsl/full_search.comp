@@ -4,7 +4,8 @@
 // into a 3-D grid and lists each filled cell's candidate cells (those whose
 // tight boxes may match its own); here one invocation per sorted point
 // visits its cell's candidates, skips those whose box cannot match the
-// point itself, and stops at its first partner, which marks both. Neighbour
+// point itself, then likewise their leaves (sub-cubes with tight boxes,
+// cpu-full's), and stops at its first partner, which marks both. Neighbour
 // invocations are points of one cell: they walk the same candidate cells
 // and read the same points at once (one load serves the whole subgroup on
 // a GPU), and a cell's work is its points times its candidates, spread
@@ -42,19 +43,31 @@ void main() {
         vec2 lo_xz = vec2(uintBitsToFloat(full[lo]), uintBitsToFloat(full[lo + 2u]));
         vec2 hi_xz = vec2(uintBitsToFloat(full[hi]), uintBitsToFloat(full[hi + 2u]));
         if (!cone_meets(p, lo_xz, hi_xz, dy_max, k)) continue;
-        uint j0 = full[cell + FULL_CELL_START];
-        uint j1 = j0 + full[cell + FULL_CELL_COUNT];
-        for (uint j = j0; j < j1; j++) {
-            // y first: most candidates fail the height band, and each load
-            // is costly on CPU devices. The decision is the same boolean
-            // (compatible() starts with the same band test).
-            float yq = uintBitsToFloat(full[FULL_POINT_WORDS * j + 1u]);
-            precise float ady = abs(yq - p.y);
-            if (!(pc.ht < ady && ady < pc.hmax) || j == i) continue;
-            if (compatible(p, point_at(j))) {
-                mark(pixel);
-                mark(pixel_of(j));
-                return;
+        // The cell's leaves (its sub-cubes' tight boxes), each skipped when
+        // its box cannot hold a partner of p, as the cell was.
+        uint l0 = full[cell + FULL_CELL_LEAF];
+        uint l1 = l0 + FULL_LEAF_WORDS * full[cell + FULL_CELL_LEAF_COUNT];
+        for (uint l = l0; l < l1; l += FULL_LEAF_WORDS) {
+            uint llo = l + FULL_LEAF_LO, lhi = l + FULL_LEAF_HI;
+            float leaf_dy = band_dy_max(p.y, uintBitsToFloat(full[llo + 1u]), uintBitsToFloat(full[lhi + 1u]), k);
+            if (leaf_dy < 0.0) continue;
+            vec2 llo_xz = vec2(uintBitsToFloat(full[llo]), uintBitsToFloat(full[llo + 2u]));
+            vec2 lhi_xz = vec2(uintBitsToFloat(full[lhi]), uintBitsToFloat(full[lhi + 2u]));
+            if (!cone_meets(p, llo_xz, lhi_xz, leaf_dy, k)) continue;
+            uint j0 = full[l + FULL_LEAF_START];
+            uint j1 = j0 + full[l + FULL_LEAF_COUNT];
+            for (uint j = j0; j < j1; j++) {
+                // y first: most candidates fail the height band, and each
+                // load is costly on CPU devices. The decision is the same
+                // boolean (compatible() starts with the same band test).
+                float yq = uintBitsToFloat(full[FULL_POINT_WORDS * j + 1u]);
+                precise float ady = abs(yq - p.y);
+                if (!(pc.ht < ady && ady < pc.hmax) || j == i) continue;
+                if (compatible(p, point_at(j))) {
+                    mark(pixel);
+                    mark(pixel_of(j));
+                    return;
+                }
             }
         }
     }

@@ -216,7 +216,8 @@ pub mod scratch {
 /// vk-full's tables in the `full` buffer, in 32-bit words: `full_count`
 /// point records, then one cell word per point (its cell), then from
 /// `full_cells` one record per filled cell, then from `full_cands` the
-/// candidate cells of every cell (indices of cell records).
+/// candidate cells of every cell (indices of cell records), then the leaf
+/// records (each cell's in one run, found from the cell record).
 pub mod full {
     fields! {
         prefix "FULL_";
@@ -236,8 +237,22 @@ pub mod full {
         CELL_LO = 4;
         /// Its tight box: highest x (float bits; y, z follow).
         CELL_HI = 7;
+        /// The word offset of its first leaf record in the buffer.
+        CELL_LEAF = 10;
+        /// Its leaves.
+        CELL_LEAF_COUNT = 11;
         /// Words per cell.
-        CELL_WORDS = 10;
+        CELL_WORDS = 12;
+        /// The leaf's first point.
+        LEAF_START = 0;
+        /// Its points.
+        LEAF_COUNT = 1;
+        /// Its tight box: lowest x (float bits; y, z follow).
+        LEAF_LO = 2;
+        /// Its tight box: highest x (float bits; y, z follow).
+        LEAF_HI = 5;
+        /// Words per leaf.
+        LEAF_WORDS = 8;
     }
 }
 

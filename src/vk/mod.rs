@@ -111,28 +111,40 @@ pub struct Ticket {
 
 /// Words of vk-full's tables in `layout::full`'s layout.
 fn full_words(t: &crate::cpu::full::Tables) -> usize {
-    use layout::full::{CELL_WORDS, POINT_WORDS};
-    (POINT_WORDS as usize + 1) * t.points.len() + CELL_WORDS as usize * t.cells.len() + t.candidates.len()
+    use layout::full::{CELL_WORDS, LEAF_WORDS, POINT_WORDS};
+    (POINT_WORDS as usize + 1) * t.points.len()
+        + CELL_WORDS as usize * t.cells.len()
+        + t.candidates.len()
+        + LEAF_WORDS as usize * t.leaves.len()
 }
 
 /// Writes vk-full's tables into `out` (exactly [`full_words`] long):
-/// points, their cells, cell records, candidate lists.
+/// points, their cells, cell records, candidate lists, leaf records.
 fn write_full(t: &crate::cpu::full::Tables, out: &mut [u32]) {
-    use layout::full::{CELL_WORDS, POINT_WORDS};
+    use layout::full::*;
+    let leaf_base = (out.len() - LEAF_WORDS as usize * t.leaves.len()) as u32;
     let (points, rest) = out.split_at_mut(POINT_WORDS as usize * t.points.len());
     let (cells_of, rest) = rest.split_at_mut(t.points.len());
-    let (cells, candidates) = rest.split_at_mut(CELL_WORDS as usize * t.cells.len());
+    let (cells, rest) = rest.split_at_mut(CELL_WORDS as usize * t.cells.len());
+    let (candidates, leaves) = rest.split_at_mut(t.candidates.len());
     for (w, (p, pixel)) in points.chunks_exact_mut(POINT_WORDS as usize).zip(&t.points) {
         w.copy_from_slice(&[p[0].to_bits(), p[1].to_bits(), p[2].to_bits(), *pixel]);
     }
     cells_of.copy_from_slice(&t.point_cell);
+    let bits = |lo: &[f32; 3], hi: &[f32; 3]| -> [u32; 6] {
+        std::array::from_fn(|k| if k < 3 { lo[k] } else { hi[k - 3] }.to_bits())
+    };
     for (w, (range, lo, hi)) in cells.chunks_exact_mut(CELL_WORDS as usize).zip(&t.cells) {
-        w[..4].copy_from_slice(range);
-        for (o, v) in w[4..].iter_mut().zip(lo.iter().chain(hi)) {
-            *o = v.to_bits();
-        }
+        w[..4].copy_from_slice(&range[..4]);
+        w[CELL_LO as usize..CELL_LO as usize + 6].copy_from_slice(&bits(lo, hi));
+        w[CELL_LEAF as usize] = leaf_base + LEAF_WORDS * range[4];
+        w[CELL_LEAF_COUNT as usize] = range[5];
     }
     candidates.copy_from_slice(&t.candidates);
+    for (w, (range, lo, hi)) in leaves.chunks_exact_mut(LEAF_WORDS as usize).zip(&t.leaves) {
+        w[..2].copy_from_slice(range);
+        w[LEAF_LO as usize..LEAF_LO as usize + 6].copy_from_slice(&bits(lo, hi));
+    }
 }
 
 /// Lists every device (for `obsdet info`).

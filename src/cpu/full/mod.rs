@@ -103,8 +103,11 @@ pub struct Tables {
     /// Per sorted point: its cell's index in `cells`.
     pub point_cell: Vec<u32>,
     /// Per filled cell: first point, point count, first candidate, candidate
-    /// count, and its box (lo, hi).
-    pub cells: Vec<([u32; 4], [f32; 3], [f32; 3])>,
+    /// count, first leaf, leaf count, and its box (lo, hi).
+    pub cells: Vec<([u32; 6], [f32; 3], [f32; 3])>,
+    /// Per leaf (the cells' sub-cubes, each cell's in one run): first
+    /// point, point count, and its tight box (lo, hi).
+    pub leaves: Vec<([u32; 2], [f32; 3], [f32; 3])>,
     /// The candidate cells (indices in `cells`) of every cell, one run each.
     pub candidates: Vec<u32>,
 }
@@ -129,14 +132,25 @@ impl Full {
                 out.iter().map(|&(_, t)| t).collect()
             })
             .collect();
-        let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![] };
+        let mut t = Tables { points: vec![], point_cell: vec![], cells: vec![], candidates: vec![], leaves: vec![] };
         for (slot, candidates) in per_cell.iter().enumerate() {
             let members = grid.points[slot] as usize..grid.points[slot + 1] as usize;
             let (lo, hi) = grid.boxes[slot];
-            let range =
-                [members.start as u32, members.len() as u32, t.candidates.len() as u32, candidates.len() as u32];
-            // The box is the min and max of f32 values: exact in f32.
+            let leaves = grid.leaves(slot);
+            let range = [
+                members.start as u32,
+                members.len() as u32,
+                t.candidates.len() as u32,
+                candidates.len() as u32,
+                t.leaves.len() as u32,
+                leaves.len() as u32,
+            ];
+            // Boxes are the min and max of f32 values: exact in f32. The
+            // points go in sorted order, so a leaf's range indexes `points`.
             t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
+            for l in leaves {
+                t.leaves.push(([l.start, l.end - l.start], l.lo.map(|v| v as f32), l.hi.map(|v| v as f32)));
+            }
             t.candidates.extend(candidates);
             for q in members {
                 t.points.push(([grid.x[q], grid.y[q], grid.z[q]], grid.pixel[q]));
