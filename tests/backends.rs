@@ -252,3 +252,12 @@ fn cpu_partner_hints_do_not_change_the_mask() {
         assert_same(&m, &multi, &format!("hints {k}"));
     }
 }
+
+/// The cpu backend's function on a cloud without points (an empty PCD's)
+/// gives an empty mask.
+#[test]
+fn cpu_of_an_empty_cloud_is_empty() {
+    let d = Preset::Kinect.params().derived();
+    let empty = Cloud::empty();
+    assert_eq!(obsdet::cpu::proper::detect(&empty, &empty, &d.window, &d.predicate).data, Vec::<u8>::new());
+}

@@ -207,7 +207,7 @@ impl<'a> Tiled<'a> {
         fn lane(v: &[f32], start: usize) -> &lanes::Row {
             v[start..start + LANES].try_into().expect("eight values")
         }
-        let (x, y, z) = (lane(&self.pts.x, start), lane(&self.y_valid, start), lane(&self.pts.z, start));
+        let (x, y, z) = (lane(&self.pts.x, start), lane(self.y_valid, start), lane(&self.pts.z, start));
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: `AVX2` is true only in searches that run after the CPU
@@ -359,7 +359,7 @@ impl Tiled<'_> {
         if left + LANES <= self.w {
             let start = row + left;
             let lane = |v: &[u32]| -> [u32; LANES] { v[start..start + LANES].try_into().expect("eight") };
-            let (lo, hi, reach) = (lane(&self.o_lo), lane(&self.o_hi), lane(&self.a));
+            let (lo, hi, reach) = (lane(self.o_lo), lane(self.o_hi), lane(self.a));
             let mut inside = 0u32;
             for i in 0..LANES {
                 let du = ((left + i) as u32).abs_diff(u as u32);
@@ -488,6 +488,9 @@ impl Proper {
     ) -> Mask {
         assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
         assert_eq!(partner.len(), cloud.len(), "a partner per pixel");
+        if cloud.is_empty() {
+            return Mask::new(cloud.width(), cloud.height(), vec![]);
+        }
         let mut marks = std::mem::take(&mut self.marks);
         marks.iter_mut().for_each(|m| *m.get_mut() = 0);
         marks.resize_with(cloud.len(), || AtomicU8::new(0));
@@ -533,9 +536,9 @@ fn search(f: &Tiled, full: &Mask, partner: &[u32], marks: &[AtomicU8]) -> Mask {
     };
     // First each point's partner in the full mask, where its window or
     // the partner's holds the other (most of them).
-    (0..h).into_par_iter().for_each(|v| {
-        for x in v * w..v * w + w {
-            let q = partner[x] as usize;
+    partner.par_chunks(w).enumerate().for_each(|(v, row)| {
+        for (x, &q) in (v * w..).zip(row) {
+            let q = q as usize;
             if full.data[x] != 0 && q < w * h && !marked(x) && f.related(x, q) && compatible(c, f.q(x), f.q(q)) {
                 mark(x);
                 mark(q);
