@@ -3,6 +3,7 @@
 mod common;
 use obsdet::cpu::full;
 use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
+use std::sync::atomic::{AtomicU32, Ordering};
 
 fn detect(cloud: &Cloud, params: Params, b: Backend) -> Mask {
     Detector::new(b, params).unwrap().detect(cloud).unwrap().mask
@@ -238,7 +239,7 @@ fn cpu_partner_hints_do_not_change_the_mask() {
     assert!(multi.count() > 100 && full_count > multi.count() + 20, "obstacles, some only in the full mask");
     let mut buffers = full::Full::new();
     let (full_mask, found) = buffers.detect_with_partners(&cloud, &cloud, &derived.predicate);
-    let found = found.to_vec();
+    let found: Vec<u32> = found.iter().map(|p| p.load(Ordering::Relaxed)).collect();
     let n = cloud.len() as u32;
     let hints: [Vec<u32>; 4] = [
         found,
@@ -246,6 +247,7 @@ fn cpu_partner_hints_do_not_change_the_mask() {
         (0..n).map(|i| (i * 7919 + 13) % n).collect(),
         (0..n).map(|i| if i % 3 == 0 { n + i } else { n - 1 - i }).collect(),
     ];
+    let hints = hints.map(|h| h.into_iter().map(AtomicU32::new).collect::<Vec<_>>());
     let mut proper = obsdet::cpu::proper::Proper::default();
     for (k, hint) in hints.iter().enumerate() {
         let m = proper.detect_within(&cloud, &cloud, &derived.window, &derived.predicate, &full_mask, hint);

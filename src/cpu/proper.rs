@@ -53,14 +53,13 @@
 //! antisymmetric), and every pair tested is decided by it, with the pivot
 //! first as in cpu-multi.
 use super::bounds::Reach;
-pub use super::full::NO_PARTNER;
 use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
 use crate::window::{ceil_div, floor_div, WindowConsts};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
 const TILE: usize = 8;
 /// Candidates decided together (a tile row).
@@ -341,13 +340,15 @@ impl Tiled<'_> {
     /// Whether `q` is in the window of `x` or `x` in the window of `q`
     /// (both live, distinct pixels).
     fn related(&self, x: usize, q: usize) -> bool {
-        let holds = |p: usize, y: usize| {
-            let (up, vp, uy, vy) = (p % self.w, p / self.w, y % self.w, y / self.w);
-            vy + self.o_lo[p] as usize <= vp
-                && vy + self.o_hi[p] as usize >= vp
-                && up.abs_diff(uy) <= self.a[p] as usize
-        };
-        x != q && (holds(x, q) || holds(q, x))
+        x != q && (self.holds(x, q) || self.holds(q, x))
+    }
+
+    /// Whether the window of `p` holds pixel `y`: rows v_p − o_hi … v_p −
+    /// o_lo, columns u_p ± a.
+    #[inline(always)]
+    fn holds(&self, p: usize, y: usize) -> bool {
+        let (up, vp, uy, vy) = (p % self.w, p / self.w, y % self.w, y / self.w);
+        vy + self.o_lo[p] as usize <= vp && vy + self.o_hi[p] as usize >= vp && up.abs_diff(uy) <= self.a[p] as usize
     }
 
     /// A pivot in row `vy` (≥ x's row) of the tile starting at column
@@ -372,10 +373,7 @@ impl Tiled<'_> {
             let hits = if inside != 0 { self.lanes::<AVX2>(xp, start) & inside } else { 0 };
             return (hits != 0).then(|| start + hits.trailing_zeros() as usize);
         }
-        (row + left..row + self.w).find(|&y| {
-            let inside = dv >= self.o_lo[y] && dv <= self.o_hi[y] && ((y - row).abs_diff(u) as u32) <= self.a[y];
-            inside && y != x && compatible(self.c, self.q(y), xp)
-        })
+        (row + left..row + self.w).find(|&y| y != x && self.holds(y, x) && compatible(self.c, self.q(y), xp))
     }
 }
 
@@ -475,8 +473,8 @@ pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateCo
 impl Proper {
     /// [`detect`] given the full mask of the same cloud, frame and
     /// predicate (from cpu-full's reused buffers: the proper mask is a
-    /// subset of it) and a partner per pixel ([`NO_PARTNER`] or any pixel:
-    /// only a hint, each tried pair is decided by the predicate).
+    /// subset of it) and a partner per pixel ([`super::full::NO_PARTNER`] or
+    /// any pixel: only a hint, each tried pair is decided by the predicate).
     pub fn detect_within(
         &mut self,
         cloud: &Cloud,
@@ -484,7 +482,7 @@ impl Proper {
         consts: &WindowConsts,
         c: &PredicateConsts,
         full: &Mask,
-        partner: &[u32],
+        partner: &[AtomicU32],
     ) -> Mask {
         assert_eq!((full.width, full.height), (cloud.width(), cloud.height()), "the full mask of this cloud");
         assert_eq!(partner.len(), cloud.len(), "a partner per pixel");
@@ -502,7 +500,7 @@ impl Proper {
 
 /// The proper mask from the prepared tables, the full mask and its
 /// partners, with `marks` (all 0) for the marks.
-fn search(f: &Tiled, full: &Mask, partner: &[u32], marks: &[AtomicU8]) -> Mask {
+fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8]) -> Mask {
     let (w, h, c) = (f.w, f.h, f.c);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,
@@ -537,8 +535,8 @@ fn search(f: &Tiled, full: &Mask, partner: &[u32], marks: &[AtomicU8]) -> Mask {
     // First each point's partner in the full mask, where its window or
     // the partner's holds the other (most of them).
     partner.par_chunks(w).enumerate().for_each(|(v, row)| {
-        for (x, &q) in (v * w..).zip(row) {
-            let q = q as usize;
+        for (x, q) in (v * w..).zip(row) {
+            let q = q.load(Ordering::Relaxed) as usize;
             if full.data[x] != 0 && q < w * h && !marked(x) && f.related(x, q) && compatible(c, f.q(x), f.q(q)) {
                 mark(x);
                 mark(q);

@@ -31,10 +31,9 @@ use std::sync::atomic::{AtomicBool, AtomicU32};
 pub struct Full {
     grid: Grid,
     found: Vec<AtomicBool>,
-    /// Per sorted point, a partner's pixel ([`Full::detect_with_partners`]).
+    /// Per pixel, a partner's pixel or [`NO_PARTNER`]
+    /// ([`Full::detect_with_partners`]).
     partner: Vec<AtomicU32>,
-    /// Per pixel, a partner's pixel or [`NO_PARTNER`].
-    partner_of_pixel: Vec<u32>,
 }
 
 /// No partner (the pixel is not in the full mask).
@@ -58,14 +57,9 @@ impl Full {
     /// [`Full::detect`], and for each pixel of the mask the pixel of one
     /// of its partners (found by the search, any of them), [`NO_PARTNER`]
     /// elsewhere: where the `cpu` backend looks first.
-    pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (Mask, &[u32]) {
+    pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (Mask, &[AtomicU32]) {
         let mask = self.search(cloud, pts, c, true);
-        self.partner_of_pixel.clear();
-        self.partner_of_pixel.resize(cloud.len(), NO_PARTNER);
-        for (p, &q) in self.partner.iter_mut().zip(&self.grid.pixel) {
-            self.partner_of_pixel[q as usize] = *p.get_mut();
-        }
-        (mask, &self.partner_of_pixel)
+        (mask, &self.partner)
     }
 
     fn search(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, partners: bool) -> Mask {
@@ -75,9 +69,9 @@ impl Full {
         self.found.iter_mut().for_each(|f| *f.get_mut() = false);
         self.found.resize_with(n, || AtomicBool::new(false));
         if partners {
-            self.partner.truncate(n);
+            self.partner.truncate(cloud.len());
             self.partner.iter_mut().for_each(|f| *f.get_mut() = NO_PARTNER);
-            self.partner.resize_with(n, || AtomicU32::new(NO_PARTNER));
+            self.partner.resize_with(cloud.len(), || AtomicU32::new(NO_PARTNER));
         }
         search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
         let mut data = vec![0u8; cloud.len()];

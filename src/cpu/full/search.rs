@@ -19,9 +19,9 @@ pub struct Search<'a> {
     /// justified by a compatible pair, so neither the order of the cells
     /// nor a lost race between threads changes the final mask.
     found: &'a [AtomicBool],
-    /// Per sorted point, when asked for: the pixel of a partner found for
-    /// it (any of them, each write a compatible pair), for the `cpu`
-    /// backend to try first.
+    /// Per pixel, when asked for: the pixel of a partner found for it (any
+    /// of them, each write a compatible pair), for the `cpu` backend to
+    /// try first.
     partner: Option<&'a [AtomicU32]>,
 }
 
@@ -41,8 +41,9 @@ impl<'a> Search<'a> {
         self.found[p].store(true, Relaxed);
         self.found[q].store(true, Relaxed);
         if let Some(partner) = self.partner {
-            partner[p].store(self.grid.pixel[q], Relaxed);
-            partner[q].store(self.grid.pixel[p], Relaxed);
+            let (pp, pq) = (self.grid.pixel[p], self.grid.pixel[q]);
+            partner[pp as usize].store(pq, Relaxed);
+            partner[pq as usize].store(pp, Relaxed);
         }
     }
 
@@ -95,8 +96,9 @@ impl<'a> Search<'a> {
                         if let Some(partner) = self.partner {
                             // Every point of a with every point of b.
                             let (pa, pb) = (grid.pixel[a.start as usize], grid.pixel[b.start as usize]);
-                            (a.start..a.end).for_each(|p| partner[p as usize].store(pb, Relaxed));
-                            (b.start..b.end).for_each(|q| partner[q as usize].store(pa, Relaxed));
+                            let pixels = |r: std::ops::Range<u32>| grid.pixel[r.start as usize..r.end as usize].iter();
+                            pixels(a.start..a.end).for_each(|&p| partner[p as usize].store(pb, Relaxed));
+                            pixels(b.start..b.end).for_each(|&q| partner[q as usize].store(pa, Relaxed));
                         }
                         break 'cells;
                     }
