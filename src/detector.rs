@@ -256,7 +256,7 @@ impl Detector {
         let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
             (Engine::CpuProper, _) => {
                 let (full, partner) = self.full.detect_with_partners(cloud, pts, &self.derived.predicate);
-                (self.proper.detect_within(cloud, pts, consts, &self.derived.predicate, &full, partner), None)
+                (self.proper.detect_within(cloud, pts, consts, &self.derived.predicate, full, partner), None)
             }
             (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
             (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),

@@ -35,7 +35,7 @@ impl PairRule for Talukder {
 }
 
 /// One byte per pixel, row-major: 1 = obstacle, 0 = anything else.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Mask {
     /// Columns.
     pub width: u32,

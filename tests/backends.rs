@@ -250,7 +250,7 @@ fn cpu_partner_hints_do_not_change_the_mask() {
     let hints = hints.map(|h| h.into_iter().map(AtomicU32::new).collect::<Vec<_>>());
     let mut proper = obsdet::cpu::proper::Proper::default();
     for (k, hint) in hints.iter().enumerate() {
-        let m = proper.detect_within(&cloud, &cloud, &derived.window, &derived.predicate, &full_mask, hint);
+        let m = proper.detect_within(&cloud, &cloud, &derived.window, &derived.predicate, full_mask, hint);
         assert_same(&m, &multi, &format!("hints {k}"));
     }
 }

@@ -89,6 +89,8 @@ pub struct Proper {
     a: Vec<u32>,
     tiles: Vec<TileInfo>,
     marks: Vec<AtomicU8>,
+    /// One a row of tiles.
+    pairs: Vec<TilePairs>,
 }
 
 /// The cloud prepared for the searches: each pixel's window and each
@@ -382,6 +384,7 @@ impl Tiled<'_> {
 /// per tile pair on first use. A rejected pair rejects every pivot of the
 /// tile (the box test is implied by the point test), so a pivot then skips
 /// the tile without its own test.
+#[derive(Default)]
 struct TilePairs {
     pivot: usize,
     /// Per tile: `generation << 1 | allowed`, valid for this generation.
@@ -390,8 +393,18 @@ struct TilePairs {
 }
 
 impl TilePairs {
-    fn new(tiles: usize) -> Self {
-        TilePairs { pivot: 0, seen: vec![0; tiles], generation: 0 }
+    /// Ready for a frame of `tiles` tiles. Kept from frame to frame (a
+    /// stream allocates nothing here): its entries stay valid, each one
+    /// tagged with the generation that wrote it; they are cleared only
+    /// when the tiles change in number or the generations would wrap.
+    fn reset(&mut self, tiles: usize) {
+        // A pass starts at most one generation a tile.
+        let room = (GENERATIONS - self.generation) as usize;
+        if self.seen.len() != tiles || room <= tiles {
+            self.seen.clear();
+            self.seen.resize(tiles, 0);
+            self.generation = 0;
+        }
     }
 
     /// The pivots that follow belong to tile `pivot`.
@@ -412,6 +425,10 @@ impl TilePairs {
         ok
     }
 }
+
+/// Generations a [`TilePairs`] can tell apart (one bit of an entry holds
+/// the answer).
+const GENERATIONS: u32 = 1 << 31;
 
 /// A tile's f32 bounds as f64 (exact).
 fn wide(v: [f32; 3]) -> [f64; 3] {
@@ -467,7 +484,7 @@ fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TilePair
 pub fn detect(cloud: &Cloud, pts: &Cloud, consts: &WindowConsts, c: &PredicateConsts) -> Mask {
     let mut full = super::full::Full::new();
     let (mask, partner) = full.detect_with_partners(cloud, pts, c);
-    Proper::default().detect_within(cloud, pts, consts, c, &mask, partner)
+    Proper::default().detect_within(cloud, pts, consts, c, mask, partner)
 }
 
 impl Proper {
@@ -492,7 +509,9 @@ impl Proper {
         let mut marks = std::mem::take(&mut self.marks);
         marks.iter_mut().for_each(|m| *m.get_mut() = 0);
         marks.resize_with(cloud.len(), || AtomicU8::new(0));
-        let mask = search(&Tiled::new(self, cloud, pts, full, consts, c), full, partner, &marks);
+        let mut pairs = std::mem::take(&mut self.pairs);
+        let mask = search(&Tiled::new(self, cloud, pts, full, consts, c), full, partner, &marks, &mut pairs);
+        self.pairs = pairs;
         self.marks = marks;
         mask
     }
@@ -500,7 +519,8 @@ impl Proper {
 
 /// The proper mask from the prepared tables, the full mask and its
 /// partners, with `marks` (all 0) for the marks.
-fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8]) -> Mask {
+/// `pairs` holds one [`TilePairs`] a row of tiles (kept between frames).
+fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], pairs: &mut Vec<TilePairs>) -> Mask {
     let (w, h, c) = (f.w, f.h, f.c);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,
@@ -511,9 +531,11 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8]) -> 
     let mark = |i: usize| marks[i].store(1, Ordering::Relaxed);
     let marked = |i: usize| marks[i].load(Ordering::Relaxed) != 0;
     // Pivots go tile by tile, so that each tile pair is bounded once.
-    let pass = |search_kind: Search| {
-        (0..h.div_ceil(TILE)).into_par_iter().for_each(|ty| {
-            let mut pairs = TilePairs::new(f.tiles.len());
+    let rows = h.div_ceil(TILE);
+    pairs.resize_with(rows, TilePairs::default);
+    let mut pass = |search_kind: Search| {
+        pairs[..rows].par_iter_mut().enumerate().for_each(|(ty, pairs)| {
+            pairs.reset(f.tiles.len());
             let mut hint = usize::MAX;
             for tx in 0..f.across {
                 pairs.start(ty * f.across + tx);
@@ -522,7 +544,7 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8]) -> 
                         if full.data[x] == 0 || marked(x) {
                             continue;
                         }
-                        if let Some(q) = search(x, hint, search_kind, &mut pairs) {
+                        if let Some(q) = search(x, hint, search_kind, pairs) {
                             mark(x);
                             mark(q);
                             hint = q;
@@ -547,4 +569,34 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8]) -> 
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);
     Mask::new(w as u32, h as u32, marks.iter().map(|m| m.load(Ordering::Relaxed)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row's tile pairs, kept from frame to frame, start again before
+    /// their generations would wrap (a stale entry would then pass for a
+    /// fresh one) and when the tiles change in number; otherwise their
+    /// entries stay (each tagged with its generation).
+    #[test]
+    fn tile_pairs_restart_before_their_generations_wrap() {
+        let mut p = TilePairs::default();
+        p.reset(10);
+        assert_eq!((p.generation, p.seen.clone()), (0, vec![0; 10]));
+        // Room for one more pass of ten tiles: kept.
+        p.generation = GENERATIONS - 11;
+        p.seen[3] = p.generation << 1 | 1;
+        p.reset(10);
+        assert_eq!((p.generation, p.seen[3] & 1), (GENERATIONS - 11, 1));
+        // No room: cleared.
+        p.generation = GENERATIONS - 10;
+        p.reset(10);
+        assert_eq!((p.generation, p.seen.iter().all(|&s| s == 0)), (0, true));
+        // Another frame size: cleared and resized.
+        p.generation = 5;
+        p.seen[2] = 5 << 1 | 1;
+        p.reset(12);
+        assert_eq!((p.generation, p.seen.len(), p.seen[2]), (0, 12, 0));
+    }
 }

@@ -107,6 +107,138 @@ struct Scatter(*mut (u32, u32));
 // SAFETY: the parts write disjoint positions (see `Grid::build`).
 unsafe impl Sync for Scatter {}
 
+/// The per-cell tables of the slots from `first` on: each one cut to
+/// exactly those slots' part, so a part is filled on its own. Split in two
+/// at a cell boundary, recursively, the halves in parallel: no list of
+/// pieces is allocated (one a table a frame, six of them, were the grid's
+/// only allocations: fresh memory to fault in every frame).
+struct CellTables<'a> {
+    first: usize,
+    sorted: &'a mut [(u32, u32)],
+    x: &'a mut [f32],
+    y: &'a mut [f32],
+    z: &'a mut [f32],
+    pixel: &'a mut [u32],
+    leaves: &'a mut [Leaf],
+    leaf_count: &'a mut [u8],
+    boxes: &'a mut [([f64; 3], [f64; 3])],
+}
+
+/// Points below which a part of the cells is filled on one thread.
+const CELLS_GRAIN: u32 = 1 << 12;
+
+impl<'a> CellTables<'a> {
+    /// Slots `first..first + k` and the rest: `points` and `leaf_base` are
+    /// the grid's (absolute) starts.
+    fn split(self, k: usize, points: &[u32], leaf_base: &[u32]) -> (Self, Self) {
+        let (f, m) = (self.first, self.first + k);
+        let np = (points[m] - points[f]) as usize;
+        let nl = (leaf_base[m] - leaf_base[f]) as usize;
+        let (sorted, sorted_) = self.sorted.split_at_mut(np);
+        let (x, x_) = self.x.split_at_mut(np);
+        let (y, y_) = self.y.split_at_mut(np);
+        let (z, z_) = self.z.split_at_mut(np);
+        let (pixel, pixel_) = self.pixel.split_at_mut(np);
+        let (leaves, leaves_) = self.leaves.split_at_mut(nl);
+        let (leaf_count, leaf_count_) = self.leaf_count.split_at_mut(k);
+        let (boxes, boxes_) = self.boxes.split_at_mut(k);
+        (
+            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes },
+            CellTables {
+                first: m,
+                sorted: sorted_,
+                x: x_,
+                y: y_,
+                z: z_,
+                pixel: pixel_,
+                leaves: leaves_,
+                leaf_count: leaf_count_,
+                boxes: boxes_,
+            },
+        )
+    }
+
+    /// Every slot's sort by sub-cube, coordinates (from the predicate's
+    /// frame `pts`) and leaves: halves of about equal points in parallel.
+    fn fill(self, points: &[u32], leaf_base: &[u32], pts: [&[f32]; 3]) {
+        let (f, slots) = (self.first, self.leaf_count.len());
+        let here = points[f + slots] - points[f];
+        if slots > 1 && here > CELLS_GRAIN {
+            // The first k slots end at or before half of the points.
+            let half = points[f] + here / 2;
+            let k = points[f + 1..f + slots].partition_point(|&p| p <= half).clamp(1, slots - 1);
+            let (a, b) = self.split(k, points, leaf_base);
+            rayon::join(|| a.fill(points, leaf_base, pts), || b.fill(points, leaf_base, pts));
+            return;
+        }
+        let mut rest = self;
+        for s in f..f + slots {
+            let (one, others) = rest.split(1, points, leaf_base);
+            one.cell(points[s], pts);
+            rest = others;
+        }
+    }
+
+    /// The tables of one slot, whose points start at `base`.
+    fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
+        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, .. } = self;
+        let (leaf_count, bounds) = (&mut leaf_count[0], &mut boxes[0]);
+        // Counts and cursors per sub-cube, a run of points of one
+        // sub-cube in a register (as the cells' above).
+        let mut start = [0u32; SUBS];
+        let (mut sub, mut run) = (0, 0);
+        for e in seg.iter() {
+            if e.0 != sub {
+                start[sub as usize] += run;
+                (sub, run) = (e.0, 0);
+            }
+            run += 1;
+        }
+        start[sub as usize] += run;
+        let count = start;
+        let mut sum = 0;
+        for s in start.iter_mut() {
+            (*s, sum) = (sum, sum + *s);
+        }
+        let mut next = start;
+        let (mut sub, mut at) = (0, next[0]);
+        for e in seg.iter() {
+            if e.0 != sub {
+                next[sub as usize] = at;
+                sub = e.0;
+                at = next[sub as usize];
+            }
+            let (i, k) = (e.1 as usize, at as usize);
+            (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
+            at += 1;
+        }
+        let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
+        let mut k = 0;
+        for s in (0..SUBS).filter(|&s| count[s] != 0) {
+            let r = start[s] as usize..(start[s] + count[s]) as usize;
+            let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+            for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
+                for &v in v {
+                    // Finite values: a select is one `minss`,
+                    // `f32::min` three (its NaN rule).
+                    lo[a] = if v < lo[a] { v } else { lo[a] };
+                    hi[a] = if v > hi[a] { v } else { hi[a] };
+                }
+            }
+            // The min and max of f32 values: exact in f64.
+            let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
+            for a in 0..3 {
+                clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
+                chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
+            }
+            leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
+            k += 1;
+        }
+        *leaf_count = k as u8;
+        *bounds = (clo, chi);
+    }
+}
+
 impl Grid {
     /// Rebuilds the grid for the valid points of `cloud` whose `pts`
     /// coordinates are finite, with cells of `wanted_cell` or a power of
@@ -279,7 +411,6 @@ impl Grid {
                 }
             },
         );
-        let [px, py, pz] = inputs.pts;
         // Per cell: sort by sub-cube, gather the coordinates, cut leaves.
         let slots = self.filled.len();
         for v in [&mut self.x, &mut self.y, &mut self.z] {
@@ -289,72 +420,18 @@ impl Grid {
         sized(&mut self.leaves, *self.leaf_base.last().unwrap_or(&0) as usize, Leaf::default());
         sized(&mut self.leaf_count, slots, 0);
         sized(&mut self.boxes, slots, ([0.0; 3], [0.0; 3]));
-        let ends = &self.points[1..];
-        split_at_ends(&mut self.sorted, ends)
-            .into_par_iter()
-            .zip(split_at_ends(&mut self.x, ends))
-            .zip(split_at_ends(&mut self.y, ends))
-            .zip(split_at_ends(&mut self.z, ends))
-            .zip(split_at_ends(&mut self.pixel, ends))
-            .zip(split_at_ends(&mut self.leaves, &self.leaf_base[1..]))
-            .zip(self.leaf_count.par_iter_mut())
-            .zip(self.boxes.par_iter_mut())
-            .zip(&self.points[..slots])
-            .for_each(|((((((((seg, x), y), z), pixel), leaves), leaf_count), bounds), &base)| {
-                // Counts and cursors per sub-cube, a run of points of one
-                // sub-cube in a register (as the cells' above).
-                let mut start = [0u32; SUBS];
-                let (mut sub, mut run) = (0, 0);
-                for e in seg.iter() {
-                    if e.0 != sub {
-                        start[sub as usize] += run;
-                        (sub, run) = (e.0, 0);
-                    }
-                    run += 1;
-                }
-                start[sub as usize] += run;
-                let count = start;
-                let mut sum = 0;
-                for s in start.iter_mut() {
-                    (*s, sum) = (sum, sum + *s);
-                }
-                let mut next = start;
-                let (mut sub, mut at) = (0, next[0]);
-                for e in seg.iter() {
-                    if e.0 != sub {
-                        next[sub as usize] = at;
-                        sub = e.0;
-                        at = next[sub as usize];
-                    }
-                    let (i, k) = (e.1 as usize, at as usize);
-                    (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
-                    at += 1;
-                }
-                let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
-                let mut k = 0;
-                for s in (0..SUBS).filter(|&s| count[s] != 0) {
-                    let r = start[s] as usize..(start[s] + count[s]) as usize;
-                    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-                    for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
-                        for &v in v {
-                            // Finite values: a select is one `minss`,
-                            // `f32::min` three (its NaN rule).
-                            lo[a] = if v < lo[a] { v } else { lo[a] };
-                            hi[a] = if v > hi[a] { v } else { hi[a] };
-                        }
-                    }
-                    // The min and max of f32 values: exact in f64.
-                    let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
-                    for a in 0..3 {
-                        clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
-                        chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
-                    }
-                    leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
-                    k += 1;
-                }
-                *leaf_count = k as u8;
-                *bounds = (clo, chi);
-            });
+        let tables = CellTables {
+            first: 0,
+            sorted: &mut self.sorted,
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            pixel: &mut self.pixel,
+            leaves: &mut self.leaves,
+            leaf_count: &mut self.leaf_count,
+            boxes: &mut self.boxes,
+        };
+        tables.fill(&self.points, &self.leaf_base, inputs.pts);
     }
 
     /// The leaves of slot `s`.

@@ -34,6 +34,8 @@ pub struct Full {
     /// Per pixel, a partner's pixel or [`NO_PARTNER`]
     /// ([`Full::detect_with_partners`]).
     partner: Vec<AtomicU32>,
+    /// The last [`Full::detect_with_partners`] mask.
+    mask: Mask,
 }
 
 /// No partner (the pixel is not in the full mask).
@@ -51,18 +53,28 @@ impl Full {
     /// all finite (an f32 overflow of the rotation) is compatible with
     /// nothing: every comparison with an infinite or NaN difference is false.
     pub fn detect(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
-        self.search(cloud, pts, c, false)
+        // Zeroed by the allocator (fresh pages need no pass to clear).
+        let mut data = vec![0; cloud.len()];
+        self.search(cloud, pts, c, false, &mut data);
+        Mask::new(cloud.width(), cloud.height(), data)
     }
 
     /// [`Full::detect`], and for each pixel of the mask the pixel of one
     /// of its partners (found by the search, any of them), [`NO_PARTNER`]
-    /// elsewhere: where the `cpu` backend looks first.
-    pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (Mask, &[AtomicU32]) {
-        let mask = self.search(cloud, pts, c, true);
-        (mask, &self.partner)
+    /// elsewhere: where the `cpu` backend looks first. Both are kept here
+    /// until the next call (a stream of the `cpu` backend allocates no
+    /// full mask a frame).
+    pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (&Mask, &[AtomicU32]) {
+        let mut data = std::mem::take(&mut self.mask.data);
+        data.clear();
+        data.resize(cloud.len(), 0);
+        self.search(cloud, pts, c, true, &mut data);
+        self.mask = Mask::new(cloud.width(), cloud.height(), data);
+        (&self.mask, &self.partner)
     }
 
-    fn search(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, partners: bool) -> Mask {
+    /// Into `data` (zeros, one a pixel), the full mask.
+    fn search(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, partners: bool, data: &mut [u8]) {
         self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
         let n = self.grid.len();
         self.found.truncate(n);
@@ -74,11 +86,9 @@ impl Full {
             self.partner.resize_with(cloud.len(), || AtomicU32::new(NO_PARTNER));
         }
         search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
-        let mut data = vec![0u8; cloud.len()];
         for (f, &q) in self.found.iter_mut().zip(&self.grid.pixel) {
             data[q as usize] = *f.get_mut() as u8;
         }
-        Mask::new(cloud.width(), cloud.height(), data)
     }
 }
 
