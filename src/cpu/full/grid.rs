@@ -46,6 +46,10 @@ pub struct Grid {
     dims: [usize; 3],
     /// Cell k's slot among the filled cells (u32::MAX when empty).
     slot: Vec<u32>,
+    /// Bit k % 64 of word k / 64: cell k is filled. A neighbourhood's
+    /// probe reads a row of cells from here (the whole grid's bits fit the
+    /// L2 cache, its slots do not) and only the filled ones' slots.
+    occupied: Vec<u64>,
     /// Per slot: the cell's index (x fastest, then y, then z).
     pub filled: Vec<u32>,
     /// Per slot: the tight box (lo, hi) of the cell's points.
@@ -303,6 +307,9 @@ impl Grid {
             if let Some(s) = self.slot.get_mut(k as usize) {
                 *s = u32::MAX;
             }
+            if let Some(w) = self.occupied.get_mut(k as usize / 64) {
+                *w = 0;
+            }
         }
         split_at_ends(&mut self.keyed, &ends).into_par_iter().zip(&mut self.parts[..parts]).enumerate().for_each(
             |(p, (out, part))| {
@@ -339,6 +346,8 @@ impl Grid {
         // by cell, part by part, so the order is the serial counting
         // sort's (pixel order within a cell).
         sized(&mut self.slot, cells, u32::MAX);
+        // One word past the cells: a row's bits are read two words at a time.
+        sized(&mut self.occupied, cells / 64 + 2, 0);
         self.filled.clear();
         self.points.clear();
         self.points.push(0);
@@ -363,6 +372,7 @@ impl Grid {
                 }
             }
             self.slot[k] = self.filled.len() as u32;
+            self.occupied[k / 64] |= 1 << (k % 64);
             self.filled.push(k as u32);
             self.points.push(sum);
             let leaves = self.leaf_base.last().copied().unwrap_or(0) + (sum - first).min(SUBS as u32);
@@ -376,6 +386,7 @@ impl Grid {
                 part.count.fill(0);
             }
             self.slot.fill(u32::MAX);
+            self.occupied.fill(0);
             self.filled.clear();
             return self.build(cloud, pts, wanted_cell);
         }
@@ -461,11 +472,13 @@ impl Grid {
         let k = self.filled[s] as usize;
         let home = [k % self.dims[0], k / self.dims[0] % self.dims[1], k / self.dims[0] / self.dims[1]];
         out.clear();
+        let xs = range(0, lo[0] - r, hi[0] + r);
         for cz in range(2, lo[2] - r, hi[2] + r) {
             for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
-                for cx in range(0, lo[0] - r, hi[0] + r) {
-                    let t = self.slot[(cz * self.dims[1] + cy) * self.dims[0] + cx];
-                    if t != u32::MAX && reach.boxes_may_match((lo, hi), self.boxes[t as usize]) {
+                let row = (cz * self.dims[1] + cy) * self.dims[0];
+                for cx in self.filled_in(row, *xs.start(), *xs.end()) {
+                    let t = self.slot[row + cx];
+                    if reach.boxes_may_match((lo, hi), self.boxes[t as usize]) {
                         let ring = cx.abs_diff(home[0]).max(cz.abs_diff(home[2]));
                         let up = cy.abs_diff(home[1]).abs_diff(best_up);
                         out.push((((ring.min(0xffff) << 16) | up.min(0xffff)) as u32, t));
@@ -474,6 +487,27 @@ impl Grid {
             }
         }
         out.sort_unstable();
+    }
+
+    /// The x coordinates in `x0..=x1` (x1 − x0 < 2^16) of the filled cells
+    /// of the row of cells starting at index `row`, ascending: 64 cells a
+    /// word of `occupied`.
+    fn filled_in(&self, row: usize, x0: usize, x1: usize) -> impl Iterator<Item = usize> + '_ {
+        (x0..=x1).step_by(64).flat_map(move |from| {
+            let (len, k) = ((x1 + 1 - from).min(64), row + from);
+            let (w, off) = (k / 64, k % 64);
+            // Two words shifted into one (`occupied` has a word past the
+            // cells); the bits past the range dropped.
+            let two = (self.occupied[w] >> off) | ((self.occupied[w + 1] << 1) << (63 - off));
+            let mut bits = if len == 64 { two } else { two & ((1u64 << len) - 1) };
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let b = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    from + b
+                })
+            })
+        })
     }
 
     /// The cell coordinate of `value` on `axis`, clamped to the grid: the
@@ -523,6 +557,10 @@ mod tests {
             assert!(k % 2 == 1 || reused.parts.len() == 3, "frame {k}: {} parts", reused.parts.len());
             let g = [&reused, &fresh];
             assert_eq!(g[0].slot, g[1].slot, "frame {k}: slots");
+            assert_eq!(g[0].occupied, g[1].occupied, "frame {k}: occupied bits");
+            for (cell, &t) in g[0].slot.iter().enumerate() {
+                assert_eq!(g[0].occupied[cell / 64] >> (cell % 64) & 1 == 1, t != u32::MAX, "frame {k}: cell {cell}");
+            }
             assert_eq!(
                 (&g[0].filled, &g[0].points, &g[0].pixel),
                 (&g[1].filled, &g[1].points, &g[1].pixel),
@@ -533,6 +571,25 @@ mod tests {
             for part in &reused.parts {
                 assert!(part.count.iter().all(|&c| c == 0), "frame {k}: a part's counts left set");
             }
+        }
+        // The filled cells of a row range read from the bits are those
+        // with a slot, for ranges across words and up to the row's end.
+        // A long, flat cloud: rows of 150 cells, so ranges cross words.
+        let mut next = crate::test_rng::uniform(9);
+        let n = 20_000;
+        let mut v = |spread: f64| (0..n).map(|_| (next() * spread) as f32).collect::<Vec<f32>>();
+        let (x, y, z) = (v(10.0), v(0.5), v(0.5));
+        let long = Cloud::new(n as u32, 1, x, y, z.into_iter().map(|z| z + 1.0).collect()).unwrap();
+        reused.build(&long, &long, 0.2 / 3.0);
+        let [d0, d1, d2] = reused.dims;
+        assert!(d0 > 128, "rows of {d0} cells");
+        for _ in 0..2000 {
+            let (y, z) = ((next() * d1 as f64) as usize, (next() * d2 as f64) as usize);
+            let row = (z * d1 + y) * d0;
+            let x0 = (next() * d0 as f64) as usize;
+            let x1 = (x0 + (next() * 150.0) as usize).min(d0 - 1);
+            let want: Vec<usize> = (x0..=x1).filter(|&x| reused.slot[row + x] != u32::MAX).collect();
+            assert_eq!(reused.filled_in(row, x0, x1).collect::<Vec<_>>(), want, "row {row}, {x0}..={x1}");
         }
         // Counts left set (as by a build that panicked) are found and
         // cleared: the grid is still the fresh one.
