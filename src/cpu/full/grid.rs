@@ -489,7 +489,7 @@ impl Grid {
         out.sort_unstable();
     }
 
-    /// The x coordinates in `x0..=x1` (x1 − x0 < 2^16) of the filled cells
+    /// The x coordinates in `x0..=x1` (x0 ≤ x1) of the filled cells
     /// of the row of cells starting at index `row`, ascending: 64 cells a
     /// word of `occupied`.
     fn filled_in(&self, row: usize, x0: usize, x1: usize) -> impl Iterator<Item = usize> + '_ {
