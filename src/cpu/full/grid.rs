@@ -499,7 +499,7 @@ impl Grid {
             // Two words shifted into one (`occupied` has a word past the
             // cells); the bits past the range dropped.
             let two = (self.occupied[w] >> off) | ((self.occupied[w + 1] << 1) << (63 - off));
-            let mut bits = if len == 64 { two } else { two & ((1u64 << len) - 1) };
+            let mut bits = two & (u64::MAX >> (64 - len)); // 1 ≤ len ≤ 64
             std::iter::from_fn(move || {
                 (bits != 0).then(|| {
                     let b = bits.trailing_zeros() as usize;
