@@ -25,6 +25,10 @@ pub struct Search<'a> {
     partner: Option<&'a [AtomicU32]>,
 }
 
+/// Leaves of a candidate cell whose boxes are tested one by one, before
+/// the rest's all at once (a cell has at most 64 leaves: one bit each).
+const ONE_BY_ONE: usize = 4;
+
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates.
 type Scratch = (Vec<u32>, Vec<(u32, u32)>);
 
@@ -85,8 +89,30 @@ impl<'a> Search<'a> {
                 if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
                     continue;
                 }
-                for b in grid.leaves(t) {
-                    if !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
+                // Bit i: leaf i of t is still to be looked at. The first few
+                // are tested as they come (a leaf of pivots is most often
+                // done within them); if it is not, the others' tests run at
+                // once, without a branch each (on a noisy surface one that
+                // mispredicts about half the time: 14 % of milk_cartoon's
+                // camera frame).
+                let leaves = grid.leaves(t);
+                let first = leaves.len().min(ONE_BY_ONE);
+                let (mut todo, mut rest_tested) = ((1u64 << first) - 1, first == leaves.len());
+                loop {
+                    if todo == 0 {
+                        if rest_tested {
+                            break;
+                        }
+                        rest_tested = true;
+                        for (i, b) in leaves.iter().enumerate().skip(first) {
+                            todo |= (reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) as u64) << i;
+                        }
+                        continue;
+                    }
+                    let i = todo.trailing_zeros() as usize;
+                    todo &= todo - 1;
+                    let b = &leaves[i];
+                    if i < first && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
                         continue;
                     }
                     if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
