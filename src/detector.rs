@@ -248,7 +248,18 @@ impl Detector {
             )));
         }
         let start = Instant::now();
-        let used = self.orient(cloud, level)?;
+        // Counted in the time: every detection pays for its report. Its pass
+        // needs no orientation, so it runs beside the floor estimate, whose
+        // serial steps (the refits) leave a core free: 3 % of a Kinect
+        // level frame. Beside the detection it cost more than it saved
+        // (the grid's passes split their work by thread).
+        let window = self.derived.window;
+        let report = || crate::window::valid_and_work(cloud, &window);
+        let (used, (valid, np)) = match level {
+            Level::Camera => (self.orient(cloud, level), report()),
+            _ => rayon::join(|| self.orient(cloud, level), report),
+        };
+        let used = used?;
         let rule = Talukder(self.derived.predicate);
         let consts = &self.derived.window;
         let leveled = (!used.is_camera()).then_some(&self.leveled);
@@ -265,8 +276,6 @@ impl Detector {
             // Detector::new opens the engine of every vk backend.
             (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
         };
-        // Counted in the time: every detection pays for its report.
-        let (valid, np) = crate::window::valid_and_work(cloud, &self.derived.window);
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection { backend: self.backend, mask, valid, np, ms, stages, level: used })
     }
