@@ -150,6 +150,32 @@ fn bench_writes_every_file_and_the_tables_agree_with_the_json() {
         assert_eq!(row[6], "0", "a projected policy never marks what full does not: {row:?}");
         assert!(num(&row[5]) <= 100.0);
     }
+
+    // The options: four a frame, each row its JSON row; the camera-frame
+    // rows are the runs' masks (proper: cpu's; full: the reference's, whose
+    // count the fidelity rows give per log: the one-frame log's).
+    let options = rows(&std::fs::read_to_string(out.join("options.md")).unwrap());
+    let json_o = r["options"].as_array().unwrap();
+    assert_eq!((options.len(), json_o.len()), (12, 12), "3 frames × 4 options");
+    for (row, j) in options.iter().zip(json_o) {
+        assert_eq!((row[1].as_str(), row[2].as_str()), (j["option"].as_str().unwrap(), j["backend"].as_str().unwrap()));
+        assert_eq!(num(&row[4]), j["obstacles"].as_f64().unwrap());
+        let (best, mean) = (j["best_ms"].as_f64().unwrap(), j["mean_ms"].as_f64().unwrap());
+        assert!((num(&row[6]) - best).abs() <= 0.006 && (num(&row[7]) - mean).abs() <= 0.006, "{row:?} vs {j}");
+        assert!(best <= mean && best > 0.0, "{row:?}");
+        let frame = j["frame"].as_u64().unwrap();
+        match row[1].as_str() {
+            "1: camera, proper" => {
+                let cpu = runs.iter().find(|x| x["frame"] == frame && x["backend"] == "cpu").unwrap();
+                assert_eq!(j["obstacles"], cpu["obstacles"], "{row:?}");
+            }
+            "camera, full" if frames[frame as usize]["log"] == "one" => {
+                let f = json_f.iter().find(|x| x["log"] == "one").unwrap();
+                assert_eq!(j["obstacles"], f["reference_pixels"], "{row:?}");
+            }
+            _ => {}
+        }
+    }
 }
 
 #[test]

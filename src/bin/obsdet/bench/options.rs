@@ -3,7 +3,10 @@
 //! results), the camera frame with the full definition, option 3 (level
 //! frame, proper windows) and option 4 (level frame, full definition).
 //! Each with its obstacles, the share of the estimated floor plane's
-//! points it marks, and its time.
+//! points it marks, and its time as a running detector pays it: after one
+//! untimed detection (a detector's first frame of a size pays for its
+//! buffers, once a stream), the level options estimating the floor in
+//! every detection (`Level::Auto`, the default detection).
 use super::record::OptionRun;
 use obsdet::level::floor::Plane;
 use obsdet::{Backend, Cloud, Detector, Level, Params, Result};
@@ -20,26 +23,27 @@ pub const OPTIONS: [(&str, Backend, bool); 4] = [
 /// One frame under the four options, each detection `repeat` times. The
 /// level frame is the floor estimate's (the camera frame without one).
 pub fn run(frame: usize, cloud: &Cloud, params: Params, repeat: usize) -> Result<Vec<OptionRun>> {
+    // The plane the level options find too (the same estimate), for the
+    // floor share of every option.
     let plane = obsdet::level::floor::estimate(cloud).ok();
-    let level = plane.map_or(Level::Camera, |p| Level::Given(p.down()));
     let mut rows = vec![];
     for (option, backend, leveled) in OPTIONS {
         let mut d = Detector::new(backend, params)?;
+        let level = if leveled { Level::Auto } else { Level::Camera };
+        let mut last = d.detect_with(cloud, level)?;
         let mut ms = vec![];
-        let mut last = None;
         for _ in 0..repeat.max(1) {
-            let r = d.detect_with(cloud, if leveled { level } else { Level::Camera })?;
-            ms.push(r.ms);
-            last = Some(r);
+            last = d.detect_with(cloud, level)?;
+            ms.push(last.ms);
         }
-        let r = last.expect("at least one run");
         rows.push(OptionRun {
             frame,
             option: option.into(),
             backend: backend.name().into(),
-            frame_of_heights: if leveled && plane.is_some() { "level" } else { "camera" }.into(),
-            obstacles: r.mask.count(),
-            floor_marked: plane.map(|p| floor_share(cloud, &p, &r.mask)),
+            frame_of_heights: if last.level.is_camera() { "camera" } else { "level" }.into(),
+            obstacles: last.mask.count(),
+            floor_marked: plane.map(|p| floor_share(cloud, &p, &last.mask)),
+            best_ms: ms.iter().copied().fold(f64::INFINITY, f64::min),
             mean_ms: ms.iter().sum::<f64>() / ms.len() as f64,
         });
     }
@@ -58,20 +62,24 @@ pub fn table(r: &super::record::Record) -> String {
         "# The paper's options (Section 2): camera frame against level frame\n\n\
          Option 1 is the paper's (heights along the camera's y axis); options 3 and 4 measure them along\n\
          gravity, from the floor estimate. \"floor marked\": the share of the estimated floor plane's points\n\
-         that are obstacles.\n\n\
-         | frame | option | backend | heights | obstacles | floor marked | ms |\n|---|---|---|---|---:|---:|---:|\n",
+         that are obstacles. Times: best and mean of the repeats after one untimed detection (a detector's\n\
+         first frame pays for its buffers, once a stream); the level options estimate the floor in each\n\
+         detection, as the default detection does.\n\n\
+         | frame | option | backend | heights | obstacles | floor marked | best ms | mean ms |\n\
+         |---|---|---|---|---:|---:|---:|---:|\n",
     );
     for o in &r.options {
         let name = r.frames.get(o.frame).map_or("?".into(), |f| f.path.clone());
         let name = std::path::Path::new(&name).file_name().map_or(name.clone(), |n| n.to_string_lossy().to_string());
         writeln!(
             s,
-            "| {name} | {} | {} | {} | {} | {} | {:.2} |",
+            "| {name} | {} | {} | {} | {} | {} | {:.2} | {:.2} |",
             o.option,
             o.backend,
             o.frame_of_heights,
             o.obstacles,
             o.floor_marked.map_or("no floor".into(), |f| format!("{:.1} %", 100.0 * f)),
+            o.best_ms,
             o.mean_ms
         )
         .unwrap();

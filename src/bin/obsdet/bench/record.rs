@@ -41,6 +41,8 @@ pub struct OptionRun {
     pub obstacles: usize,
     /// Share of the estimated floor plane's points marked; none without one.
     pub floor_marked: Option<f64>,
+    /// Best and mean of the repeats, after one untimed detection.
+    pub best_ms: f64,
     pub mean_ms: f64,
 }
 
