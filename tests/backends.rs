@@ -2,7 +2,7 @@
 //! policy ⊆ full, and cpu-full's grid == the all-pairs definition.
 mod common;
 use obsdet::cpu::full;
-use obsdet::{Backend, Cloud, Detector, Mask, Params, Preset};
+use obsdet::{Backend, Cloud, Detector, Level, Mask, Params, Preset};
 use std::sync::atomic::{AtomicU32, Ordering};
 
 fn detect(cloud: &Cloud, params: Params, b: Backend) -> Mask {
@@ -160,6 +160,44 @@ fn np_is_the_sum_of_paper_window_areas() {
         .sum();
     assert_eq!(d.np, expected);
     assert!(d.np > 0 && d.points_per_ms() > 0.0);
+}
+
+/// Every backend reports the frame's valid points and Eq. (7) work, in
+/// both frames and on kept buffers: frames of several of the pass's
+/// chunks, a scanner's (whose work is its pairs) among them.
+#[test]
+fn every_backend_reports_the_frames_valid_points_and_work() {
+    let params = Preset::Kinect.params();
+    let window = params.derived().window;
+    let image = common::scene(256, 200, 7);
+    let scan = common::scene(300, 120, 8).into_scanner();
+    let cases: [(&Cloud, &[Backend]); 2] =
+        [(&image, &[Backend::CpuMulti, Backend::Cpu, Backend::CpuFull, Backend::CpuK2]), (&scan, &[Backend::CpuFull])];
+    for (cloud, backends) in cases {
+        let want = obsdet::window::valid_and_work(cloud, &window);
+        let valid = (0..cloud.len()).filter(|&i| cloud.is_valid(i)).count();
+        assert!(cloud.len() > 1 << 15 && valid > 1000 && want.0 == valid, "{} valid of {}", want.0, cloud.len());
+        if cloud.is_scanner() {
+            assert_eq!(want.1, (valid * (valid - 1)) as u64);
+        } else {
+            let c = |z: f32| window.sizes(z, 256);
+            let sum: u64 = (0..cloud.len())
+                .filter(|&i| cloud.is_valid(i))
+                .map(|i| c(cloud.z[i]).w as u64 * c(cloud.z[i]).h as u64)
+                .sum();
+            assert_eq!(want.1, sum);
+        }
+        for &b in backends {
+            let mut d = Detector::new(b, params).unwrap();
+            let levels: &[Level] = if b.takes_level() { &[Level::Camera, Level::Auto] } else { &[Level::Camera] };
+            for &level in levels {
+                for _ in 0..2 {
+                    let r = d.detect_with(cloud, level).unwrap();
+                    assert_eq!((r.valid, r.np), want, "{b} {level:?}");
+                }
+            }
+        }
+    }
 }
 
 #[test]

@@ -62,6 +62,20 @@ fn two_steps(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
     let m = x.len().min(y.len()).min(z.len());
     let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let cap = k as f32;
+    // Runs whose sums fit a u32 when the cap allows (every image narrower
+    // than 8192 pixels): eight pixels a step, where u64 sums hold the loop
+    // to four (measured: 2 % of a Kinect cpu-full detection, 6 % of the
+    // KITTI stereo frame's).
+    let run = narrow_run(k);
+    if run >= 64 {
+        let (mut count, mut work) = (0usize, 0u64);
+        for start in (0..m).step_by(run) {
+            let end = (start + run).min(m);
+            let (n, w) = two_steps_narrow(c, cap, [&x[start..end], &y[start..end], &z[start..end]]);
+            (count, work) = (count + n as usize, work + w as u64);
+        }
+        return (count, work);
+    }
     let (mut count, mut work) = (0usize, 0u64);
     for i in 0..m {
         let valid = is_valid_for(false, x[i], y[i], z[i]);
@@ -70,6 +84,29 @@ fn two_steps(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
         let h = integer(ceil_div_in_two_steps(c.c_h, z[i], recip, cap));
         count += valid as usize;
         work += (w * h) & (valid as u64).wrapping_neg();
+    }
+    (count, work)
+}
+
+/// Pixels of which a u32 holds the work: each product is at most cap².
+fn narrow_run(k: u32) -> usize {
+    (u32::MAX as u64 / (k as u64 * k as u64).max(1)) as usize
+}
+
+/// [`two_steps`] over at most [`narrow_run`] pixels, in u32: each size is
+/// at most the cap, a product at most cap², their sum at most u32::MAX.
+#[inline(always)]
+fn two_steps_narrow(c: &WindowConsts, cap: f32, [x, y, z]: [&[f32]; 3]) -> (u32, u32) {
+    let m = x.len().min(y.len()).min(z.len());
+    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+    let (mut count, mut work) = (0u32, 0u32);
+    for i in 0..m {
+        let valid = is_valid_for(false, x[i], y[i], z[i]);
+        let recip = 1.0 / z[i];
+        let w = integer(ceil_div_in_two_steps(c.c_w, z[i], recip, cap)) as u32;
+        let h = integer(ceil_div_in_two_steps(c.c_h, z[i], recip, cap)) as u32;
+        count += valid as u32;
+        work += (w * h) & (valid as u32).wrapping_neg();
     }
     (count, work)
 }
