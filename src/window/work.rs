@@ -78,14 +78,21 @@ fn two_steps(c: &WindowConsts, k: u32, [x, y, z]: [&[f32]; 3]) -> (usize, u64) {
     }
     let (mut count, mut work) = (0usize, 0u64);
     for i in 0..m {
-        let valid = is_valid_for(false, x[i], y[i], z[i]);
-        let recip = 1.0 / z[i];
-        let w = integer(ceil_div_in_two_steps(c.c_w, z[i], recip, cap));
-        let h = integer(ceil_div_in_two_steps(c.c_h, z[i], recip, cap));
+        let (valid, w, h) = sizes(c, cap, [x[i], y[i], z[i]]);
         count += valid as usize;
-        work += (w * h) & (valid as u64).wrapping_neg();
+        work += (w as u64 * h as u64) & (valid as u64).wrapping_neg();
     }
     (count, work)
+}
+
+/// Whether a pixel is valid, and its window's two sizes (computed either
+/// way: no branch).
+#[inline(always)]
+fn sizes(c: &WindowConsts, cap: f32, [x, y, z]: [f32; 3]) -> (bool, u32, u32) {
+    let recip = 1.0 / z;
+    let w = integer(ceil_div_in_two_steps(c.c_w, z, recip, cap));
+    let h = integer(ceil_div_in_two_steps(c.c_h, z, recip, cap));
+    (is_valid_for(false, x, y, z), w, h)
 }
 
 /// Pixels of which a u32 holds the work: each product is at most cap².
@@ -101,10 +108,7 @@ fn two_steps_narrow(c: &WindowConsts, cap: f32, [x, y, z]: [&[f32]; 3]) -> (u32,
     let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let (mut count, mut work) = (0u32, 0u32);
     for i in 0..m {
-        let valid = is_valid_for(false, x[i], y[i], z[i]);
-        let recip = 1.0 / z[i];
-        let w = integer(ceil_div_in_two_steps(c.c_w, z[i], recip, cap)) as u32;
-        let h = integer(ceil_div_in_two_steps(c.c_h, z[i], recip, cap)) as u32;
+        let (valid, w, h) = sizes(c, cap, [x[i], y[i], z[i]]);
         count += valid as u32;
         work += (w * h) & (valid as u32).wrapping_neg();
     }
@@ -115,8 +119,8 @@ fn two_steps_narrow(c: &WindowConsts, cap: f32, [x, y, z]: [&[f32]; 3]) -> (u32,
 /// its mantissa is k. A bit operation, where `as` (saturating) would not
 /// vectorize.
 #[inline(always)]
-fn integer(k: f32) -> u64 {
-    ((k + 8_388_608.0).to_bits() & 0x7f_ffff) as u64
+fn integer(k: f32) -> u32 {
+    (k + 8_388_608.0).to_bits() & 0x7f_ffff
 }
 
 /// [`two_steps`] for sizes where the two steps are not proven: the

@@ -20,8 +20,9 @@ pub const OPTIONS: [(&str, Backend, bool); 4] = [
     ("4: level, full", Backend::CpuFull, true),
 ];
 
-/// One frame under the four options, each detection `repeat` times. The
-/// level frame is the floor estimate's (the camera frame without one).
+/// One frame under the four options, each detected once untimed, then
+/// `repeat` times. The level frame is the floor estimate's, made in each
+/// detection (the camera frame without one).
 pub fn run(frame: usize, cloud: &Cloud, params: Params, repeat: usize) -> Result<Vec<OptionRun>> {
     // The plane the level options find too (the same estimate), for the
     // floor share of every option.
