@@ -41,6 +41,9 @@
 //!   incompatible pairs are skipped). Floors and far walls cost little.
 //! - **Tile reach** (downward search): a tile is skipped when none of its
 //!   pivots' windows can reach x (largest o_hi and a, smallest o_lo).
+//! - **Tile lists.** The pivots of one tile walk a shared list of the tiles
+//!   their searches can reach and whose boxes may match their tile's box
+//!   ([`TileLists`]), not every tile of their windows.
 //! - **Validity folded into y**: a copy of y holds NaN for invalid points,
 //!   so the predicate's first test (H_T < |dy|, false for NaN) rejects them;
 //!   for valid points the copy is y itself.
@@ -90,7 +93,7 @@ pub struct Proper {
     tiles: Vec<TileInfo>,
     marks: Vec<AtomicU8>,
     /// One a row of tiles.
-    pairs: Vec<TilePairs>,
+    lists: Vec<TileLists>,
 }
 
 /// The cloud prepared for the searches: each pixel's window and each
@@ -231,7 +234,7 @@ impl<'a> Tiled<'a> {
 
     /// A partner of the valid pivot `x` inside its own window.
     #[inline(always)]
-    fn upward<const AVX2: bool>(&self, x: usize, hint: usize, pairs: &mut TilePairs) -> Option<usize> {
+    fn upward<const AVX2: bool>(&self, x: usize, hint: usize, lists: &mut TileLists) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         // The window: rows v − o_hi … v − o_lo, columns u ± a.
         let (o_lo, o_hi, a) = (self.o_lo[x] as usize, self.o_hi[x] as usize, self.a[x] as usize);
@@ -249,16 +252,17 @@ impl<'a> Tiled<'a> {
             }
         }
         let pf = p.map(|c| c as f64);
-        for ty in v0 / TILE..=v1 / TILE {
-            for tx in u0 / TILE..=u1 / TILE {
-                let t = ty * self.across + tx;
-                if !pairs.allows(self, t) || !self.may_match(t, pf) {
-                    continue;
-                }
-                for vq in (ty * TILE).max(v0)..=(ty * TILE + TILE - 1).min(v1) {
-                    if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), vq, tx * TILE) {
-                        return Some(q);
-                    }
+        let mut i = 0;
+        while let Some(t) = lists.tile(self, Search::Upward, i) {
+            i += 1;
+            let (ty, tx) = (t / self.across, t % self.across);
+            let (top, left) = (ty * TILE, tx * TILE);
+            if top > v1 || top + TILE <= v0 || left > u1 || left + TILE <= u0 || !self.may_match(t, pf) {
+                continue;
+            }
+            for vq in top.max(v0)..=(top + TILE - 1).min(v1) {
+                if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), vq, left) {
+                    return Some(q);
                 }
             }
         }
@@ -293,7 +297,7 @@ impl<'a> Tiled<'a> {
     /// A pivot below the valid pixel `x` whose window holds it and that is
     /// compatible with it.
     #[inline(always)]
-    fn downward<const AVX2: bool>(&self, x: usize, hint: usize, pairs: &mut TilePairs) -> Option<usize> {
+    fn downward<const AVX2: bool>(&self, x: usize, hint: usize, lists: &mut TileLists) -> Option<usize> {
         let (u, v) = (x % self.w, x / self.w);
         let xp = self.pts.point(x);
         // First the eight lanes around the last pixel's partner.
@@ -304,33 +308,24 @@ impl<'a> Tiled<'a> {
             }
         }
         let xf = xp.map(|c| c as f64);
-        for ty in v / TILE..self.h.div_ceil(TILE) {
-            let (row_hi, row_a) = self.row_reach[ty];
-            let top = ty * TILE;
-            if top > v + row_hi as usize {
-                continue; // no pivot of this tile row reaches up to x
+        let mut i = 0;
+        while let Some(t) = lists.tile(self, Search::Downward, i) {
+            i += 1;
+            let (top, left) = (t / self.across * TILE, t % self.across * TILE);
+            let info = &self.tiles[t];
+            let gap = if u < left { left - u } else { u.saturating_sub(left + TILE - 1) };
+            let bottom = (top + TILE - 1).min(self.h - 1);
+            // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
+            if gap > info.a as usize
+                || top > v + info.o_hi as usize
+                || bottom < v + info.o_lo as usize
+                || !self.may_match(t, xf)
+            {
+                continue;
             }
-            let (c0, c1) = (u.saturating_sub(row_a as usize) / TILE, (u + row_a as usize).min(self.w - 1) / TILE);
-            for tx in c0..=c1 {
-                let t = ty * self.across + tx;
-                let info = &self.tiles[t];
-                let (left, right) = (tx * TILE, tx * TILE + TILE - 1);
-                let gap = if u < left { left - u } else { u.saturating_sub(right) };
-                let bottom = (top + TILE - 1).min(self.h - 1);
-                // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
-                if info.o_hi == 0 && info.o_lo == u32::MAX
-                    || gap > info.a as usize
-                    || top > v + info.o_hi as usize
-                    || bottom < v + info.o_lo as usize
-                    || !pairs.allows(self, t)
-                    || !self.may_match(t, xf)
-                {
-                    continue;
-                }
-                for vy in top.max(v)..=bottom {
-                    if let Some(y) = self.down_row::<AVX2>(x, xp, vy, left) {
-                        return Some(y);
-                    }
+            for vy in top.max(v)..=bottom {
+                if let Some(y) = self.down_row::<AVX2>(x, xp, vy, left) {
+                    return Some(y);
                 }
             }
         }
@@ -379,56 +374,113 @@ impl Tiled<'_> {
     }
 }
 
-/// For the pivots of one tile, which tiles can hold a partner of any of
-/// them: [`Reach::boxes_may_match`] of the two tiles' boxes, computed once
-/// per tile pair on first use. A rejected pair rejects every pivot of the
-/// tile (the box test is implied by the point test), so a pivot then skips
-/// the tile without its own test.
+/// For the pivots of one tile, the tiles a search of theirs can find a
+/// partner in: tiles that some pivot's window reaches (upward) or whose
+/// pivots' windows can reach some pixel of the tile (downward), and whose
+/// boxes may match the tile's box ([`Reach::boxes_may_match`]; a rejected
+/// pair rejects every pivot of the tile, the box test being implied by the
+/// point test). Built once per tile and search, when its first pivot needs
+/// it: a failing search walks only these tiles instead of every tile of
+/// its window (on milk_cartoon's level frame 13 M tiles were visited, 12 k
+/// of them kept).
 #[derive(Default)]
-struct TilePairs {
+struct TileLists {
+    /// The pivots' tile.
     pivot: usize,
-    /// Per tile: `generation << 1 | allowed`, valid for this generation.
-    seen: Vec<u32>,
-    generation: u32,
+    /// The search `tiles` is for, if any since [`TileLists::start`].
+    search: Option<Search>,
+    /// The rows of tiles not listed yet: a list grows a row at a time, as
+    /// far as its pivots' searches go (most stop in the first rows).
+    rows: std::ops::Range<usize>,
+    tiles: Vec<u32>,
 }
 
-impl TilePairs {
-    /// Ready for a frame of `tiles` tiles. Kept from frame to frame (a
-    /// stream allocates nothing here): its entries stay valid, each one
-    /// tagged with the generation that wrote it; they are cleared only
-    /// when the tiles change in number or the generations would wrap.
-    fn reset(&mut self, tiles: usize) {
-        // A pass starts at most one generation a tile.
-        let room = (GENERATIONS - self.generation) as usize;
-        if self.seen.len() != tiles || room <= tiles {
-            self.seen.clear();
-            self.seen.resize(tiles, 0);
-            self.generation = 0;
-        }
-    }
-
+impl TileLists {
     /// The pivots that follow belong to tile `pivot`.
     fn start(&mut self, pivot: usize) {
-        self.pivot = pivot;
-        self.generation += 1;
+        (self.pivot, self.search) = (pivot, None);
     }
 
+    /// Tile `i` of the list of `search` for the current pivot tile, or
+    /// `None` past its end.
     #[inline(always)]
-    fn allows(&mut self, f: &Tiled, t: usize) -> bool {
-        let s = self.seen[t];
-        if s >> 1 == self.generation {
-            return s & 1 != 0;
+    fn tile(&mut self, f: &Tiled, search: Search, i: usize) -> Option<usize> {
+        if self.search != Some(search) {
+            self.begin(f, search);
         }
-        let (p, q) = (&f.tiles[self.pivot], &f.tiles[t]);
-        let ok = f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)));
-        self.seen[t] = self.generation << 1 | ok as u32;
-        ok
+        while i >= self.tiles.len() {
+            let ty = self.rows.next()?;
+            self.add_row(f, search, ty);
+        }
+        Some(self.tiles[i] as usize)
+    }
+
+    /// The pivots' pixels: rows top..=bottom, columns left..=right.
+    fn pixels(&self, f: &Tiled) -> (usize, usize, usize, usize) {
+        let (top, left) = (self.pivot / f.across * TILE, self.pivot % f.across * TILE);
+        (top, (top + TILE - 1).min(f.h - 1), left, (left + TILE - 1).min(f.w - 1))
+    }
+
+    fn begin(&mut self, f: &Tiled, search: Search) {
+        self.search = Some(search);
+        self.tiles.clear();
+        self.rows = 0..0;
+        let p = &f.tiles[self.pivot];
+        let (top, bottom, _, _) = self.pixels(f);
+        if p.o_lo > p.o_hi {
+            return; // no live pivot
+        }
+        self.rows = match search {
+            // The rows of the union of the pivots' windows.
+            Search::Upward => match bottom.checked_sub(p.o_lo as usize) {
+                Some(v1) => top.saturating_sub(p.o_hi as usize) / TILE..v1 / TILE + 1,
+                None => 0..0,
+            },
+            Search::Downward => top / TILE..f.h.div_ceil(TILE),
+        };
+    }
+
+    fn add_row(&mut self, f: &Tiled, search: Search, ty: usize) {
+        let p = &f.tiles[self.pivot];
+        let (top, bottom, left, right) = self.pixels(f);
+        let boxed = |t: usize| {
+            let q = &f.tiles[t];
+            q.o_lo <= q.o_hi && f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)))
+        };
+        let row_top = ty * TILE;
+        match search {
+            Search::Upward => {
+                let (u0, u1) = (left.saturating_sub(p.a as usize), (right + p.a as usize).min(f.w - 1));
+                let row = ty * f.across;
+                self.tiles.extend((row + u0 / TILE..=row + u1 / TILE).filter(|&t| boxed(t)).map(|t| t as u32));
+            }
+            Search::Downward => {
+                let (row_hi, row_a) = f.row_reach[ty];
+                if row_top > bottom + row_hi as usize {
+                    return; // no pivot of this tile row reaches up to the tile
+                }
+                let (c0, c1) =
+                    (left.saturating_sub(row_a as usize) / TILE, (right + row_a as usize).min(f.w - 1) / TILE);
+                for tx in c0..=c1 {
+                    let t = ty * f.across + tx;
+                    let q = &f.tiles[t];
+                    let (q_left, q_right) = (tx * TILE, tx * TILE + TILE - 1);
+                    let gap = if right < q_left { q_left - right } else { left.saturating_sub(q_right) };
+                    let q_bottom = (row_top + TILE - 1).min(f.h - 1);
+                    // Some pivot y of t and pixel x of this tile with
+                    // v_y − o_hi ≤ v_x ≤ v_y − o_lo and |u_y − u_x| ≤ a.
+                    if gap <= q.a as usize
+                        && row_top <= bottom + q.o_hi as usize
+                        && q_bottom >= top + q.o_lo as usize
+                        && boxed(t)
+                    {
+                        self.tiles.push(t as u32);
+                    }
+                }
+            }
+        }
     }
 }
-
-/// Generations a [`TilePairs`] can tell apart (one bit of an entry holds
-/// the answer).
-const GENERATIONS: u32 = 1 << 31;
 
 /// A tile's f32 bounds as f64 (exact).
 fn wide(v: [f32; 3]) -> [f64; 3] {
@@ -436,7 +488,7 @@ fn wide(v: [f32; 3]) -> [f64; 3] {
 }
 
 /// Which search a pass runs.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum Search {
     Upward,
     Downward,
@@ -444,10 +496,10 @@ enum Search {
 
 impl Tiled<'_> {
     #[inline(always)]
-    fn search<const AVX2: bool>(&self, x: usize, hint: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
+    fn search<const AVX2: bool>(&self, x: usize, hint: usize, search: Search, lists: &mut TileLists) -> Option<usize> {
         match search {
-            Search::Upward => self.upward::<AVX2>(x, hint, pairs),
-            Search::Downward => self.downward::<AVX2>(x, hint, pairs),
+            Search::Upward => self.upward::<AVX2>(x, hint, lists),
+            Search::Downward => self.downward::<AVX2>(x, hint, lists),
         }
     }
 
@@ -456,25 +508,25 @@ impl Tiled<'_> {
     /// source, and Rust never contracts `*` and `+` into fused multiply-adds.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn search_avx2(&self, x: usize, hint: usize, search: Search, pairs: &mut TilePairs) -> Option<usize> {
-        self.search::<true>(x, hint, search, pairs)
+    fn search_avx2(&self, x: usize, hint: usize, search: Search, lists: &mut TileLists) -> Option<usize> {
+        self.search::<true>(x, hint, search, lists)
     }
 }
 
 /// The searches for this CPU: AVX2 when it has it (checked once per frame).
-fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TilePairs) -> Option<usize> + Sync + 'f {
+fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TileLists) -> Option<usize> + Sync + 'f {
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
     let avx2 = false;
-    move |x, hint, search, pairs| {
+    move |x, hint, search, lists| {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { f.search_avx2(x, hint, search, pairs) };
+            return unsafe { f.search_avx2(x, hint, search, lists) };
         }
         let _ = avx2;
-        f.search::<false>(x, hint, search, pairs)
+        f.search::<false>(x, hint, search, lists)
     }
 }
 
@@ -509,9 +561,9 @@ impl Proper {
         let mut marks = std::mem::take(&mut self.marks);
         marks.iter_mut().for_each(|m| *m.get_mut() = 0);
         marks.resize_with(cloud.len(), || AtomicU8::new(0));
-        let mut pairs = std::mem::take(&mut self.pairs);
-        let mask = search(&Tiled::new(self, cloud, pts, full, consts, c), full, partner, &marks, &mut pairs);
-        self.pairs = pairs;
+        let mut lists = std::mem::take(&mut self.lists);
+        let mask = search(&Tiled::new(self, cloud, pts, full, consts, c), full, partner, &marks, &mut lists);
+        self.lists = lists;
         self.marks = marks;
         mask
     }
@@ -519,8 +571,8 @@ impl Proper {
 
 /// The proper mask from the prepared tables, the full mask and its
 /// partners, with `marks` (all 0) for the marks.
-/// `pairs` holds one [`TilePairs`] a row of tiles (kept between frames).
-fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], pairs: &mut Vec<TilePairs>) -> Mask {
+/// `lists` holds one [`TileLists`] a row of tiles (kept between frames).
+fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lists: &mut Vec<TileLists>) -> Mask {
     let (w, h, c) = (f.w, f.h, f.c);
     // A pair found by one search marks both its points (the predicate is
     // symmetric and each point is an obstacle). Marks only go from 0 to 1,
@@ -530,21 +582,20 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], pai
     let search = searcher(f);
     let mark = |i: usize| marks[i].store(1, Ordering::Relaxed);
     let marked = |i: usize| marks[i].load(Ordering::Relaxed) != 0;
-    // Pivots go tile by tile, so that each tile pair is bounded once.
+    // Pivots go tile by tile, so that each tile's list is built once a search.
     let rows = h.div_ceil(TILE);
-    pairs.resize_with(rows, TilePairs::default);
+    lists.resize_with(rows, TileLists::default);
     let mut pass = |search_kind: Search| {
-        pairs[..rows].par_iter_mut().enumerate().for_each(|(ty, pairs)| {
-            pairs.reset(f.tiles.len());
+        lists[..rows].par_iter_mut().enumerate().for_each(|(ty, lists)| {
             let mut hint = usize::MAX;
             for tx in 0..f.across {
-                pairs.start(ty * f.across + tx);
+                lists.start(ty * f.across + tx);
                 for v in ty * TILE..(ty * TILE + TILE).min(h) {
                     for x in v * w + tx * TILE..v * w + (tx * TILE + TILE).min(w) {
                         if full.data[x] == 0 || marked(x) {
                             continue;
                         }
-                        if let Some(q) = search(x, hint, search_kind, pairs) {
+                        if let Some(q) = search(x, hint, search_kind, lists) {
                             mark(x);
                             mark(q);
                             hint = q;
@@ -569,34 +620,4 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], pai
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);
     Mask::new(w as u32, h as u32, marks.iter().map(|m| m.load(Ordering::Relaxed)).collect())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A row's tile pairs, kept from frame to frame, start again before
-    /// their generations would wrap (a stale entry would then pass for a
-    /// fresh one) and when the tiles change in number; otherwise their
-    /// entries stay (each tagged with its generation).
-    #[test]
-    fn tile_pairs_restart_before_their_generations_wrap() {
-        let mut p = TilePairs::default();
-        p.reset(10);
-        assert_eq!((p.generation, p.seen.clone()), (0, vec![0; 10]));
-        // Room for one more pass of ten tiles: kept.
-        p.generation = GENERATIONS - 11;
-        p.seen[3] = p.generation << 1 | 1;
-        p.reset(10);
-        assert_eq!((p.generation, p.seen[3] & 1), (GENERATIONS - 11, 1));
-        // No room: cleared.
-        p.generation = GENERATIONS - 10;
-        p.reset(10);
-        assert_eq!((p.generation, p.seen.iter().all(|&s| s == 0)), (0, true));
-        // Another frame size: cleared and resized.
-        p.generation = 5;
-        p.seen[2] = 5 << 1 | 1;
-        p.reset(12);
-        assert_eq!((p.generation, p.seen.len(), p.seen[2]), (0, 12, 0));
-    }
 }
