@@ -1,5 +1,8 @@
 //! cpu-full's grid: the valid points binned into cubes of H_max / 3 (or
-//! larger, so that a spread-out cloud keeps at most two cells a point),
+//! larger, so that a spread-out cloud keeps at most two cells a point, and
+//! 2·H_max / 3 where the finest cells would hold fewer than 100 points
+//! each on average: a sparse cloud's candidate lists cost more than its
+//! shorter leaves save),
 //! each cube's points sorted by sub-cube (4 × 4 × 4 a cube) into leaves,
 //! all as contiguous x, y, z arrays. A leaf's box is tight, so a floor's
 //! leaves are as thin as the floor and a tilted plane's leaves as thin as
@@ -20,6 +23,14 @@ const MAX_CELLS: f64 = (1u64 << 22) as f64;
 /// Sub-cubes a cell (a leaf is one sub-cube's points): 4³ keys in the six
 /// low bits of a point's key.
 const SUBS: usize = 1 << SUB_BITS;
+/// Points per filled cell below which the finest cells are doubled, once.
+/// Measured (cpu-full, paired in one process): the rendered 640×480 room,
+/// ~40 points a cell, 0.74–0.83 of its time with cells of 2·H_max/3;
+/// milk_cartoon and grabber, 250–350 a cell, 1.3–1.7× slower with them;
+/// the 1280×960 room, ~155 a cell, 0.97–1.0. A cloud already coarser (a
+/// spread-out scene or scan, by the cap of two cells a point) keeps its
+/// cells: KITTI's stereo frame was 1.13–1.17× slower doubled again.
+const SPARSE: f64 = 100.0;
 /// Pixels per chunk of the parallel passes.
 const CHUNK: usize = 1 << 15;
 
@@ -248,6 +259,10 @@ impl Grid {
     /// coordinates are finite, with cells of `wanted_cell` or a power of
     /// two times it.
     pub fn build(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
+        self.build_coarser(cloud, pts, wanted_cell, 0)
+    }
+
+    fn build_coarser(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64, coarser: u32) {
         let n = cloud.len();
         let inputs = Inputs {
             scanner: cloud.is_scanner(),
@@ -282,6 +297,7 @@ impl Grid {
         while dims_at(shift).iter().map(|&d| d as f64).product::<f64>() > most {
             shift += 1;
         }
+        shift += coarser;
         let dims = dims_at(shift);
         let cells = dims.iter().product::<usize>();
         let sub_shift = shift - SUB.trailing_zeros();
@@ -389,6 +405,18 @@ impl Grid {
             self.occupied.fill(0);
             self.filled.clear();
             return self.build(cloud, pts, wanted_cell);
+        }
+        // A sparse cloud at the finest cells (a rendered room's floor
+        // to 6 m: 40 points a cell) pays more for each cell's candidate
+        // list than it saves in shorter leaves: cells twice as large.
+        // Coarser than that, the leaves grow longer than they prune.
+        if coarser == 0 && shift == SUB.trailing_zeros() && (total as f64) < SPARSE * self.filled.len() as f64 {
+            for part in &mut self.parts[..parts] {
+                for &k in &part.touched {
+                    part.count[k as usize] = 0;
+                }
+            }
+            return self.build_coarser(cloud, pts, wanted_cell, 1);
         }
         sized(&mut self.sorted, total, (0, 0));
         let out = Scatter(self.sorted.as_mut_ptr());
@@ -568,17 +596,24 @@ mod tests {
             );
             assert_eq!((&g[0].leaf_base, &g[0].leaf_count), (&g[1].leaf_base, &g[1].leaf_count), "frame {k}");
             assert_eq!(g[0].boxes, g[1].boxes, "frame {k}");
+            // Frames 0 and 4 are sparse at the finest cells (a few points
+            // each): doubled once; frame 2 (~175 a cell) is not; frame 3's
+            // cap made its cells coarser already.
+            let side = (reused.cell / (0.2 / 3.0)).round() as u32;
+            let want = [Some(2), None, Some(1), Some(32), Some(2)][k];
+            assert!(want.is_none_or(|w| w == side), "frame {k}: cells {side}× the finest");
             for part in &reused.parts {
                 assert!(part.count.iter().all(|&c| c == 0), "frame {k}: a part's counts left set");
             }
         }
         // The filled cells of a row range read from the bits are those
         // with a slot, for ranges across words and up to the row's end.
-        // A long, flat cloud: rows of 150 cells, so ranges cross words.
+        // A long, flat cloud: rows of 150 cells (sparse: doubled from 300),
+        // so ranges cross words.
         let mut next = crate::test_rng::uniform(9);
         let n = 20_000;
         let mut v = |spread: f64| (0..n).map(|_| (next() * spread) as f32).collect::<Vec<f32>>();
-        let (x, y, z) = (v(10.0), v(0.5), v(0.5));
+        let (x, y, z) = (v(20.0), v(0.5), v(0.5));
         let long = Cloud::new(n as u32, 1, x, y, z.into_iter().map(|z| z + 1.0).collect()).unwrap();
         reused.build(&long, &long, 0.2 / 3.0);
         let [d0, d1, d2] = reused.dims;
