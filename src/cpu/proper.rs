@@ -82,6 +82,14 @@ struct TileInfo {
     a: u32,
 }
 
+impl TileInfo {
+    /// Whether the tile holds no live point (its box is still the empty
+    /// one it starts as; a live point's coordinates are finite).
+    fn is_empty(&self) -> bool {
+        self.lo[0] > self.hi[0]
+    }
+}
+
 /// The `cpu` backend's per-pixel and per-tile tables and marks, kept from
 /// frame to frame (a stream allocates only its masks).
 #[derive(Default)]
@@ -427,7 +435,7 @@ impl TileLists {
         self.rows = 0..0;
         let p = &f.tiles[self.pivot];
         let (top, bottom, _, _) = self.pixels(f);
-        if p.o_lo > p.o_hi {
+        if p.is_empty() {
             return; // no live pivot
         }
         self.rows = match search {
@@ -445,7 +453,7 @@ impl TileLists {
         let (top, bottom, left, right) = self.pixels(f);
         let boxed = |t: usize| {
             let q = &f.tiles[t];
-            q.o_lo <= q.o_hi && f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)))
+            !q.is_empty() && f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)))
         };
         let row_top = ty * TILE;
         match search {
