@@ -233,6 +233,24 @@ impl<'a> Tiled<'a> {
         [self.pts.x[i], self.y_valid[i], self.pts.z[i]]
     }
 
+    /// The first and last pixel row of tile `t`.
+    fn rows_of(&self, t: usize) -> (usize, usize) {
+        let top = t / self.across * TILE;
+        (top, (top + TILE - 1).min(self.h - 1))
+    }
+
+    /// Whether some pivot y of tile `t` may have a pixel of rows `v0..=v1`,
+    /// columns `u0..=u1` in its window: v_y − o_hi ≤ v ≤ v_y − o_lo and
+    /// |u_y − u| ≤ a, with the tile's extremes of o_lo, o_hi and a.
+    #[inline(always)]
+    fn reaches(&self, t: usize, (v0, v1): (usize, usize), (u0, u1): (usize, usize)) -> bool {
+        let info = &self.tiles[t];
+        let (top, bottom) = self.rows_of(t);
+        let (left, right) = (t % self.across * TILE, t % self.across * TILE + TILE - 1);
+        let gap = if u1 < left { left - u1 } else { u0.saturating_sub(right) };
+        gap <= info.a as usize && top <= v1 + info.o_hi as usize && bottom >= v0 + info.o_lo as usize
+    }
+
     /// Whether a valid point of tile `t` may be compatible with `p`.
     #[inline(always)]
     fn may_match(&self, t: usize, p: [f64; 3]) -> bool {
@@ -319,16 +337,8 @@ impl<'a> Tiled<'a> {
         let mut i = 0;
         while let Some(t) = lists.tile(self, Search::Downward, i) {
             i += 1;
-            let (top, left) = (t / self.across * TILE, t % self.across * TILE);
-            let info = &self.tiles[t];
-            let gap = if u < left { left - u } else { u.saturating_sub(left + TILE - 1) };
-            let bottom = (top + TILE - 1).min(self.h - 1);
-            // Some pivot y of the tile must have v_y − o_hi ≤ v ≤ v_y − o_lo.
-            if gap > info.a as usize
-                || top > v + info.o_hi as usize
-                || bottom < v + info.o_lo as usize
-                || !self.may_match(t, xf)
-            {
+            let ((top, bottom), left) = (self.rows_of(t), t % self.across * TILE);
+            if !self.reaches(t, (v, v), (u, u)) || !self.may_match(t, xf) {
                 continue;
             }
             for vy in top.max(v)..=bottom {
@@ -469,22 +479,10 @@ impl TileLists {
                 }
                 let (c0, c1) =
                     (left.saturating_sub(row_a as usize) / TILE, (right + row_a as usize).min(f.w - 1) / TILE);
-                for tx in c0..=c1 {
-                    let t = ty * f.across + tx;
-                    let q = &f.tiles[t];
-                    let (q_left, q_right) = (tx * TILE, tx * TILE + TILE - 1);
-                    let gap = if right < q_left { q_left - right } else { left.saturating_sub(q_right) };
-                    let q_bottom = (row_top + TILE - 1).min(f.h - 1);
-                    // Some pivot y of t and pixel x of this tile with
-                    // v_y − o_hi ≤ v_x ≤ v_y − o_lo and |u_y − u_x| ≤ a.
-                    if gap <= q.a as usize
-                        && row_top <= bottom + q.o_hi as usize
-                        && q_bottom >= top + q.o_lo as usize
-                        && boxed(t)
-                    {
-                        self.tiles.push(t as u32);
-                    }
-                }
+                // Tiles with a pivot that may reach some pixel of this tile.
+                let row = ty * f.across;
+                let reached = (row + c0..=row + c1).filter(|&t| f.reaches(t, (top, bottom), (left, right)) && boxed(t));
+                self.tiles.extend(reached.map(|t| t as u32));
             }
         }
     }

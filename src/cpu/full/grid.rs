@@ -272,10 +272,13 @@ impl Grid {
         let inv = SUB as f64 / wanted_cell;
         // The usable points' count and bounds, chunk by chunk.
         let chunks = n.div_ceil(CHUNK);
-        (0..chunks)
-            .into_par_iter()
-            .map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n)))
-            .collect_into_vec(&mut self.surveys);
+        // A coarser retry has this build's surveys already.
+        if coarser == 0 {
+            (0..chunks)
+                .into_par_iter()
+                .map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n)))
+                .collect_into_vec(&mut self.surveys);
+        }
         let surveys = &self.surveys;
         let total = surveys.iter().map(|s| s.count as usize).sum::<usize>();
         // The fine bounds: ⌊v · inv⌋ is monotone, so its extremes are
