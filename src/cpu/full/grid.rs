@@ -96,12 +96,11 @@ fn sized<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
     v.resize(n, fill);
 }
 
-/// One part of the parallel passes (a thread's): its keys of a chunk, and
-/// its points per cell (then its cursors), zero between frames but for
-/// the cells it touched, which it lists.
+/// One part of the parallel passes (a thread's): its points per cell (then
+/// its cursors), zero between frames but for the cells it touched, which it
+/// lists.
 #[derive(Default)]
 struct Part {
-    keys: Vec<u32>,
     count: Vec<u32>,
     touched: Vec<u32>,
 }
@@ -335,8 +334,7 @@ impl Grid {
                 // All zero (see the scatter below).
                 sized(&mut part.count, cells, 0);
                 part.touched.clear();
-                sized(&mut part.keys, CHUNK, 0);
-                let Part { keys: part_keys, count, touched } = part;
+                let Part { count, touched, .. } = part;
                 let mut j = 0;
                 // Neighbouring pixels mostly share a cell: a run of them is
                 // counted in a register, its cell's count written once (an
@@ -344,19 +342,17 @@ impl Grid {
                 let (mut cell, mut run) = (0, 0);
                 for c in part_chunks(p) {
                     let range = chunks::range(c, CHUNK, n);
-                    let keys = &mut part_keys[..range.len()];
-                    keys::keys(&inputs, &rule, range.clone(), keys);
-                    for (&key, i) in keys.iter().zip(range) {
-                        if key != keys::NONE {
-                            out[j] = (key, i as u32);
-                            j += 1;
-                            if key >> SUB_BITS != cell {
-                                add_run(count, touched, cell, run);
-                                (cell, run) = (key >> SUB_BITS, 0);
-                            }
-                            run += 1;
+                    // The chunk's usable points, the next ones of `out`
+                    // (its survey counted them by the same test).
+                    let k = keys::keys(&inputs, &rule, range, &mut out[j..]);
+                    for &(key, _) in &out[j..j + k] {
+                        if key >> SUB_BITS != cell {
+                            add_run(count, touched, cell, run);
+                            (cell, run) = (key >> SUB_BITS, 0);
                         }
+                        run += 1;
                     }
+                    j += k;
                 }
                 add_run(count, touched, cell, run);
             },

@@ -7,9 +7,6 @@ use crate::cloud::is_valid_for;
 use crate::cpu::lanes::has_avx2;
 use crate::threshold::{of_ordered, ordered};
 
-/// `NONE` marks a pixel that is not in the grid (keys are below 2^28).
-pub const NONE: u32 = u32::MAX;
-
 /// The coordinates a build reads: the cloud (validity) and the
 /// predicate's frame (`pts`: the cloud itself, or its rotation).
 #[derive(Clone, Copy)]
@@ -131,38 +128,148 @@ fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
     }
 }
 
-/// Into `out` (one per pixel of `range`), each pixel's key, or [`NONE`].
-pub fn keys(inputs: &Inputs, rule: &KeyRule, range: std::ops::Range<usize>, out: &mut [u32]) {
+/// Into the front of `out`, in pixel order, the (key, pixel) pair of each
+/// usable pixel of `range`; how many. `out` holds at least that many (a
+/// [`survey`] of the range counts them).
+pub fn keys(inputs: &Inputs, rule: &KeyRule, range: std::ops::Range<usize>, out: &mut [(u32, u32)]) -> usize {
+    let first = range.start as u32;
     let v = inputs.slices(range);
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU was just checked to support AVX2.
-        return unsafe { keys_avx2(inputs.scanner, rule, v, out) };
+        return unsafe { keys_avx2(inputs.scanner, rule, v, first, out) };
     }
     match inputs.scanner {
-        true => keys_in::<true>(rule, v, out),
-        false => keys_in::<false>(rule, v, out),
+        true => keys_in::<true, false>(rule, v, first, out),
+        false => keys_in::<false, false>(rule, v, first, out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn keys_avx2(scanner: bool, rule: &KeyRule, v: [&[f32]; 6], out: &mut [u32]) {
+fn keys_avx2(scanner: bool, rule: &KeyRule, v: [&[f32]; 6], first: u32, out: &mut [(u32, u32)]) -> usize {
     match scanner {
-        true => keys_in::<true>(rule, v, out),
-        false => keys_in::<false>(rule, v, out),
+        true => keys_in::<true, true>(rule, v, first, out),
+        false => keys_in::<false, true>(rule, v, first, out),
     }
 }
 
+/// Pixels a step of [`keys_in`].
+const BLOCK: usize = 256;
+
+/// A block's usable points, packed (eight places past the block: a packing
+/// step stores eight lanes).
+struct Packed {
+    x: [f32; BLOCK + 8],
+    y: [f32; BLOCK + 8],
+    z: [f32; BLOCK + 8],
+    pixel: [u32; BLOCK + 8],
+}
+
 #[inline(always)]
-fn keys_in<const SCANNER: bool>(rule: &KeyRule, v: [&[f32]; 6], out: &mut [u32]) {
-    let n = out.len();
+fn keys_in<const SCANNER: bool, const AVX2: bool>(
+    rule: &KeyRule,
+    v: [&[f32]; 6],
+    first: u32,
+    out: &mut [(u32, u32)],
+) -> usize {
+    let n = v[0].len();
     let [cx, cy, cz, px, py, pz] = [&v[0][..n], &v[1][..n], &v[2][..n], &v[3][..n], &v[4][..n], &v[5][..n]];
-    for i in 0..n {
-        let p = [px[i], py[i], pz[i]];
-        // A non-finite coordinate gives some key, thrown away here.
-        let key = rule.key(p);
-        out[i] = if usable::<SCANNER>([cx[i], cy[i], cz[i]], p) { key } else { NONE };
+    let mut k = 0;
+    let mut packed = Packed { x: [0.0; BLOCK + 8], y: [0.0; BLOCK + 8], z: [0.0; BLOCK + 8], pixel: [0; BLOCK + 8] };
+    for start in (0..n).step_by(BLOCK) {
+        let m = BLOCK.min(n - start);
+        // All ones where usable: a lane mask.
+        let (mut usable_at, mut count) = ([0u32; BLOCK], 0);
+        for (j, at) in usable_at[..m].iter_mut().enumerate() {
+            let i = start + j;
+            let u = usable::<SCANNER>([cx[i], cy[i], cz[i]], [px[i], py[i], pz[i]]);
+            *at = (u as u32).wrapping_neg();
+            count += u as usize;
+        }
+        let dst = &mut out[k..k + count];
+        if count == m {
+            // A surface seen whole (most of a depth camera's blocks).
+            for (j, d) in dst.iter_mut().enumerate() {
+                let i = start + j;
+                *d = (rule.key([px[i], py[i], pz[i]]), first + i as u32);
+            }
+        } else if count != 0 {
+            // The usable points packed, then their keys: no key is made
+            // for the others (four fifths of KITTI's stereo pixels).
+            let r = start..start + m;
+            pack::<AVX2>(&usable_at[..m], [&px[r.clone()], &py[r.clone()], &pz[r]], first + start as u32, &mut packed);
+            for (t, d) in dst.iter_mut().enumerate() {
+                *d = (rule.key([packed.x[t], packed.y[t], packed.z[t]]), packed.pixel[t]);
+            }
+        }
+        k += count;
+    }
+    k
+}
+
+/// For each of the 256 masks of eight lanes, the set lanes in order, then
+/// zeros: a permutation that packs the set lanes to the front.
+#[cfg(target_arch = "x86_64")]
+const PACK: [[u32; 8]; 256] = {
+    let mut table = [[0u32; 8]; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let (mut lane, mut k) = (0, 0);
+        while lane < 8 {
+            if mask >> lane & 1 == 1 {
+                table[mask][k] = lane as u32;
+                k += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// Into the front of `out`, in order, the points (and pixels, from
+/// `first`) whose `usable` lane mask is set.
+#[inline(always)]
+fn pack<const AVX2: bool>(usable: &[u32], [x, y, z]: [&[f32]; 3], first: u32, out: &mut Packed) {
+    let m = usable.len();
+    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+    let mut h = 0;
+    let mut j = 0;
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        use std::arch::x86_64::*;
+        while j + 8 <= m {
+            fn lanes(v: &[f32], j: usize) -> &[f32; 8] {
+                v[j..j + 8].try_into().expect("eight lanes")
+            }
+            let mask = &usable[j..j + 8];
+            // SAFETY (what it buys: eight pixels a step, where a scalar
+            // loop stores each pixel's four values; that loop made a depth
+            // camera's frames 2–8 % slower than making every pixel's key):
+            // AVX2 is only asked for when the CPU has it (`keys`); every
+            // load reads eight lanes of a slice of eight; every store
+            // writes eight places from h ≤ j ≤ m − 8, below the
+            // `BLOCK + 8` of `out`.
+            unsafe {
+                let bits = _mm256_movemask_ps(_mm256_loadu_ps(mask.as_ptr() as *const f32)) as usize;
+                let perm = _mm256_loadu_si256(PACK[bits].as_ptr() as *const __m256i);
+                for (v, o) in [(lanes(x, j), &mut out.x), (lanes(y, j), &mut out.y), (lanes(z, j), &mut out.z)] {
+                    let packed = _mm256_permutevar8x32_ps(_mm256_loadu_ps(v.as_ptr()), perm);
+                    _mm256_storeu_ps(o[h..h + 8].as_mut_ptr(), packed);
+                }
+                let pixels = _mm256_add_epi32(_mm256_set1_epi32((first + j as u32) as i32), perm);
+                _mm256_storeu_si256(out.pixel[h..h + 8].as_mut_ptr() as *mut __m256i, pixels);
+                h += bits.count_ones() as usize;
+            }
+            j += 8;
+        }
+    }
+    // Each pixel's values go to the next free place, which only a usable
+    // one takes: no branch per pixel (KITTI's sparse disparities alternate).
+    for j in j..m {
+        (out.x[h], out.y[h], out.z[h], out.pixel[h]) = (x[j], y[j], z[j], first + j as u32);
+        h += (usable[j] & 1) as usize;
     }
 }
 
@@ -182,4 +289,68 @@ pub fn fine_of(v: f64, inv: f64) -> i32 {
     let i: i32 = unsafe { t.to_int_unchecked() };
     // Toward zero, then down for negative non-integers: the floor.
     i - ((i as f64) > t) as i32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The keys of the usable pixels, pixel by pixel.
+    fn reference(scanner: bool, rule: &KeyRule, v: [&[f32]; 6], first: u32) -> Vec<(u32, u32)> {
+        (0..v[0].len())
+            .filter(|&i| {
+                let u = |a: usize| [v[a][i], v[a + 1][i], v[a + 2][i]];
+                if scanner {
+                    usable::<true>(u(0), u(3))
+                } else {
+                    usable::<false>(u(0), u(3))
+                }
+            })
+            .map(|i| (rule.key([v[3][i], v[4][i], v[5][i]]), first + i as u32))
+            .collect()
+    }
+
+    /// Packed or not, eight lanes a step or one, every block's usable
+    /// pixels get their keys, in order: blocks all usable, none, a few, and
+    /// a last one short of a block and of eight lanes.
+    #[test]
+    fn keys_are_each_usable_pixels_key_in_order() {
+        let mut next = crate::test_rng::uniform(7);
+        let n = 5 * BLOCK + 13;
+        let mut v: [Vec<f32>; 6] = Default::default();
+        for a in 0..3 {
+            v[a] = (0..n).map(|_| (next() * 4.0 - 1.0) as f32).collect();
+        }
+        for (i, z) in v[2].iter_mut().enumerate() {
+            let keep = match i / BLOCK {
+                0 => 1.0, // all usable
+                1 => 0.0, // none
+                2 => 0.2, // sparse
+                _ => 0.7, // mostly
+            };
+            *z = if next() < keep { 0.5 + z.abs() } else { [f32::NAN, 0.0, -1.0][i % 3] };
+        }
+        // The predicate's frame: the same points, one not finite.
+        for a in 0..3 {
+            v[a + 3] = v[a].clone();
+        }
+        v[4][3 * BLOCK + 5] = f32::INFINITY;
+        let rule = KeyRule { inv: 12.0, lo: [-12, -12, -12], shift: 3, sub_shift: 1, dims: [7, 7, 7] };
+        for scanner in [false, true] {
+            let inputs = Inputs { scanner, cloud: [&v[0], &v[1], &v[2]], pts: [&v[3], &v[4], &v[5]] };
+            for range in [0..n, 3..n - 2, BLOCK + 5..2 * BLOCK + 9] {
+                let s = inputs.slices(range.clone());
+                let want = reference(scanner, &rule, s, range.start as u32);
+                let mut got = vec![(0, 0); range.len()];
+                let k = keys(&inputs, &rule, range.clone(), &mut got);
+                assert_eq!(&got[..k], &want[..], "scanner {scanner}, range {range:?}");
+                let mut portable = vec![(0, 0); range.len()];
+                let k = match scanner {
+                    true => keys_in::<true, false>(&rule, s, range.start as u32, &mut portable),
+                    false => keys_in::<false, false>(&rule, s, range.start as u32, &mut portable),
+                };
+                assert_eq!(&portable[..k], &want[..], "portable, scanner {scanner}, range {range:?}");
+            }
+        }
+    }
 }
