@@ -318,8 +318,8 @@ mod tests {
         let mut next = crate::test_rng::uniform(7);
         let n = 5 * BLOCK + 13;
         let mut v: [Vec<f32>; 6] = Default::default();
-        for a in 0..3 {
-            v[a] = (0..n).map(|_| (next() * 4.0 - 1.0) as f32).collect();
+        for a in v.iter_mut().take(3) {
+            *a = (0..n).map(|_| (next() * 4.0 - 1.0) as f32).collect();
         }
         for (i, z) in v[2].iter_mut().enumerate() {
             let keep = match i / BLOCK {
