@@ -234,43 +234,53 @@ const PACK: [[u32; 8]; 256] = {
 fn pack<const AVX2: bool>(usable: &[u32], [x, y, z]: [&[f32]; 3], first: u32, out: &mut Packed) {
     let m = usable.len();
     let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
-    let mut h = 0;
-    let mut j = 0;
     #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        use std::arch::x86_64::*;
-        while j + 8 <= m {
-            fn lanes(v: &[f32], j: usize) -> &[f32; 8] {
-                v[j..j + 8].try_into().expect("eight lanes")
-            }
-            let mask = &usable[j..j + 8];
-            // SAFETY (what it buys: eight pixels a step, where a scalar
-            // loop stores each pixel's four values; that loop made a depth
-            // camera's frames 2–8 % slower than making every pixel's key):
-            // AVX2 is only asked for when the CPU has it (`keys`); every
-            // load reads eight lanes of a slice of eight; every store
-            // writes eight places from h ≤ j ≤ m − 8, below the
-            // `BLOCK + 8` of `out`.
-            unsafe {
-                let bits = _mm256_movemask_ps(_mm256_loadu_ps(mask.as_ptr() as *const f32)) as usize;
-                let perm = _mm256_loadu_si256(PACK[bits].as_ptr() as *const __m256i);
-                for (v, o) in [(lanes(x, j), &mut out.x), (lanes(y, j), &mut out.y), (lanes(z, j), &mut out.z)] {
-                    let packed = _mm256_permutevar8x32_ps(_mm256_loadu_ps(v.as_ptr()), perm);
-                    _mm256_storeu_ps(o[h..h + 8].as_mut_ptr(), packed);
-                }
-                let pixels = _mm256_add_epi32(_mm256_set1_epi32((first + j as u32) as i32), perm);
-                _mm256_storeu_si256(out.pixel[h..h + 8].as_mut_ptr() as *mut __m256i, pixels);
-                h += bits.count_ones() as usize;
-            }
-            j += 8;
-        }
-    }
+    let (mut h, done) = if AVX2 { pack_lanes(usable, [x, y, z], first, out) } else { (0, 0) };
+    #[cfg(not(target_arch = "x86_64"))]
+    let (mut h, done) = (0, 0);
     // Each pixel's values go to the next free place, which only a usable
     // one takes: no branch per pixel (KITTI's sparse disparities alternate).
-    for j in j..m {
+    for j in done..m {
         (out.x[h], out.y[h], out.z[h], out.pixel[h]) = (x[j], y[j], z[j], first + j as u32);
         h += (usable[j] & 1) as usize;
     }
+}
+
+/// [`pack`] eight pixels a step, as far as whole steps go: how many points
+/// it packed, and how many pixels it looked at. Only where the CPU has
+/// AVX2 (the caller's `AVX2`, from `keys`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pack_lanes(usable: &[u32], [x, y, z]: [&[f32]; 3], first: u32, out: &mut Packed) -> (usize, usize) {
+    use std::arch::x86_64::*;
+    fn lanes(v: &[f32], j: usize) -> &[f32; 8] {
+        v[j..j + 8].try_into().expect("eight lanes")
+    }
+    let m = usable.len().min(x.len()).min(y.len()).min(z.len());
+    let (mut h, mut j) = (0, 0);
+    while j + 8 <= m {
+        let mask = &usable[j..j + 8];
+        // SAFETY (what it buys: a scalar loop storing each pixel's four
+        // values made a depth camera's frames 1–5 % slower than keying
+        // every pixel; eight pixels a step, KITTI's stereo frame gains
+        // 4–8 % and the others are unchanged): AVX2 is only asked for when
+        // the CPU has it (`keys`); every load reads eight lanes of a slice
+        // of eight; every store writes eight places from h ≤ j ≤ m − 8,
+        // below the `BLOCK + 8` of `out` (the slices are checked).
+        unsafe {
+            let bits = _mm256_movemask_ps(_mm256_loadu_ps(mask.as_ptr() as *const f32)) as usize;
+            let perm = _mm256_loadu_si256(PACK[bits].as_ptr() as *const __m256i);
+            for (v, o) in [(lanes(x, j), &mut out.x), (lanes(y, j), &mut out.y), (lanes(z, j), &mut out.z)] {
+                let packed = _mm256_permutevar8x32_ps(_mm256_loadu_ps(v.as_ptr()), perm);
+                _mm256_storeu_ps(o[h..h + 8].as_mut_ptr(), packed);
+            }
+            let pixels = _mm256_add_epi32(_mm256_set1_epi32((first + j as u32) as i32), perm);
+            _mm256_storeu_si256(out.pixel[h..h + 8].as_mut_ptr() as *mut __m256i, pixels);
+            h += bits.count_ones() as usize;
+        }
+        j += 8;
+    }
+    (h, j)
 }
 
 /// The fine coordinate of `v`: ⌊v · inv⌋, clamped to ±2^30. Monotone in
@@ -311,24 +321,30 @@ mod tests {
     }
 
     /// Packed or not, eight lanes a step or one, every block's usable
-    /// pixels get their keys, in order: blocks all usable, none, a few, and
-    /// a last one short of a block and of eight lanes.
+    /// pixels get their keys, in order: blocks all usable, none, a few,
+    /// most, every one of the 256 masks of eight lanes, and a last block
+    /// short of a block and of eight lanes.
     #[test]
     fn keys_are_each_usable_pixels_key_in_order() {
         let mut next = crate::test_rng::uniform(7);
-        let n = 5 * BLOCK + 13;
+        // After four blocks, every mask of eight lanes once (step s's lane
+        // l usable iff bit l of s is set), over eight blocks.
+        let masks = 4 * BLOCK;
+        let n = masks + 8 * BLOCK + 13;
         let mut v: [Vec<f32>; 6] = Default::default();
         for a in v.iter_mut().take(3) {
             *a = (0..n).map(|_| (next() * 4.0 - 1.0) as f32).collect();
         }
         for (i, z) in v[2].iter_mut().enumerate() {
             let keep = match i / BLOCK {
-                0 => 1.0, // all usable
-                1 => 0.0, // none
-                2 => 0.2, // sparse
-                _ => 0.7, // mostly
+                0 => next() < 1.0, // all usable
+                1 => next() < 0.0, // none
+                2 => next() < 0.2, // sparse
+                3 => next() < 0.7, // mostly
+                _ if i < masks + 8 * BLOCK => (i - masks) / 8 >> (i % 8) & 1 == 1,
+                _ => next() < 0.5, // a short last block
             };
-            *z = if next() < keep { 0.5 + z.abs() } else { [f32::NAN, 0.0, -1.0][i % 3] };
+            *z = if keep { 0.5 + z.abs() } else { [f32::NAN, 0.0, -1.0][i % 3] };
         }
         // The predicate's frame: the same points, one not finite.
         for a in 0..3 {
@@ -338,7 +354,7 @@ mod tests {
         let rule = KeyRule { inv: 12.0, lo: [-12, -12, -12], shift: 3, sub_shift: 1, dims: [7, 7, 7] };
         for scanner in [false, true] {
             let inputs = Inputs { scanner, cloud: [&v[0], &v[1], &v[2]], pts: [&v[3], &v[4], &v[5]] };
-            for range in [0..n, 3..n - 2, BLOCK + 5..2 * BLOCK + 9] {
+            for range in [0..n, 3..n - 2, BLOCK + 5..2 * BLOCK + 9, masks..n] {
                 let s = inputs.slices(range.clone());
                 let want = reference(scanner, &rule, s, range.start as u32);
                 let mut got = vec![(0, 0); range.len()];
