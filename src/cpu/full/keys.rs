@@ -341,7 +341,7 @@ mod tests {
                 1 => next() < 0.0, // none
                 2 => next() < 0.2, // sparse
                 3 => next() < 0.7, // mostly
-                _ if i < masks + 8 * BLOCK => (i - masks) / 8 >> (i % 8) & 1 == 1,
+                _ if i < masks + 8 * BLOCK => ((i - masks) / 8) >> (i % 8) & 1 == 1,
                 _ => next() < 0.5, // a short last block
             };
             *z = if keep { 0.5 + z.abs() } else { [f32::NAN, 0.0, -1.0][i % 3] };
