@@ -233,10 +233,11 @@ impl<'a> Tiled<'a> {
         [self.pts.x[i], self.y_valid[i], self.pts.z[i]]
     }
 
-    /// The first and last pixel row of tile `t`.
-    fn rows_of(&self, t: usize) -> (usize, usize) {
-        let top = t / self.across * TILE;
-        (top, (top + TILE - 1).min(self.h - 1))
+    /// The pixels of tile `t`: its first and last row, first and last
+    /// column (clipped to the image).
+    fn pixels_of(&self, t: usize) -> (usize, usize, usize, usize) {
+        let (top, left) = (t / self.across * TILE, t % self.across * TILE);
+        (top, (top + TILE - 1).min(self.h - 1), left, (left + TILE - 1).min(self.w - 1))
     }
 
     /// Whether some pivot y of tile `t` may have a pixel of rows `v0..=v1`,
@@ -245,8 +246,7 @@ impl<'a> Tiled<'a> {
     #[inline(always)]
     fn reaches(&self, t: usize, (v0, v1): (usize, usize), (u0, u1): (usize, usize)) -> bool {
         let info = &self.tiles[t];
-        let (top, bottom) = self.rows_of(t);
-        let (left, right) = (t % self.across * TILE, t % self.across * TILE + TILE - 1);
+        let (top, bottom, left, right) = self.pixels_of(t);
         let gap = if u1 < left { left - u1 } else { u0.saturating_sub(right) };
         gap <= info.a as usize && top <= v1 + info.o_hi as usize && bottom >= v0 + info.o_lo as usize
     }
@@ -337,7 +337,7 @@ impl<'a> Tiled<'a> {
         let mut i = 0;
         while let Some(t) = lists.tile(self, Search::Downward, i) {
             i += 1;
-            let ((top, bottom), left) = (self.rows_of(t), t % self.across * TILE);
+            let (top, bottom, left, _) = self.pixels_of(t);
             if !self.reaches(t, (v, v), (u, u)) || !self.may_match(t, xf) {
                 continue;
             }
@@ -433,18 +433,12 @@ impl TileLists {
         Some(self.tiles[i] as usize)
     }
 
-    /// The pivots' pixels: rows top..=bottom, columns left..=right.
-    fn pixels(&self, f: &Tiled) -> (usize, usize, usize, usize) {
-        let (top, left) = (self.pivot / f.across * TILE, self.pivot % f.across * TILE);
-        (top, (top + TILE - 1).min(f.h - 1), left, (left + TILE - 1).min(f.w - 1))
-    }
-
     fn begin(&mut self, f: &Tiled, search: Search) {
         self.search = Some(search);
         self.tiles.clear();
         self.rows = 0..0;
         let p = &f.tiles[self.pivot];
-        let (top, bottom, _, _) = self.pixels(f);
+        let (top, bottom, _, _) = f.pixels_of(self.pivot);
         if p.is_empty() {
             return; // no live pivot
         }
@@ -460,7 +454,7 @@ impl TileLists {
 
     fn add_row(&mut self, f: &Tiled, search: Search, ty: usize) {
         let p = &f.tiles[self.pivot];
-        let (top, bottom, left, right) = self.pixels(f);
+        let (top, bottom, left, right) = f.pixels_of(self.pivot);
         let boxed = |t: usize| {
             let q = &f.tiles[t];
             !q.is_empty() && f.reach.boxes_may_match((wide(p.lo), wide(p.hi)), (wide(q.lo), wide(q.hi)))
