@@ -214,7 +214,8 @@ typedef struct {
    */
   double floor_height_m;
   /**
-   * The floor estimate and rotation's share of `ms`.
+   * The floor estimate's share of `ms`, and the rotation's where it is a
+   * pass of its own (cpu-full and cpu rotate in their grid's first pass).
    */
   double level_ms;
 } ObsdetResult;

@@ -135,9 +135,10 @@ impl Detector {
         }
     }
 
-    /// Resolves `level` for this frame and rotates the cloud into
-    /// `self.leveled` when it is not the camera frame.
-    fn orient(&mut self, cloud: &Cloud, level: Level) -> Result<Used> {
+    /// Resolves `level` for this frame and, with `rotate`, rotates the
+    /// cloud into `self.leveled` when it is not the camera frame (without,
+    /// the backend rotates it in a pass of its own).
+    fn orient(&mut self, cloud: &Cloud, level: Level, rotate: bool) -> Result<Used> {
         self.check_level(level)?;
         let start = Instant::now();
         let given =
@@ -157,7 +158,7 @@ impl Detector {
             },
         };
         self.leveled_current = false;
-        if !used.is_camera() {
+        if rotate && !used.is_camera() {
             level::rotate_into(cloud, &used.rotation, &mut self.leveled)?;
             self.leveled_current = true;
         }
@@ -255,29 +256,57 @@ impl Detector {
         // (the grid's passes split their work by thread).
         let window = self.derived.window;
         let report = || crate::window::valid_and_work(cloud, &window);
+        // cpu-full (and cpu, which runs it first) rotates the cloud in the
+        // pass that surveys its grid: one read of the cloud, not two.
+        let engine = self.backend.engine();
+        let rotate = !matches!(engine, Engine::CpuFull | Engine::CpuProper);
         let (used, (valid, np)) = match level {
-            Level::Camera => (self.orient(cloud, level), report()),
-            _ => rayon::join(|| self.orient(cloud, level), report),
+            Level::Camera => (self.orient(cloud, level, rotate), report()),
+            _ => rayon::join(|| self.orient(cloud, level, rotate), report),
         };
         let used = used?;
         let rule = Talukder(self.derived.predicate);
-        let consts = &self.derived.window;
-        let leveled = (!used.is_camera()).then_some(&self.leveled);
-        let pts = leveled.unwrap_or(cloud);
-        let (mask, stages) = match (self.backend.engine(), &mut self.engine) {
-            (Engine::CpuProper, _) => {
-                let (full, partner) = self.full.detect_with_partners(cloud, pts, &self.derived.predicate);
-                (self.proper.detect_within(cloud, pts, consts, &self.derived.predicate, full, partner), None)
+        let (consts, c) = (&self.derived.window, &self.derived.predicate);
+        let (mask, stages) = match (engine, rotate || used.is_camera()) {
+            (_, true) => self.detect_rotated(cloud, &used, &rule)?,
+            // Rotated by cpu-full (cpu runs it first), into `leveled`.
+            (Engine::CpuProper, false) => {
+                let leveled = &mut self.leveled;
+                let (full, partner) = self.full.detect_level_with_partners(cloud, &used.rotation, leveled, c)?;
+                self.leveled_current = true;
+                (self.proper.detect_within(cloud, leveled, consts, c, full, partner), None)
             }
-            (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
-            (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, &rule), None),
-            (Engine::CpuMulti, _) => (cpu::multi::detect(cloud, pts, policy, consts, &rule), None),
-            (Engine::Vulkan(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,
-            // Detector::new opens the engine of every vk backend.
-            (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
+            // Only cpu-full is left: `rotate` is false for it and cpu alone.
+            (_, false) => {
+                let mask = self.full.detect_level(cloud, &used.rotation, &mut self.leveled, c)?;
+                self.leveled_current = true;
+                (mask, None)
+            }
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection { backend: self.backend, mask, valid, np, ms, stages, level: used })
+    }
+
+    /// The mask in the camera frame, or in the level frame that
+    /// [`Detector::orient`] rotated the cloud into.
+    fn detect_rotated(&mut self, cloud: &Cloud, used: &Used, rule: &Talukder) -> Result<(Mask, Option<StageTimes>)> {
+        let policy = self.backend.policy();
+        let consts = &self.derived.window;
+        let leveled = (!used.is_camera()).then_some(&self.leveled);
+        let pts = leveled.unwrap_or(cloud);
+        Ok(match (self.backend.engine(), &mut self.engine) {
+            (Engine::CpuProper, _) => {
+                let c = &self.derived.predicate;
+                let (full, partner) = self.full.detect_with_partners(cloud, pts, c);
+                (self.proper.detect_within(cloud, pts, consts, c, full, partner), None)
+            }
+            (Engine::CpuFull, _) => (self.full.detect(cloud, pts, &self.derived.predicate), None),
+            (Engine::CpuSingle, _) => (cpu::single::detect(cloud, pts, policy, consts, rule), None),
+            (Engine::CpuMulti, _) => (cpu::multi::detect(cloud, pts, policy, consts, rule), None),
+            (Engine::Vulkan(kernel), Some(engine)) => engine.run(kernel, cloud, leveled, &self.derived)?,
+            // Detector::new opens the engine of every vk backend.
+            (Engine::Vulkan(_), None) => return Err(Error::Backend(format!("{} has no Vulkan engine", self.backend))),
+        })
     }
 }
 
@@ -329,7 +358,7 @@ impl Pipelined<'_> {
             return d.detect_with(cloud, level).map(Some);
         };
         let start = Instant::now();
-        let used = d.orient(cloud, level)?;
+        let used = d.orient(cloud, level, true)?;
         let engine = d.engine.as_mut().ok_or_else(|| Error::Backend(format!("{} has no Vulkan engine", d.backend)))?;
         let leveled = (!used.is_camera()).then_some(&d.leveled);
         let ticket = engine.submit(kernel, cloud, leveled, &d.derived)?;

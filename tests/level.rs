@@ -282,3 +282,60 @@ fn orientation_sources_agree() {
         assert!(Down::new(bad.0, bad.1, bad.2).unwrap_err().to_string().contains("down"));
     }
 }
+
+/// The level cloud a detection keeps is `rotate_into`'s, bit for bit, frame
+/// after frame of one detector, whatever rotates it (cpu-full and cpu in
+/// the pass that surveys their grid, the others apart): frames whose
+/// invalid pixels move (sparse rows, a dense frame, holes), a point whose
+/// rotation overflows f32, and a scanner's cloud. The masks are cpu-full's
+/// on those points.
+#[test]
+fn the_level_cloud_is_the_rotation_frame_after_frame() {
+    let s = level_scene(320, 240, 262.5, 30.0, 5.0, &level_objects(), Some(4));
+    let n = s.cloud.len();
+    let holes = |keep: &dyn Fn(usize) -> bool| {
+        let mut c = s.cloud.clone();
+        for i in (0..n).filter(|&i| !keep(i)) {
+            c.z[i] = [f32::NAN, 0.0, -1.0][i % 3];
+        }
+        c
+    };
+    let mut overflow = holes(&|i| i % 7 != 0);
+    let far = (0..n).find(|&i| overflow.is_valid(i)).unwrap();
+    (overflow.x[far], overflow.y[far], overflow.z[far]) = (3e38, 3e38, 3e38);
+    let frames = [
+        holes(&|i| (i / 320) % 5 == 0 || i % 11 == 0), // sparse: a stereo frame's rows
+        s.cloud.clone(),                               // dense
+        holes(&|i| (i / 4000) % 2 == 1),               // holes in other places
+        overflow,
+        holes(&|i| i % 3 != 1),
+    ];
+    let params = kinect(262.5);
+    let down = down(&s);
+    let c = params.derived().predicate;
+    for backend in [Backend::CpuFull, Backend::Cpu, Backend::CpuMulti] {
+        let mut detector = Detector::new(backend, params).unwrap();
+        for (k, cloud) in frames.iter().chain([&frames[1], &frames[0]]).enumerate() {
+            let d = detector.detect_with(cloud, Level::Given(down)).unwrap();
+            let mut want = Cloud::new(1, 1, vec![0.0], vec![0.0], vec![0.0]).unwrap();
+            obsdet::level::rotate_into(cloud, &down.rotation(), &mut want).unwrap();
+            let got = detector.level_cloud().expect("a level-frame detection keeps its points");
+            for (a, (g, w)) in [(&got.x, &want.x), (&got.y, &want.y), (&got.z, &want.z)].into_iter().enumerate() {
+                let bits = |v: &Vec<f32>| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert!(bits(g) == bits(w), "{backend}, frame {k}: axis {a} differs from rotate_into");
+            }
+            if backend == Backend::CpuFull {
+                same(&d.mask, &cpu::full::detect(cloud, &want, &c), &format!("frame {k}"));
+            }
+        }
+    }
+    // A scanner: valid by range, all around.
+    let scan = s.cloud.clone().into_scanner();
+    let mut detector = Detector::new(Backend::CpuFull, Preset::Lidar.params()).unwrap();
+    let d = detector.detect_with(&scan, Level::Given(down)).unwrap();
+    let mut want = scan.clone();
+    obsdet::level::rotate_into(&scan, &down.rotation(), &mut want).unwrap();
+    let got = detector.level_cloud().unwrap();
+    assert!(got.z.iter().zip(&want.z).all(|(g, w)| g.to_bits() == w.to_bits()), "scanner");
+    same(&d.mask, &cpu::full::detect(&scan, &want, &Preset::Lidar.params().derived().predicate), "scanner");
+}

@@ -113,7 +113,8 @@ pub struct ObsdetResult {
     /// The camera's height above the floor estimate, metres; NaN when this
     /// frame had no estimate.
     pub floor_height_m: f64,
-    /// The floor estimate and rotation's share of `ms`.
+    /// The floor estimate's share of `ms`, and the rotation's where it is a
+    /// pass of its own (cpu-full and cpu rotate in their grid's first pass).
     pub level_ms: f64,
 }
 

@@ -23,7 +23,8 @@ pub struct Report {
     pub np: u64,
     /// The detection alone, without file I/O, the orientation included.
     pub ms: f64,
-    /// The floor estimate and rotation's share of `ms`.
+    /// The floor estimate's share of `ms`, and the rotation's where it is a
+    /// pass of its own (cpu-full and cpu rotate in their grid's first pass).
     pub level_ms: f64,
     /// `{"source": "auto"|"given"|"camera", "down": [x, y, z], "pitch_deg",
     /// "roll_deg", "plane": {"inliers", "height_m"} or null, "note"}`.

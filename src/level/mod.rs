@@ -137,11 +137,7 @@ impl Rotation {
 /// all three where the camera-frame point is invalid, since validity is
 /// decided before rotating. `out` keeps its buffers from frame to frame.
 pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
-    if out.width() != cloud.width() || out.height() != cloud.height() || out.len() != cloud.len() {
-        let n = cloud.len();
-        let nan = || crate::cloud::try_filled(n, f32::NAN, "level-frame cloud");
-        *out = Cloud::new_unchecked(cloud.width(), cloud.height(), nan()?, nan()?, nan()?);
-    }
+    shape_like(cloud, out)?;
     // Blocks of points in parallel: every frame of the level frame pays
     // for this. A fixed size, not rows: an unorganized scan is one row.
     // Plain slices and no branch per point, so the loop is vectorized.
@@ -163,6 +159,17 @@ pub fn rotate_into(cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
                 (x[j], y[j], z[j]) = if valid { (q[0], q[1], q[2]) } else { (f32::NAN, f32::NAN, f32::NAN) };
             }
         });
+    Ok(())
+}
+
+/// `out` made the size of `cloud` (new buffers, NaN, only if it is not),
+/// for a rotation to write every point of.
+pub(crate) fn shape_like(cloud: &Cloud, out: &mut Cloud) -> Result<()> {
+    if out.width() != cloud.width() || out.height() != cloud.height() || out.len() != cloud.len() {
+        let n = cloud.len();
+        let nan = || crate::cloud::try_filled(n, f32::NAN, "level-frame cloud");
+        *out = Cloud::new_unchecked(cloud.width(), cloud.height(), nan()?, nan()?, nan()?);
+    }
     Ok(())
 }
 
@@ -206,7 +213,9 @@ pub struct Used {
     pub plane: Option<floor::Plane>,
     /// Why the estimate was not used, when it was not (one line).
     pub note: Option<String>,
-    /// Time of the floor estimate and the rotation, milliseconds.
+    /// Time of the floor estimate and of the rotation where it is a pass
+    /// of its own, milliseconds (cpu-full and cpu rotate in their grid's
+    /// first pass: that time is in the detection's alone).
     pub ms: f64,
 }
 

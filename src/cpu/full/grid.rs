@@ -31,8 +31,9 @@ const SUBS: usize = 1 << SUB_BITS;
 /// spread-out scene or scan, by the cap of two cells a point) keeps its
 /// cells: KITTI's stereo frame was 1.13–1.17× slower doubled again.
 const SPARSE: f64 = 100.0;
-/// Pixels per chunk of the parallel passes.
-const CHUNK: usize = 1 << 15;
+/// Pixels per chunk of the parallel passes (and of a survey given to
+/// [`Grid::build_surveyed`]).
+pub const CHUNK: usize = 1 << 15;
 
 /// One sub-cube's points: `start..end` in the sorted arrays, and their box.
 #[derive(Clone, Copy, Debug, Default)]
@@ -258,10 +259,22 @@ impl Grid {
     /// coordinates are finite, with cells of `wanted_cell` or a power of
     /// two times it.
     pub fn build(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
-        self.build_coarser(cloud, pts, wanted_cell, 0)
+        self.build_coarser(cloud, pts, wanted_cell, 0, false)
     }
 
-    fn build_coarser(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64, coarser: u32) {
+    /// [`Grid::build`] where [`Grid::surveys_mut`] holds the survey of
+    /// `pts` already, one a chunk of [`CHUNK`] pixels (the level frame's
+    /// rotation makes it in its own pass: [`keys::rotate_and_survey`]).
+    pub fn build_surveyed(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
+        self.build_coarser(cloud, pts, wanted_cell, 0, true)
+    }
+
+    /// The per-chunk surveys of the next [`Grid::build_surveyed`].
+    pub fn surveys_mut(&mut self) -> &mut Vec<Survey> {
+        &mut self.surveys
+    }
+
+    fn build_coarser(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64, coarser: u32, surveyed: bool) {
         let n = cloud.len();
         let inputs = Inputs {
             scanner: cloud.is_scanner(),
@@ -271,8 +284,10 @@ impl Grid {
         let inv = SUB as f64 / wanted_cell;
         // The usable points' count and bounds, chunk by chunk.
         let chunks = n.div_ceil(CHUNK);
-        // A coarser retry has this build's surveys already.
-        if coarser == 0 {
+        // A coarser retry has this build's surveys already. (A survey
+        // of another size is not this cloud's: made again.)
+        debug_assert!(!surveyed || self.surveys.len() == chunks, "a survey a chunk");
+        if coarser == 0 && !(surveyed && self.surveys.len() == chunks) {
             (0..chunks)
                 .into_par_iter()
                 .map(|c| keys::survey(&inputs, chunks::range(c, CHUNK, n)))
@@ -415,7 +430,7 @@ impl Grid {
                     part.count[k as usize] = 0;
                 }
             }
-            return self.build_coarser(cloud, pts, wanted_cell, 1);
+            return self.build_coarser(cloud, pts, wanted_cell, 1, true);
         }
         sized(&mut self.sorted, total, (0, 0));
         let out = Scatter(self.sorted.as_mut_ptr());

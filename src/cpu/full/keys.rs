@@ -3,8 +3,9 @@
 //! plain slices, compiled twice: for any x86-64 and, chosen at run time,
 //! for AVX2, where they run four or eight pixels a step (`floor` is then
 //! one instruction; on the base x86-64 it is a libm call).
-use crate::cloud::is_valid_for;
+use crate::cloud::{is_valid_for, Cloud};
 use crate::cpu::lanes::has_avx2;
+use crate::level::Rotation;
 use crate::threshold::{of_ordered, ordered};
 
 /// The coordinates a build reads: the cloud (validity) and the
@@ -118,6 +119,12 @@ fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
             hi[a] = if u { hi[a].max(o) } else { hi[a] };
         }
     }
+    surveyed(count, lo, hi)
+}
+
+/// The survey of `count` points with [`ordered`] bounds `lo`, `hi`.
+#[inline(always)]
+fn surveyed(count: u32, lo: [i32; 3], hi: [i32; 3]) -> Survey {
     match count {
         0 => Survey { count, lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] },
         _ => Survey {
@@ -126,6 +133,64 @@ fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
             hi: [of_ordered(hi[0]), of_ordered(hi[1]), of_ordered(hi[2])],
         },
     }
+}
+
+/// The level frame's rotation of pixels `range` of `cloud` into `out`
+/// (NaN where invalid: [`crate::level::rotate_into`]'s values) and, in the
+/// same pass, the [`survey`] of the rotated points: one read of the cloud
+/// and one write of its rotation, where a rotation and then a survey read
+/// both (the survey was a tenth of the level frame's grid on KITTI).
+pub fn rotate_and_survey(cloud: &Cloud, r: &Rotation, range: std::ops::Range<usize>, out: [&mut [f32]; 3]) -> Survey {
+    let c = [&cloud.x[range.clone()], &cloud.y[range.clone()], &cloud.z[range]];
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU was just checked to support AVX2.
+        return unsafe { rotate_and_survey_avx2(cloud.is_scanner(), r, c, out) };
+    }
+    match cloud.is_scanner() {
+        true => rotate_and_survey_in::<true>(r, c, out),
+        false => rotate_and_survey_in::<false>(r, c, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rotate_and_survey_avx2(scanner: bool, r: &Rotation, c: [&[f32]; 3], out: [&mut [f32]; 3]) -> Survey {
+    match scanner {
+        true => rotate_and_survey_in::<true>(r, c, out),
+        false => rotate_and_survey_in::<false>(r, c, out),
+    }
+}
+
+#[inline(always)]
+fn rotate_and_survey_in<const SCANNER: bool>(
+    r: &Rotation,
+    [cx, cy, cz]: [&[f32]; 3],
+    [ox, oy, oz]: [&mut [f32]; 3],
+) -> Survey {
+    let n = cx.len().min(cy.len()).min(cz.len()).min(ox.len()).min(oy.len()).min(oz.len());
+    let (cx, cy, cz, ox, oy, oz) = (&cx[..n], &cy[..n], &cz[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]);
+    let (mut count, mut lo, mut hi) = (0u32, [i32::MAX; 3], [i32::MIN; 3]);
+    let m = &r.0;
+    for i in 0..n {
+        let c = [cx[i], cy[i], cz[i]];
+        // `Rotation::apply`, written out: its `array::from_fn` is not
+        // inlined into the AVX2 copy, and a call per pixel stops the
+        // vectorizer. The same operations in the same order.
+        let row = |k: usize| (m[k][0] * c[0] + m[k][1] * c[1]) + m[k][2] * c[2];
+        let q = [row(0), row(1), row(2)];
+        let valid = is_valid_for(SCANNER, c[0], c[1], c[2]);
+        let q = if valid { q } else { [f32::NAN; 3] };
+        (ox[i], oy[i], oz[i]) = (q[0], q[1], q[2]);
+        let u = usable::<SCANNER>(c, q);
+        count += u as u32;
+        for a in 0..3 {
+            let o = ordered(q[a]);
+            lo[a] = if u { lo[a].min(o) } else { lo[a] };
+            hi[a] = if u { hi[a].max(o) } else { hi[a] };
+        }
+    }
+    surveyed(count, lo, hi)
 }
 
 /// Into the front of `out`, in pixel order, the (key, pixel) pair of each
@@ -366,6 +431,60 @@ mod tests {
                     false => keys_in::<false, false>(&rule, s, range.start as u32, &mut portable),
                 };
                 assert_eq!(&portable[..k], &want[..], "portable, scanner {scanner}, range {range:?}");
+            }
+        }
+    }
+
+    /// The rotation with its survey writes `rotate_into`'s values and
+    /// surveys them as [`survey`] does, on either path: invalid pixels
+    /// (NaN, zero and negative depths), one whose rotation overflows, a
+    /// scanner's validity.
+    #[test]
+    fn the_rotation_pass_surveys_what_it_writes() {
+        let mut next = crate::test_rng::uniform(11);
+        let n = 3 * BLOCK + 7;
+        let mut v: [Vec<f32>; 3] = Default::default();
+        for a in v.iter_mut() {
+            *a = (0..n).map(|_| (next() * 6.0 - 3.0) as f32).collect();
+        }
+        for i in 0..n {
+            if next() < 0.3 {
+                v[2][i] = [f32::NAN, 0.0, -1.0][i % 3];
+            }
+        }
+        (v[0][9], v[1][9], v[2][9]) = (3e38, 3e38, 3e38);
+        let r = crate::level::Down::from_pitch_roll(35.0, -10.0).unwrap().rotation();
+        for scanner in [false, true] {
+            let mut cloud = Cloud::new(n as u32, 1, v[0].clone(), v[1].clone(), v[2].clone()).unwrap();
+            if scanner {
+                cloud = cloud.into_scanner();
+            }
+            let mut want = cloud.clone();
+            crate::level::rotate_into(&cloud, &r, &mut want).unwrap();
+            let inputs = Inputs { scanner, cloud: [&cloud.x, &cloud.y, &cloud.z], pts: [&want.x, &want.y, &want.z] };
+            for range in [0..n, 5..n - 3] {
+                let expected = survey(&inputs, range.clone());
+                let c = [&cloud.x[range.clone()], &cloud.y[range.clone()], &cloud.z[range.clone()]];
+                let mut outs = vec![];
+                let mut out = [vec![0.0; range.len()], vec![0.0; range.len()], vec![0.0; range.len()]];
+                let [ox, oy, oz] = &mut out;
+                let fast = rotate_and_survey(&cloud, &r, range.clone(), [ox, oy, oz]);
+                outs.push((fast, out.clone()));
+                let [ox, oy, oz] = &mut out;
+                let portable = match scanner {
+                    true => rotate_and_survey_in::<true>(&r, c, [ox, oy, oz]),
+                    false => rotate_and_survey_in::<false>(&r, c, [ox, oy, oz]),
+                };
+                outs.push((portable, out));
+                for (k, (got, out)) in outs.iter().enumerate() {
+                    let what = format!("scanner {scanner}, range {range:?}, path {k}");
+                    assert_eq!((got.count, got.lo, got.hi), (expected.count, expected.lo, expected.hi), "{what}");
+                    for (o, w) in out.iter().zip([&want.x, &want.y, &want.z]) {
+                        let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(o), bits(&w[range.clone()]), "{what}");
+                    }
+                }
+                assert!(expected.count > 0 && (expected.count as usize) < range.len(), "some usable, not all");
             }
         }
     }

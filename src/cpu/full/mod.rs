@@ -19,6 +19,8 @@ mod search;
 
 use super::bounds::{Reach, SLACK};
 use crate::cloud::Cloud;
+use crate::error::Result;
+use crate::level::Rotation;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
 use grid::Grid;
@@ -55,8 +57,55 @@ impl Full {
     pub fn detect(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
         // Zeroed by the allocator (fresh pages need no pass to clear).
         let mut data = vec![0; cloud.len()];
-        self.search(cloud, pts, c, false, &mut data);
+        self.search(cloud, pts, c, false, &mut data, false);
         Mask::new(cloud.width(), cloud.height(), data)
+    }
+
+    /// [`Full::detect`] in the level frame of `r`: `cloud` rotated into
+    /// `leveled` (what [`crate::level::rotate_into`] writes, NaN where
+    /// invalid) in the pass that also surveys the grid's points, then
+    /// searched there: the same mask as `detect(cloud, leveled, c)`.
+    pub fn detect_level(
+        &mut self,
+        cloud: &Cloud,
+        r: &Rotation,
+        leveled: &mut Cloud,
+        c: &PredicateConsts,
+    ) -> Result<Mask> {
+        self.rotate(cloud, r, leveled)?;
+        let mut data = vec![0; cloud.len()];
+        self.search(cloud, leveled, c, false, &mut data, true);
+        Ok(Mask::new(cloud.width(), cloud.height(), data))
+    }
+
+    /// [`Full::detect_with_partners`] in the level frame of `r`, as
+    /// [`Full::detect_level`].
+    pub fn detect_level_with_partners(
+        &mut self,
+        cloud: &Cloud,
+        r: &Rotation,
+        leveled: &mut Cloud,
+        c: &PredicateConsts,
+    ) -> Result<(&Mask, &[AtomicU32])> {
+        self.rotate(cloud, r, leveled)?;
+        self.partners_in(cloud, leveled, c, true);
+        Ok((&self.mask, &self.partner))
+    }
+
+    /// `cloud` rotated by `r` into `out`, and the grid's survey of it.
+    fn rotate(&mut self, cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
+        crate::level::shape_like(cloud, out)?;
+        let n = cloud.len();
+        let (x, y, z) = (&mut out.x[..n], &mut out.y[..n], &mut out.z[..n]);
+        x.par_chunks_mut(grid::CHUNK)
+            .zip(y.par_chunks_mut(grid::CHUNK))
+            .zip(z.par_chunks_mut(grid::CHUNK))
+            .enumerate()
+            .map(|(k, ((x, y), z))| {
+                keys::rotate_and_survey(cloud, r, crate::chunks::range(k, grid::CHUNK, n), [x, y, z])
+            })
+            .collect_into_vec(self.grid.surveys_mut());
+        Ok(())
     }
 
     /// [`Full::detect`], and for each pixel of the mask the pixel of one
@@ -65,17 +114,36 @@ impl Full {
     /// until the next call (a stream of the `cpu` backend allocates no
     /// full mask a frame).
     pub fn detect_with_partners(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> (&Mask, &[AtomicU32]) {
-        let mut data = std::mem::take(&mut self.mask.data);
-        data.clear();
-        data.resize(cloud.len(), 0);
-        self.search(cloud, pts, c, true, &mut data);
-        self.mask = Mask::new(cloud.width(), cloud.height(), data);
+        self.partners_in(cloud, pts, c, false);
         (&self.mask, &self.partner)
     }
 
-    /// Into `data` (zeros, one a pixel), the full mask.
-    fn search(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, partners: bool, data: &mut [u8]) {
-        self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
+    /// The mask and partners into `self`, the grid's survey made here or
+    /// (`surveyed`) by the rotation.
+    fn partners_in(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts, surveyed: bool) {
+        let mut data = std::mem::take(&mut self.mask.data);
+        data.clear();
+        data.resize(cloud.len(), 0);
+        self.search(cloud, pts, c, true, &mut data, surveyed);
+        self.mask = Mask::new(cloud.width(), cloud.height(), data);
+    }
+
+    /// Into `data` (zeros, one a pixel), the full mask; the grid's survey
+    /// made here or (`surveyed`) by the rotation.
+    fn search(
+        &mut self,
+        cloud: &Cloud,
+        pts: &Cloud,
+        c: &PredicateConsts,
+        partners: bool,
+        data: &mut [u8],
+        surveyed: bool,
+    ) {
+        let cell = c.hmax as f64 / 3.0;
+        match surveyed {
+            true => self.grid.build_surveyed(cloud, pts, cell),
+            false => self.grid.build(cloud, pts, cell),
+        }
         let n = self.grid.len();
         self.found.truncate(n);
         self.found.iter_mut().for_each(|f| *f.get_mut() = false);
