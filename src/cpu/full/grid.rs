@@ -259,14 +259,15 @@ impl Grid {
     /// coordinates are finite, with cells of `wanted_cell` or a power of
     /// two times it.
     pub fn build(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
-        self.build_coarser(cloud, pts, wanted_cell, 0, false)
+        self.build_coarser(cloud, pts, wanted_cell, 0, false, false)
     }
 
     /// [`Grid::build`] where [`Grid::surveys_mut`] holds the survey of
-    /// `pts` already, one a chunk of [`CHUNK`] pixels (the level frame's
-    /// rotation makes it in its own pass: [`keys::rotate_and_survey`]).
+    /// `pts` already, one a chunk of [`CHUNK`] pixels, and `pts` is NaN
+    /// wherever `cloud` is invalid (the level frame's rotation makes both
+    /// in its own pass: [`keys::rotate_and_survey`]).
     pub fn build_surveyed(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64) {
-        self.build_coarser(cloud, pts, wanted_cell, 0, true)
+        self.build_coarser(cloud, pts, wanted_cell, 0, true, true)
     }
 
     /// The per-chunk surveys of the next [`Grid::build_surveyed`].
@@ -274,12 +275,23 @@ impl Grid {
         &mut self.surveys
     }
 
-    fn build_coarser(&mut self, cloud: &Cloud, pts: &Cloud, wanted_cell: f64, coarser: u32, surveyed: bool) {
+    /// With `surveyed`, `self.surveys` is `pts`'s survey; with `rotated`,
+    /// `pts` is NaN wherever `cloud` is invalid ([`keys::Inputs::rotated`]).
+    fn build_coarser(
+        &mut self,
+        cloud: &Cloud,
+        pts: &Cloud,
+        wanted_cell: f64,
+        coarser: u32,
+        surveyed: bool,
+        rotated: bool,
+    ) {
         let n = cloud.len();
         let inputs = Inputs {
             scanner: cloud.is_scanner(),
             cloud: [&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]],
             pts: [&pts.x[..n], &pts.y[..n], &pts.z[..n]],
+            rotated,
         };
         let inv = SUB as f64 / wanted_cell;
         // The usable points' count and bounds, chunk by chunk.
@@ -430,7 +442,7 @@ impl Grid {
                     part.count[k as usize] = 0;
                 }
             }
-            return self.build_coarser(cloud, pts, wanted_cell, 1, true);
+            return self.build_coarser(cloud, pts, wanted_cell, 1, true, rotated);
         }
         sized(&mut self.sorted, total, (0, 0));
         let out = Scatter(self.sorted.as_mut_ptr());

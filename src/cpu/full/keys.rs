@@ -15,6 +15,10 @@ pub struct Inputs<'a> {
     pub scanner: bool,
     pub cloud: [&'a [f32]; 3],
     pub pts: [&'a [f32]; 3],
+    /// `pts` is NaN wherever the cloud is invalid ([`rotate_and_survey`]
+    /// wrote it): a pixel is usable where its `pts` are finite, and the
+    /// keys read `pts` alone.
+    pub rotated: bool,
 }
 
 impl<'a> Inputs<'a> {
@@ -202,20 +206,29 @@ pub fn keys(inputs: &Inputs, rule: &KeyRule, range: std::ops::Range<usize>, out:
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU was just checked to support AVX2.
-        return unsafe { keys_avx2(inputs.scanner, rule, v, first, out) };
+        return unsafe { keys_avx2(inputs.scanner, inputs.rotated, rule, v, first, out) };
     }
-    match inputs.scanner {
-        true => keys_in::<true, false>(rule, v, first, out),
-        false => keys_in::<false, false>(rule, v, first, out),
+    match (inputs.rotated, inputs.scanner) {
+        (true, _) => keys_in::<false, false, true>(rule, v, first, out),
+        (false, true) => keys_in::<true, false, false>(rule, v, first, out),
+        (false, false) => keys_in::<false, false, false>(rule, v, first, out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn keys_avx2(scanner: bool, rule: &KeyRule, v: [&[f32]; 6], first: u32, out: &mut [(u32, u32)]) -> usize {
-    match scanner {
-        true => keys_in::<true, true>(rule, v, first, out),
-        false => keys_in::<false, true>(rule, v, first, out),
+fn keys_avx2(
+    scanner: bool,
+    rotated: bool,
+    rule: &KeyRule,
+    v: [&[f32]; 6],
+    first: u32,
+    out: &mut [(u32, u32)],
+) -> usize {
+    match (rotated, scanner) {
+        (true, _) => keys_in::<false, true, true>(rule, v, first, out),
+        (false, true) => keys_in::<true, true, false>(rule, v, first, out),
+        (false, false) => keys_in::<false, true, false>(rule, v, first, out),
     }
 }
 
@@ -231,8 +244,10 @@ struct Packed {
     pixel: [u32; BLOCK + 8],
 }
 
+/// `ROTATED`: usable where `pts` are finite (see [`Inputs::rotated`]);
+/// the cloud's coordinates are not read (half of the pass's reads).
 #[inline(always)]
-fn keys_in<const SCANNER: bool, const AVX2: bool>(
+fn keys_in<const SCANNER: bool, const AVX2: bool, const ROTATED: bool>(
     rule: &KeyRule,
     v: [&[f32]; 6],
     first: u32,
@@ -248,7 +263,11 @@ fn keys_in<const SCANNER: bool, const AVX2: bool>(
         let (mut usable_at, mut count) = ([0u32; BLOCK], 0);
         for (j, at) in usable_at[..m].iter_mut().enumerate() {
             let i = start + j;
-            let u = usable::<SCANNER>([cx[i], cy[i], cz[i]], [px[i], py[i], pz[i]]);
+            let p = [px[i], py[i], pz[i]];
+            let u = match ROTATED {
+                true => p[0].is_finite() & p[1].is_finite() & p[2].is_finite(),
+                false => usable::<SCANNER>([cx[i], cy[i], cz[i]], p),
+            };
             *at = (u as u32).wrapping_neg();
             count += u as usize;
         }
@@ -418,7 +437,7 @@ mod tests {
         v[4][3 * BLOCK + 5] = f32::INFINITY;
         let rule = KeyRule { inv: 12.0, lo: [-12, -12, -12], shift: 3, sub_shift: 1, dims: [7, 7, 7] };
         for scanner in [false, true] {
-            let inputs = Inputs { scanner, cloud: [&v[0], &v[1], &v[2]], pts: [&v[3], &v[4], &v[5]] };
+            let inputs = Inputs { scanner, cloud: [&v[0], &v[1], &v[2]], pts: [&v[3], &v[4], &v[5]], rotated: false };
             for range in [0..n, 3..n - 2, BLOCK + 5..2 * BLOCK + 9, masks..n] {
                 let s = inputs.slices(range.clone());
                 let want = reference(scanner, &rule, s, range.start as u32);
@@ -427,8 +446,8 @@ mod tests {
                 assert_eq!(&got[..k], &want[..], "scanner {scanner}, range {range:?}");
                 let mut portable = vec![(0, 0); range.len()];
                 let k = match scanner {
-                    true => keys_in::<true, false>(&rule, s, range.start as u32, &mut portable),
-                    false => keys_in::<false, false>(&rule, s, range.start as u32, &mut portable),
+                    true => keys_in::<true, false, false>(&rule, s, range.start as u32, &mut portable),
+                    false => keys_in::<false, false, false>(&rule, s, range.start as u32, &mut portable),
                 };
                 assert_eq!(&portable[..k], &want[..], "portable, scanner {scanner}, range {range:?}");
             }
@@ -461,7 +480,12 @@ mod tests {
             }
             let mut want = cloud.clone();
             crate::level::rotate_into(&cloud, &r, &mut want).unwrap();
-            let inputs = Inputs { scanner, cloud: [&cloud.x, &cloud.y, &cloud.z], pts: [&want.x, &want.y, &want.z] };
+            let inputs = Inputs {
+                scanner,
+                cloud: [&cloud.x, &cloud.y, &cloud.z],
+                pts: [&want.x, &want.y, &want.z],
+                rotated: false,
+            };
             for range in [0..n, 5..n - 3] {
                 let expected = survey(&inputs, range.clone());
                 let c = [&cloud.x[range.clone()], &cloud.y[range.clone()], &cloud.z[range.clone()]];
@@ -485,6 +509,16 @@ mod tests {
                     }
                 }
                 assert!(expected.count > 0 && (expected.count as usize) < range.len(), "some usable, not all");
+                // Its output keyed from itself alone: the same pairs.
+                let rule = KeyRule { inv: 8.0, lo: [-60, -60, -60], shift: 3, sub_shift: 1, dims: [16, 16, 16] };
+                let want_keys = reference(scanner, &rule, inputs.slices(range.clone()), range.start as u32);
+                let rotated = Inputs { rotated: true, ..inputs };
+                let mut got = vec![(0, 0); range.len()];
+                let k = keys(&rotated, &rule, range.clone(), &mut got);
+                assert_eq!(&got[..k], &want_keys[..], "rotated keys, scanner {scanner}, range {range:?}");
+                let k =
+                    keys_in::<false, false, true>(&rule, inputs.slices(range.clone()), range.start as u32, &mut got);
+                assert_eq!(&got[..k], &want_keys[..], "rotated portable keys, scanner {scanner}, range {range:?}");
             }
         }
     }
