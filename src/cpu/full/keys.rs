@@ -110,32 +110,51 @@ fn survey_avx2(scanner: bool, v: [&[f32]; 6]) -> Survey {
 fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
     // The bounds as integers of the same order (`ordered`): an integer
     // min and max vectorize, a float one does not without fast-math.
-    let (mut count, mut lo, mut hi) = (0u32, [i32::MAX; 3], [i32::MIN; 3]);
+    let mut b = Bounds::new();
     let n = v[0].len();
     let [cx, cy, cz, px, py, pz] = [&v[0][..n], &v[1][..n], &v[2][..n], &v[3][..n], &v[4][..n], &v[5][..n]];
     for i in 0..n {
         let p = [px[i], py[i], pz[i]];
-        let u = usable::<SCANNER>([cx[i], cy[i], cz[i]], p);
-        count += u as u32;
-        for a in 0..3 {
-            let o = ordered(p[a]);
-            lo[a] = if u { lo[a].min(o) } else { lo[a] };
-            hi[a] = if u { hi[a].max(o) } else { hi[a] };
-        }
+        b.add(usable::<SCANNER>([cx[i], cy[i], cz[i]], p), p);
     }
-    surveyed(count, lo, hi)
+    b.survey()
 }
 
-/// The survey of `count` points with [`ordered`] bounds `lo`, `hi`.
-#[inline(always)]
-fn surveyed(count: u32, lo: [i32; 3], hi: [i32; 3]) -> Survey {
-    match count {
-        0 => Survey { count, lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] },
-        _ => Survey {
-            count,
-            lo: [of_ordered(lo[0]), of_ordered(lo[1]), of_ordered(lo[2])],
-            hi: [of_ordered(hi[0]), of_ordered(hi[1]), of_ordered(hi[2])],
-        },
+/// A survey being made: the count and [`ordered`] bounds of the points
+/// added as usable, without a branch.
+struct Bounds {
+    count: u32,
+    lo: [i32; 3],
+    hi: [i32; 3],
+}
+
+impl Bounds {
+    #[inline(always)]
+    fn new() -> Self {
+        Bounds { count: 0, lo: [i32::MAX; 3], hi: [i32::MIN; 3] }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, u: bool, p: [f32; 3]) {
+        self.count += u as u32;
+        for a in 0..3 {
+            let o = ordered(p[a]);
+            self.lo[a] = if u { self.lo[a].min(o) } else { self.lo[a] };
+            self.hi[a] = if u { self.hi[a].max(o) } else { self.hi[a] };
+        }
+    }
+
+    #[inline(always)]
+    fn survey(self) -> Survey {
+        let Bounds { count, lo, hi } = self;
+        match count {
+            0 => Survey { count, lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] },
+            _ => Survey {
+                count,
+                lo: [of_ordered(lo[0]), of_ordered(lo[1]), of_ordered(lo[2])],
+                hi: [of_ordered(hi[0]), of_ordered(hi[1]), of_ordered(hi[2])],
+            },
+        }
     }
 }
 
@@ -174,7 +193,7 @@ fn rotate_and_survey_in<const SCANNER: bool>(
 ) -> Survey {
     let n = cx.len().min(cy.len()).min(cz.len()).min(ox.len()).min(oy.len()).min(oz.len());
     let (cx, cy, cz, ox, oy, oz) = (&cx[..n], &cy[..n], &cz[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]);
-    let (mut count, mut lo, mut hi) = (0u32, [i32::MAX; 3], [i32::MIN; 3]);
+    let mut b = Bounds::new();
     let m = &r.0;
     for i in 0..n {
         let c = [cx[i], cy[i], cz[i]];
@@ -186,15 +205,9 @@ fn rotate_and_survey_in<const SCANNER: bool>(
         let valid = is_valid_for(SCANNER, c[0], c[1], c[2]);
         let q = if valid { q } else { [f32::NAN; 3] };
         (ox[i], oy[i], oz[i]) = (q[0], q[1], q[2]);
-        let u = usable::<SCANNER>(c, q);
-        count += u as u32;
-        for a in 0..3 {
-            let o = ordered(q[a]);
-            lo[a] = if u { lo[a].min(o) } else { lo[a] };
-            hi[a] = if u { hi[a].max(o) } else { hi[a] };
-        }
+        b.add(usable::<SCANNER>(c, q), q);
     }
-    surveyed(count, lo, hi)
+    b.survey()
 }
 
 /// Into the front of `out`, in pixel order, the (key, pixel) pair of each
