@@ -137,8 +137,8 @@ impl Bounds {
     #[inline(always)]
     fn add(&mut self, u: bool, p: [f32; 3]) {
         self.count += u as u32;
-        for a in 0..3 {
-            let o = ordered(p[a]);
+        for (a, &v) in p.iter().enumerate() {
+            let o = ordered(v);
             self.lo[a] = if u { self.lo[a].min(o) } else { self.lo[a] };
             self.hi[a] = if u { self.hi[a].max(o) } else { self.hi[a] };
         }
