@@ -194,14 +194,10 @@ fn rotate_and_survey_in<const SCANNER: bool>(
     let n = cx.len().min(cy.len()).min(cz.len()).min(ox.len()).min(oy.len()).min(oz.len());
     let (cx, cy, cz, ox, oy, oz) = (&cx[..n], &cy[..n], &cz[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]);
     let mut b = Bounds::new();
-    let m = &r.0;
     for i in 0..n {
         let c = [cx[i], cy[i], cz[i]];
-        // `Rotation::apply`, written out: its `array::from_fn` is not
-        // inlined into the AVX2 copy, and a call per pixel stops the
-        // vectorizer. The same operations in the same order.
-        let row = |k: usize| (m[k][0] * c[0] + m[k][1] * c[1]) + m[k][2] * c[2];
-        let q = [row(0), row(1), row(2)];
+        // Inlined into the AVX2 copy and vectorized (no call in it).
+        let q = r.apply(c);
         let valid = is_valid_for(SCANNER, c[0], c[1], c[2]);
         let q = if valid { q } else { [f32::NAN; 3] };
         (ox[i], oy[i], oz[i]) = (q[0], q[1], q[2]);
