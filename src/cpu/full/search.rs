@@ -29,7 +29,12 @@ pub struct Search<'a> {
 /// the rest's all at once (a cell has at most 64 leaves: one bit each).
 const ONE_BY_ONE: usize = 4;
 
-/// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates.
+/// No leaf of a candidate cell has given partners yet.
+const NO_HINT: u32 = u32::MAX;
+
+/// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates
+/// (each: the leaf of it that last gave partners, or [`NO_HINT`]; the
+/// cell's slot).
 type Scratch = (Vec<u32>, Vec<(u32, u32)>);
 
 impl<'a> Search<'a> {
@@ -78,17 +83,20 @@ impl<'a> Search<'a> {
     fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates): &mut Scratch) {
         let (grid, reach) = (self.grid, &self.reach);
         grid.candidates(reach, slot, candidates);
+        // The sort keys are spent: the same field keeps each candidate's
+        // hint (see below).
+        candidates.iter_mut().for_each(|c| c.0 = NO_HINT);
         for a in grid.leaves(slot) {
             left.clear();
             left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
             // The candidate where this leaf's pivots last found partners
             // goes first for the next leaf (see below).
             let mut last_hit = 0;
-            'cells: for (j, &(_, t)) in candidates.iter().enumerate() {
+            'cells: for j in 0..candidates.len() {
                 if left.is_empty() {
                     break;
                 }
-                let t = t as usize;
+                let (hint, t) = (candidates[j].0 as usize, candidates[j].1 as usize);
                 if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
                     continue;
                 }
@@ -97,25 +105,33 @@ impl<'a> Search<'a> {
                 // done within them); if it is not, the others' tests run at
                 // once, without a branch each (on a noisy surface one that
                 // mispredicts about half the time: 14 % of milk_cartoon's
-                // camera frame).
+                // camera frame). Before them all, the hint: the leaf of t
+                // where the leaves of this cell before found partners last
+                // (neighbours' partners are neighbours: 0.82–0.85 of the
+                // time on grabber's camera frame, 0.93–0.99 on the other
+                // shared frames; 12–30 % fewer pivots tested against a leaf).
                 let leaves = grid.leaves(t);
                 let first = leaves.len().min(ONE_BY_ONE);
                 let (mut todo, mut rest_tested) = ((1u64 << first) - 1, first == leaves.len());
+                let mut hint_first = hint < leaves.len();
                 loop {
-                    if todo == 0 {
+                    if todo == 0 && !hint_first {
                         if rest_tested {
                             break;
                         }
                         rest_tested = true;
                         for (i, b) in leaves.iter().enumerate().skip(first) {
-                            todo |= (reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) as u64) << i;
+                            // The hint was looked at already.
+                            todo |= ((i != hint && reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))) as u64) << i;
                         }
                         continue;
                     }
-                    let i = todo.trailing_zeros() as usize;
-                    todo &= todo - 1;
+                    let i = if hint_first { hint } else { todo.trailing_zeros() as usize };
+                    todo &= !(1u64 << i);
+                    let one_by_one = i < first || hint_first;
+                    hint_first = false;
                     let b = &leaves[i];
-                    if i < first && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
+                    if one_by_one && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
                         continue;
                     }
                     if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
@@ -144,6 +160,7 @@ impl<'a> Search<'a> {
                     }
                     if kept < left.len() {
                         last_hit = j;
+                        candidates[j].0 = i as u32;
                     }
                     left.truncate(kept);
                     if left.is_empty() {
