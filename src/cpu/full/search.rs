@@ -92,11 +92,11 @@ impl<'a> Search<'a> {
             // The candidate where this leaf's pivots last found partners
             // goes first for the next leaf (see below).
             let mut last_hit = 0;
-            'cells: for j in 0..candidates.len() {
+            'cells: for (j, candidate) in candidates.iter_mut().enumerate() {
                 if left.is_empty() {
                     break;
                 }
-                let (hint, t) = (candidates[j].0 as usize, candidates[j].1 as usize);
+                let (hint, t) = (candidate.0 as usize, candidate.1 as usize);
                 if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
                     continue;
                 }
@@ -160,7 +160,7 @@ impl<'a> Search<'a> {
                     }
                     if kept < left.len() {
                         last_hit = j;
-                        candidates[j].0 = i as u32;
+                        candidate.0 = i as u32;
                     }
                     left.truncate(kept);
                     if left.is_empty() {
