@@ -1,7 +1,8 @@
 //! cpu-full's search over its [`Grid`]: leaf by leaf of pivots, the
-//! candidate cells nearest first, their leaves whose boxes may match the
-//! pivots' leaf, and in each such leaf the first partner of every pivot not
-//! yet marked, eight candidates a step.
+//! candidate cells nearest first (but the one where the last leaf found
+//! partners, and in each cell its leaf where they were found), their leaves
+//! whose boxes may match the pivots' leaf, and in each such leaf the first
+//! partner of every pivot not yet marked, eight candidates a step.
 use super::grid::{Grid, Leaf};
 use crate::cpu::bounds::{Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
