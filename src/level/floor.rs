@@ -8,6 +8,9 @@
 use crate::chunks::{split_at_ends, Slots};
 use crate::cloud::{is_valid_for, Cloud};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
+use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 /// The largest angle between the floor's upward normal and the camera's up.
 pub const MAX_TILT_DEG: f64 = 60.0;
@@ -74,38 +77,30 @@ impl Plane {
         self.height_of(p).abs() <= tolerance_at(scanner, &v)
     }
 
-    /// How many of the points (x, y, z columns) are valid and on the plane;
-    /// with `at`, how many of those points are on it.
-    fn count_holding(&self, scanner: bool, v: [&[f32]; 3], at: Option<&[u32]>) -> usize {
+    /// How many of the points (x, y, z columns, all valid) are on the plane.
+    fn count_holding(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.count_holding_avx2(scanner, v, at) };
+            return unsafe { self.count_holding_avx2(scanner, v) };
         }
-        self.count_holding_in(scanner, v, at)
+        self.count_holding_in(scanner, v)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn count_holding_avx2(&self, scanner: bool, v: [&[f32]; 3], at: Option<&[u32]>) -> usize {
-        self.count_holding_in(scanner, v, at)
+    fn count_holding_avx2(&self, scanner: bool, v: [&[f32]; 3]) -> usize {
+        self.count_holding_in(scanner, v)
     }
 
-    /// Over every point (a vectorized pass), or only at `at` (valid ones).
+    /// A vectorized pass over the points.
     #[inline(always)]
-    fn count_holding_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3], at: Option<&[u32]>) -> usize {
-        let mut count = 0;
-        if let Some(at) = at {
-            for &i in at {
-                let i = i as usize;
-                count += self.holds_for(scanner, [x[i], y[i], z[i]]) as usize;
-            }
-            return count;
-        }
+    fn count_holding_in(&self, scanner: bool, [x, y, z]: [&[f32]; 3]) -> usize {
         let m = x.len().min(y.len()).min(z.len());
         let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
+        let mut count = 0;
         for i in 0..m {
-            count += (is_valid_for(scanner, x[i], y[i], z[i]) & self.holds_for(scanner, [x[i], y[i], z[i]])) as usize;
+            count += self.holds_for(scanner, [x[i], y[i], z[i]]) as usize;
         }
         count
     }
@@ -145,40 +140,33 @@ impl Points {
         }
     }
 
-    /// The first `k` points.
-    fn truncate(&mut self, k: usize) {
-        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.t] {
-            v.truncate(k);
-        }
-    }
-
     /// The columns, x, y, z, t.
     fn columns(&self) -> [&[f64]; 4] {
         [self.x.as_slice(), self.y.as_slice(), self.z.as_slice(), self.t.as_slice()]
     }
 
-    /// How many points lie within their tolerance of the plane `n·p + d =
-    /// 0`: 256 hypotheses × 4096 points a frame. With `flags`, also each
-    /// point's 1 (within) or 0 (a refit's inliers).
-    fn count_near(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
+    /// How many of the points `r` lie within their tolerance of the plane
+    /// `n·p + d = 0`. With `flags` (one a point of `r`), also each point's
+    /// 1 (within) or 0 (a refit's inliers).
+    fn count_near(&self, n: &Vector3<f64>, d: f64, r: Range<usize>, flags: Option<&mut [u8]>) -> usize {
         #[cfg(target_arch = "x86_64")]
         if crate::cpu::lanes::has_avx2() {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { self.count_near_avx2(n, d, flags) };
+            return unsafe { self.count_near_avx2(n, d, r, flags) };
         }
-        self.count_near_in(n, d, flags)
+        self.count_near_in(n, d, r, flags)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn count_near_avx2(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
-        self.count_near_in(n, d, flags)
+    fn count_near_avx2(&self, n: &Vector3<f64>, d: f64, r: Range<usize>, flags: Option<&mut [u8]>) -> usize {
+        self.count_near_in(n, d, r, flags)
     }
 
     #[inline(always)]
-    fn count_near_in(&self, n: &Vector3<f64>, d: f64, flags: Option<&mut [u8]>) -> usize {
-        let m = self.len();
-        let [x, y, z, t] = self.columns();
+    fn count_near_in(&self, n: &Vector3<f64>, d: f64, r: Range<usize>, flags: Option<&mut [u8]>) -> usize {
+        let m = r.len();
+        let [x, y, z, t] = self.columns().map(|c| &c[r.clone()]);
         let (x, y, z, t) = (&x[..m], &y[..m], &z[..m], &t[..m]);
         let near = |i: usize| distance(n, d, [x[i], y[i], z[i]]) <= t[i];
         let mut count = 0;
@@ -198,60 +186,141 @@ impl Points {
         count
     }
 
+    /// A hypothesis' count over every point, or `None` as soon as it can
+    /// no longer reach `best` (the most inliers of a hypothesis counted so
+    /// far, on any thread): exact, since the hypothesis with the most
+    /// inliers always reaches every count so far and is never cut, and a
+    /// tie (won by the earlier hypothesis) is reached too. Most
+    /// hypotheses are cut after part of the points.
+    fn count_near_reaching(&self, n: &Vector3<f64>, d: f64, best: &AtomicUsize) -> Option<usize> {
+        const BLOCK: usize = 512;
+        let m = self.len();
+        let mut count = 0;
+        for start in (0..m).step_by(BLOCK) {
+            let end = (start + BLOCK).min(m);
+            count += self.count_near(n, d, start..end, None);
+            if count + (m - end) < best.load(Relaxed) {
+                return None;
+            }
+        }
+        best.fetch_max(count, Relaxed);
+        Some(count)
+    }
+
     /// Into `out`, in order, the points within their tolerance of the
-    /// plane; their sums (x, y, z), in order. The test runs vectorized over
-    /// all points into `flags`, then only the inliers are copied and added:
-    /// the sums are those of the inliers alone, in order, as before (one
+    /// plane; their sums (x, y, z), in order. The test runs vectorized into
+    /// `flags` and the inliers are copied, both in parallel by blocks
+    /// (`ends`: each block's end in `out`); then the copies are added in
+    /// order, so the sums are the inliers' own, in order, as before (one
     /// loop over every point that added −0.0 for the others, the identity
     /// of IEEE addition, cost twice as much in instructions).
-    fn near_into(&self, n: &Vector3<f64>, d: f64, flags: &mut Slots<u8>, out: &mut Points) -> [f64; 3] {
+    fn near_into(
+        &self,
+        n: &Vector3<f64>,
+        d: f64,
+        flags: &mut Slots<u8>,
+        ends: &mut Vec<u32>,
+        out: &mut Points,
+    ) -> [f64; 3] {
+        const BLOCK: usize = 1 << 13;
         let m = self.len();
-        self.count_near(n, d, Some(flags.reset(m)));
-        out.resize(m);
-        let [x, y, z, _] = self.columns();
-        let (ox, oy, oz) = (out.x.as_mut_slice(), out.y.as_mut_slice(), out.z.as_mut_slice());
-        let (mut k, mut sum) = (0, [0.0f64; 3]);
-        let mut add = |i: usize| {
-            (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
-            (sum[0], sum[1], sum[2]) = (sum[0] + x[i], sum[1] + y[i], sum[2] + z[i]);
-            k += 1;
-        };
-        for (w, bytes) in flags.as_slice().chunks(8).enumerate() {
-            let mut word = [0u8; 8];
-            word[..bytes.len()].copy_from_slice(bytes);
-            each_set(u64::from_le_bytes(word), |j| add(w * 8 + j));
+        let flags = flags.reset(m);
+        flags
+            .par_chunks_mut(BLOCK)
+            .enumerate()
+            .map(|(b, f)| self.count_near(n, d, b * BLOCK..b * BLOCK + f.len(), Some(f)) as u32)
+            .collect_into_vec(ends);
+        let mut total = 0;
+        for e in ends.iter_mut() {
+            (total, *e) = (total + *e, total + *e);
         }
-        out.truncate(k);
+        out.resize(total as usize);
+        let [x, y, z, _] = self.columns();
+        let flags = &*flags;
+        let Points { x: ox, y: oy, z: oz, .. } = out;
+        split_at_ends(ox.as_mut_slice(), ends)
+            .into_par_iter()
+            .zip(split_at_ends(oy.as_mut_slice(), ends))
+            .zip(split_at_ends(oz.as_mut_slice(), ends))
+            .enumerate()
+            .for_each(|(b, ((ox, oy), oz))| {
+                let first = b * BLOCK;
+                let mut k = 0;
+                for (w, bytes) in flags[first..(first + BLOCK).min(m)].chunks(8).enumerate() {
+                    let mut word = [0u8; 8];
+                    word[..bytes.len()].copy_from_slice(bytes);
+                    each_set(u64::from_le_bytes(word), |j| {
+                        let i = first + w * 8 + j;
+                        (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
+                        k += 1;
+                    });
+                }
+            });
+        let [x, y, z, _] = out.columns();
+        let mut sum = [0.0f64; 3];
+        for ((x, y), z) in x.iter().zip(y).zip(z) {
+            sum = [sum[0] + x, sum[1] + y, sum[2] + z];
+        }
         sum
     }
 }
 
-/// Into `out` (as long as the points), in order, `first + j` for each
-/// valid point j of the columns; how many. The validity of 64 points at a
-/// time is computed vectorized into bytes, then read eight at a time: a
-/// word of none or all valid (most, in a depth image's invalid regions and
-/// surfaces) is skipped or written at once, the others bit by bit. (A loop
-/// that wrote every point's index and advanced past the valid ones cost a
-/// store and an add per pixel, a third of the floor estimate on KITTI.)
-fn valid_indices(scanner: bool, v: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
+/// One chunk's valid points, in order: their camera-frame x, y, z.
+#[derive(Default)]
+struct Valid {
+    x: Slots<f32>,
+    y: Slots<f32>,
+    z: Slots<f32>,
+}
+
+impl Valid {
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    fn columns(&self) -> [&[f32]; 3] {
+        [self.x.as_slice(), self.y.as_slice(), self.z.as_slice()]
+    }
+
+    /// The valid points of the columns `v`, in order. The validity of 64
+    /// points at a time is computed vectorized into bytes, then read eight
+    /// at a time: a word of none or all valid (most, in a depth image's
+    /// invalid regions and surfaces) is skipped or copied at once, the
+    /// others point by point. Copies, not the pixels' indices: the sample
+    /// and the final count then read contiguous columns, not a gather over
+    /// the whole image (0.86–0.93 of the estimate's time on the shared
+    /// frames, alternating with the indices in one process).
+    fn keep(&mut self, scanner: bool, v: [&[f32]; 3]) {
+        let n = v[0].len();
+        // Every slot up to the count is written: no clearing pass.
+        let k = valid_points(scanner, v, [self.x.reset(n), self.y.reset(n), self.z.reset(n)]);
+        for c in [&mut self.x, &mut self.y, &mut self.z] {
+            c.truncate(k);
+        }
+    }
+}
+
+/// Into `out` (as long as the points), in order, the valid points of `v`;
+/// how many ([`Valid::keep`]).
+fn valid_points(scanner: bool, v: [&[f32]; 3], out: [&mut [f32]; 3]) -> usize {
     #[cfg(target_arch = "x86_64")]
     if crate::cpu::lanes::has_avx2() {
         // SAFETY: the CPU was just checked to support AVX2.
-        return unsafe { valid_indices_avx2(scanner, v, first, out) };
+        return unsafe { valid_points_avx2(scanner, v, out) };
     }
-    valid_indices_in(scanner, v, first, out)
+    valid_points_in(scanner, v, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn valid_indices_avx2(scanner: bool, v: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
-    valid_indices_in(scanner, v, first, out)
+fn valid_points_avx2(scanner: bool, v: [&[f32]; 3], out: [&mut [f32]; 3]) -> usize {
+    valid_points_in(scanner, v, out)
 }
 
 #[inline(always)]
-fn valid_indices_in(scanner: bool, [x, y, z]: [&[f32]; 3], first: u32, out: &mut [u32]) -> usize {
+fn valid_points_in(scanner: bool, [x, y, z]: [&[f32]; 3], [ox, oy, oz]: [&mut [f32]; 3]) -> usize {
     const ALL: u64 = 0x0101_0101_0101_0101;
-    let m = x.len().min(y.len()).min(z.len()).min(out.len());
+    let m = x.len().min(y.len()).min(z.len()).min(ox.len()).min(oy.len()).min(oz.len());
     let mut k = 0;
     for start in (0..m).step_by(64) {
         let end = (start + 64).min(m);
@@ -260,17 +329,17 @@ fn valid_indices_in(scanner: bool, [x, y, z]: [&[f32]; 3], first: u32, out: &mut
             *f = is_valid_for(scanner, x[j], y[j], z[j]) as u8;
         }
         for (w, bytes) in flags.chunks_exact(8).enumerate() {
-            let at = first + (start + 8 * w) as u32;
+            let at = start + 8 * w;
             let word = u64::from_le_bytes(bytes.try_into().expect("eight bytes"));
             if word == ALL {
-                for (t, o) in out[k..k + 8].iter_mut().enumerate() {
-                    *o = at + t as u32;
-                }
+                ox[k..k + 8].copy_from_slice(&x[at..at + 8]);
+                oy[k..k + 8].copy_from_slice(&y[at..at + 8]);
+                oz[k..k + 8].copy_from_slice(&z[at..at + 8]);
                 k += 8;
                 continue;
             }
             each_set(word, |j| {
-                out[k] = at + j as u32;
+                (ox[k], oy[k], oz[k]) = (x[at + j], y[at + j], z[at + j]);
                 k += 1;
             });
         }
@@ -298,13 +367,14 @@ fn distance(n: &Vector3<f64>, d: f64, p: [f64; 3]) -> f64 {
 /// stream allocates nothing here once its first frame is done.
 #[derive(Default)]
 pub struct Buffers {
-    /// Per chunk of pixels: its valid ones.
-    valid: Vec<Slots<u32>>,
+    /// Per chunk of pixels: its valid points.
+    valid: Vec<Valid>,
     hyp: Points,
     refine: Points,
     inliers: Points,
-    /// The refinement's inlier flags.
+    /// The refinement's inlier flags, and its blocks' ends.
     flags: Slots<u8>,
+    ends: Vec<u32>,
 }
 
 /// The floor plane of a frame, or one line saying why there is none.
@@ -314,7 +384,6 @@ pub fn estimate(cloud: &Cloud) -> Result<Plane, String> {
 
 /// [`estimate`] with buffers kept between frames.
 pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
-    use rayon::prelude::*;
     // Every step of this runs on every frame of `Level::Auto`: passes over
     // the pixels are parallel by chunk, the hypotheses parallel among
     // themselves; every sum keeps its sequential order, so the plane is
@@ -324,26 +393,19 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let scanner = cloud.is_scanner();
     let (cx, cy, cz) = (&cloud.x[..pixels], &cloud.y[..pixels], &cloud.z[..pixels]);
     let chunks = pixels.div_ceil(CHUNK);
-    // Each chunk's valid pixels, without a branch per pixel.
-    b.valid.resize_with(chunks, Slots::default);
+    // Each chunk's valid points, without a branch per pixel.
+    b.valid.resize_with(chunks, Valid::default);
     b.valid[..chunks].par_iter_mut().enumerate().for_each(|(c, list)| {
         let r = crate::chunks::range(c, CHUNK, pixels);
-        let (x, y, z) = (&cx[r.clone()], &cy[r.clone()], &cz[r.clone()]);
-        // Every slot up to the count is written below: no clearing pass.
-        let k = valid_indices(scanner, [x, y, z], r.start as u32, list.reset(x.len()));
-        list.truncate(k);
+        list.keep(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]]);
     });
     let lists = &b.valid[..chunks];
-    let valid: usize = lists.iter().map(Slots::len).sum();
+    let valid: usize = lists.iter().map(Valid::len).sum();
     if valid < 3 {
         return Err(format!("no floor plane: {valid} valid points"));
     }
     // Every `step`-th valid point (by rank) of each subsample, with its
     // tolerance.
-    let point = |i: u32| {
-        let p = cloud.point(i as usize);
-        Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
-    };
     // Each list's picks go to their own part of the sample: in parallel.
     let sample = |step: usize, out: &mut Points| {
         out.resize(valid.div_ceil(step));
@@ -363,10 +425,10 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             .zip(lists)
             .zip(&firsts)
             .for_each(|(((((x, y), z), t), list), &first)| {
-                let list = list.as_slice();
+                let [lx, ly, lz] = list.columns();
                 let picks = (first.next_multiple_of(step) - first..list.len()).step_by(step);
                 for ((((k, x), y), z), t) in picks.zip(x).zip(y).zip(z).zip(t) {
-                    let p = point(list[k]);
+                    let p = Vector3::new(lx[k] as f64, ly[k] as f64, lz[k] as f64);
                     (*x, *y, *z, *t) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
                 }
             });
@@ -382,6 +444,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let [hx, hy, hz, _] = hyp.columns();
     let at = |i: usize| Vector3::new(hx[i], hy[i], hz[i]);
     // The first hypothesis with the most inliers.
+    let most = AtomicUsize::new(0);
     let best = draws
         .par_iter()
         .enumerate()
@@ -391,7 +454,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             if -n.y < min_cos {
                 return None; // not below the camera, or too steep
             }
-            Some((hyp.count_near(&n, d, None), std::cmp::Reverse(k), n, d))
+            Some((hyp.count_near_reaching(&n, d, &most)?, std::cmp::Reverse(k), n, d))
         })
         .max_by_key(|h| (h.0, h.1));
     let Some((_, _, mut n, mut d)) = best else {
@@ -401,7 +464,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // normal is the covariance's smallest eigenvector.
     for _ in 0..3 {
         let inliers = &mut b.inliers;
-        let sums = refine.near_into(&n, d, &mut b.flags, inliers);
+        let sums = refine.near_into(&n, d, &mut b.flags, &mut b.ends, inliers);
         if inliers.len() < 3 {
             break;
         }
@@ -412,20 +475,7 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
         (n, d) = (m, e);
     }
     let plane = Plane { normal: [n.x, n.y, n.z], height_m: d, inliers: 0 };
-    let inliers: usize = (0..chunks)
-        .into_par_iter()
-        .map(|c| {
-            // A chunk mostly invalid (a stereo frame's sky, a scan's
-            // distant rings) is counted at its valid points: 0.5 → 0.2 ms
-            // on KITTI; a dense one by a pass over every pixel.
-            let (r, list) = (crate::chunks::range(c, CHUNK, pixels), lists[c].as_slice());
-            if 2 * list.len() < r.len() {
-                plane.count_holding(scanner, [cx, cy, cz], Some(list))
-            } else {
-                plane.count_holding(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]], None)
-            }
-        })
-        .sum();
+    let inliers: usize = lists.par_iter().map(|list| plane.count_holding(scanner, list.columns())).sum();
     let share = inliers as f64 / valid as f64;
     if share < MIN_SHARE {
         return Err(format!(
@@ -519,11 +569,11 @@ mod tests {
         move || (s.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// The valid points' indices, in order, for runs of valid and invalid
-    /// points (whole words of eight and parts), either validity rule, and
-    /// lengths that end inside a word and a block.
+    /// The valid points, in order, for runs of valid and invalid points
+    /// (whole words of eight and parts), either validity rule, and lengths
+    /// that end inside a word and a block.
     #[test]
-    fn valid_indices_are_the_valid_points_in_order() {
+    fn the_valid_points_are_kept_in_order() {
         let mut next = rng(3);
         for m in [0usize, 1, 7, 8, 63, 64, 65, 1000, 4099] {
             let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
@@ -532,7 +582,7 @@ mod tests {
                 let run = (i / 23) % 4;
                 let (a, b) = (next(), next());
                 let p = match run {
-                    0 => [1.0, 0.5, 2.0],
+                    0 => [1.0 + i as f32, 0.5, 2.0],
                     1 => [f32::NAN, 0.5, 2.0],
                     2 if a < 0.5 => [0.1, 0.2, -(b as f32)],
                     _ => [a as f32 - 0.5, 0.3, (b - 0.2) as f32],
@@ -542,11 +592,17 @@ mod tests {
                 z.push(p[2]);
             }
             for scanner in [false, true] {
-                let mut out = vec![u32::MAX; m];
-                let k = valid_indices(scanner, [&x, &y, &z], 100, &mut out);
-                let want: Vec<u32> =
-                    (0..m).filter(|&j| is_valid_for(scanner, x[j], y[j], z[j])).map(|j| 100 + j as u32).collect();
-                assert_eq!(&out[..k], &want[..], "m {m} scanner {scanner}");
+                // Kept buffers: a longer frame before leaves stale points.
+                let mut kept = Valid::default();
+                kept.keep(scanner, [&vec![7.0; m + 9], &vec![7.0; m + 9], &vec![7.0; m + 9]]);
+                kept.keep(scanner, [&x, &y, &z]);
+                let want: Vec<[u32; 3]> = (0..m)
+                    .filter(|&j| is_valid_for(scanner, x[j], y[j], z[j]))
+                    .map(|j| [x[j], y[j], z[j]].map(f32::to_bits))
+                    .collect();
+                let [kx, ky, kz] = kept.columns();
+                let got: Vec<[u32; 3]> = (0..kept.len()).map(|j| [kx[j], ky[j], kz[j]].map(f32::to_bits)).collect();
+                assert_eq!(got, want, "m {m} scanner {scanner}");
             }
         }
     }
@@ -583,7 +639,8 @@ mod tests {
     fn near_sums_are_the_sums_of_the_inliers() {
         let mut next = rng(5);
         let mut pts = Points::default();
-        let m = 5003;
+        // Three blocks of the parallel passes, the last a part.
+        let m = 20_003;
         pts.resize(m);
         for (c, col) in [&mut pts.x, &mut pts.y, &mut pts.z, &mut pts.t].into_iter().enumerate() {
             for (i, v) in col.as_mut_slice().iter_mut().enumerate() {
@@ -597,7 +654,7 @@ mod tests {
         }
         let (n, d) = (Vector3::new(0.0, -1.0, 0.0), 1.0);
         let mut inliers = Points::default();
-        let sums = pts.near_into(&n, d, &mut Slots::default(), &mut inliers);
+        let sums = pts.near_into(&n, d, &mut Slots::default(), &mut vec![], &mut inliers);
         assert!(inliers.len() > 100 && inliers.len() < m, "{}", inliers.len());
         let [x, y, z, _] = inliers.columns();
         let want = [x, y, z].map(|v| v.iter().fold(0.0, |s, &v| s + v));
@@ -611,6 +668,43 @@ mod tests {
             .collect();
         let got: Vec<[u64; 3]> = (0..inliers.len()).map(|i| [x[i], y[i], z[i]].map(f64::to_bits)).collect();
         assert_eq!(got, near);
+    }
+
+    /// A hypothesis' count is cut only when it is below the most so far:
+    /// one that ties it (and may win, being earlier) is counted in full.
+    #[test]
+    fn a_cut_count_could_not_have_been_the_most() {
+        let mut next = rng(13);
+        let m = 4099;
+        let mut pts = Points::default();
+        pts.resize(m);
+        for i in 0..m {
+            // A floor 1.2 m below under 40 % of the points, clutter above.
+            let (x, z) = (4.0 * next() - 2.0, 0.5 + 4.0 * next());
+            let y = if i % 5 < 2 { 1.2 + 0.004 * (next() - 0.5) } else { 1.2 - 1.5 * next() };
+            (pts.x.as_mut_slice()[i], pts.y.as_mut_slice()[i], pts.z.as_mut_slice()[i]) = (x, y, z);
+            pts.t.as_mut_slice()[i] = tolerance(z);
+        }
+        let (mut cut, most) = (0, AtomicUsize::new(0));
+        for k in 0..200 {
+            let tilt = if k % 4 == 0 { 0.0 } else { 0.6 * (next() - 0.5) };
+            let n = Vector3::new(tilt, -1.0, 0.1 * (next() - 0.5)).normalize();
+            let d = if k % 4 == 0 { 1.2 } else { 0.3 + next() };
+            let full = pts.count_near(&n, d, 0..m, None);
+            let before = most.load(Relaxed);
+            match pts.count_near_reaching(&n, d, &most) {
+                Some(c) => assert_eq!(c, full, "hypothesis {k}"),
+                None => {
+                    assert!(full < before, "hypothesis {k}: {full} inliers cut below {before}");
+                    cut += 1;
+                }
+            }
+            // A tie with the most so far is never cut.
+            let tie = AtomicUsize::new(full);
+            assert_eq!(pts.count_near_reaching(&n, d, &tie), Some(full), "hypothesis {k}: a tie");
+        }
+        assert!(cut > 100, "{cut} of 200 cut");
+        assert!(most.load(Relaxed) > m / 3, "the floor's count: {}", most.load(Relaxed));
     }
 
     /// A pitched camera over a noisy floor with a box: the same plane, bit
@@ -644,9 +738,8 @@ mod tests {
             .collect();
         assert!(planes[0].inliers > 10_000, "{:?}", planes[0]);
         assert!(planes.iter().all(|p| p == &planes[0]), "{planes:?}");
-        // The count, at the valid points of the first chunk (its rows above
-        // the horizon invalid) and over every pixel of the others, is the
-        // count over every valid point.
+        // The count over the chunks' kept points (the first chunk's rows
+        // above the horizon invalid) is the count over every valid point.
         let first = &cloud.z[..1 << 14];
         assert!(first.iter().filter(|z| z.is_nan()).count() > first.len() / 2);
         let holding = (0..cloud.len()).filter(|&i| cloud.is_valid(i) && planes[0].holds(cloud.point(i))).count();
