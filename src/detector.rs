@@ -250,10 +250,9 @@ impl Detector {
         }
         let start = Instant::now();
         // Counted in the time: every detection pays for its report. Its pass
-        // needs no orientation, so it runs beside the floor estimate, whose
-        // serial steps (the refits) leave a core free: 3 % of a Kinect
-        // level frame. Beside the detection it cost more than it saved
-        // (the grid's passes split their work by thread).
+        // needs no orientation, so with a given one it runs beside the
+        // rotation. Beside the detection it cost more than it saved (the
+        // grid's passes split their work by thread).
         let window = self.derived.window;
         let report = || crate::window::valid_and_work(cloud, &window);
         // cpu-full (and cpu, which runs it first) rotates the cloud in the
@@ -262,7 +261,15 @@ impl Detector {
         let rotate = !matches!(engine, Engine::CpuFull | Engine::CpuProper);
         let (used, (valid, np)) = match level {
             Level::Camera => (self.orient(cloud, level, rotate), report()),
-            _ => rayon::join(|| self.orient(cloud, level, rotate), report),
+            // The floor estimate copies the valid points: the report reads
+            // those, not every pixel (KITTI's stereo frame, a fifth of its
+            // pixels valid: 0.95–0.97 of the level frame's time; Kinect
+            // frames, mostly valid: no change).
+            Level::Auto => {
+                let used = self.orient(cloud, level, rotate);
+                (used, crate::window::valid_and_work_of(cloud, &window, &self.floor.valid_points()))
+            }
+            Level::Given(_) => rayon::join(|| self.orient(cloud, level, rotate), report),
         };
         let used = used?;
         let rule = Talukder(self.derived.predicate);

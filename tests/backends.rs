@@ -163,14 +163,17 @@ fn np_is_the_sum_of_paper_window_areas() {
 }
 
 /// Every backend reports the frame's valid points and Eq. (7) work, in
-/// both frames and on kept buffers: frames of several of the pass's
-/// chunks, a scanner's (whose work is its pairs) among them.
+/// both frames and on kept buffers (a larger frame's before: the level
+/// frame's report reads the floor estimate's copies of the valid points):
+/// frames of several of the pass's chunks, a scanner's (whose work is its
+/// pairs) among them.
 #[test]
 fn every_backend_reports_the_frames_valid_points_and_work() {
     let params = Preset::Kinect.params();
     let window = params.derived().window;
     let image = common::scene(256, 200, 7);
     let scan = common::scene(300, 120, 8).into_scanner();
+    let larger = common::scene(400, 300, 9);
     let cases: [(&Cloud, &[Backend]); 2] =
         [(&image, &[Backend::CpuMulti, Backend::Cpu, Backend::CpuFull, Backend::CpuK2]), (&scan, &[Backend::CpuFull])];
     for (cloud, backends) in cases {
@@ -190,6 +193,7 @@ fn every_backend_reports_the_frames_valid_points_and_work() {
         for &b in backends {
             let mut d = Detector::new(b, params).unwrap();
             let levels: &[Level] = if b.takes_level() { &[Level::Camera, Level::Auto] } else { &[Level::Camera] };
+            d.detect_with(&larger, levels[levels.len() - 1]).unwrap();
             for &level in levels {
                 for _ in 0..2 {
                     let r = d.detect_with(cloud, level).unwrap();

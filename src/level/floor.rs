@@ -367,14 +367,24 @@ fn distance(n: &Vector3<f64>, d: f64, p: [f64; 3]) -> f64 {
 /// stream allocates nothing here once its first frame is done.
 #[derive(Default)]
 pub struct Buffers {
-    /// Per chunk of pixels: its valid points.
+    /// Per chunk of pixels: its valid points (the first `chunks`).
     valid: Vec<Valid>,
+    chunks: usize,
     hyp: Points,
     refine: Points,
     inliers: Points,
     /// The refinement's inlier flags, and its blocks' ends.
     flags: Slots<u8>,
     ends: Vec<u32>,
+}
+
+impl Buffers {
+    /// The valid points (x, y, z columns, a chunk of pixels each, in
+    /// order) of the cloud of the last [`estimate_with`], whether or not it
+    /// found a plane: every estimate copies them first.
+    pub fn valid_points(&self) -> Vec<[&[f32]; 3]> {
+        self.valid[..self.chunks].iter().map(Valid::columns).collect()
+    }
 }
 
 /// The floor plane of a frame, or one line saying why there is none.
@@ -394,7 +404,8 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     let (cx, cy, cz) = (&cloud.x[..pixels], &cloud.y[..pixels], &cloud.z[..pixels]);
     let chunks = pixels.div_ceil(CHUNK);
     // Each chunk's valid points, without a branch per pixel.
-    b.valid.resize_with(chunks, Valid::default);
+    b.valid.resize_with(chunks.max(b.valid.len()), Valid::default);
+    b.chunks = chunks;
     b.valid[..chunks].par_iter_mut().enumerate().for_each(|(c, list)| {
         let r = crate::chunks::range(c, CHUNK, pixels);
         list.keep(scanner, [&cx[r.clone()], &cy[r.clone()], &cz[r]]);

@@ -7,7 +7,7 @@ mod work;
 
 pub use division::{ceil_div, floor_div};
 pub use policy::{Rect, WindowPolicy, CLASS_SIZES, FIXED_SIZE};
-pub use work::valid_and_work;
+pub use work::{valid_and_work, valid_and_work_of};
 
 /// The f32 numerators that size windows (docs/method.md, derived constants).
 #[derive(Clone, Copy, Debug, PartialEq)]

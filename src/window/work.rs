@@ -21,19 +21,40 @@ const CHUNK: usize = 1 << 15;
 /// 2^22 windows are 2^66).
 pub fn valid_and_work(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
     if cloud.is_scanner() {
-        let v = cloud.valid_count();
-        return (v, (v as u64).saturating_mul((v as u64).saturating_sub(1)));
+        return scanner_work(cloud.valid_count());
     }
-    let k = cloud.width().max(cloud.height());
     let n = cloud.len();
     let (xs, ys, zs) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
+    let chunk = |k: usize| {
+        let r = crate::chunks::range(k, CHUNK, n);
+        [&xs[r.clone()], &ys[r.clone()], &zs[r]]
+    };
+    work_of(c, cloud.width().max(cloud.height()), (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk))
+}
+
+/// [`valid_and_work`] of `cloud` from columns (x, y, z) that hold its
+/// valid points and none else, in any order and grouping (the floor
+/// estimate's copies: on KITTI's stereo frame a fifth of the pixels).
+pub fn valid_and_work_of(cloud: &Cloud, c: &WindowConsts, valid: &[[&[f32]; 3]]) -> (usize, u64) {
+    if cloud.is_scanner() {
+        return scanner_work(valid.iter().map(|v| v[0].len()).sum());
+    }
+    work_of(c, cloud.width().max(cloud.height()), valid.par_iter().copied())
+}
+
+/// `v` valid points of a scanner: `v·(v − 1)` pairs.
+fn scanner_work(v: usize) -> (usize, u64) {
+    (v, (v as u64).saturating_mul((v as u64).saturating_sub(1)))
+}
+
+/// The valid points among the columns and their work, in an image whose
+/// sides' larger is `k`: integer sums, the same however the points are
+/// grouped.
+fn work_of<'a>(c: &WindowConsts, k: u32, columns: impl ParallelIterator<Item = [&'a [f32]; 3]>) -> (usize, u64) {
     let fast = in_two_steps(c.c_w, k) && in_two_steps(c.c_h, k);
     let avx2 = crate::cpu::lanes::has_avx2();
-    (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|chunk| {
-            let r = crate::chunks::range(chunk, CHUNK, n);
-            let (x, y, z) = (&xs[r.clone()], &ys[r.clone()], &zs[r]);
+    columns
+        .map(|[x, y, z]| {
             if !fast {
                 return walking(c, k, [x, y, z]);
             }
