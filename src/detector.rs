@@ -259,17 +259,25 @@ impl Detector {
         // pass that surveys its grid: one read of the cloud, not two.
         let engine = self.backend.engine();
         let rotate = !matches!(engine, Engine::CpuFull | Engine::CpuProper);
-        let (used, (valid, np)) = match level {
-            Level::Camera => (self.orient(cloud, level, rotate), report()),
+        // In the camera frame cpu-full's grid (which `cpu` builds first)
+        // holds exactly the valid points: the report reads them after the
+        // search, not every pixel (KITTI's stereo frame: 0.93 of its time,
+        // 0.92 of its CPU time; Kinect frames 0.98 of their CPU time).
+        let from_grid = level == Level::Camera && !rotate;
+        let (used, report) = match level {
+            Level::Camera => (self.orient(cloud, level, rotate), (!from_grid).then(report)),
             // The floor estimate copies the valid points: the report reads
             // those, not every pixel (KITTI's stereo frame, a fifth of its
             // pixels valid: 0.95–0.97 of the level frame's time; Kinect
             // frames, mostly valid: no change).
             Level::Auto => {
                 let used = self.orient(cloud, level, rotate);
-                (used, crate::window::valid_and_work_of(cloud, &window, &self.floor.valid_points()))
+                (used, Some(crate::window::valid_and_work_of(cloud, &window, &self.floor.valid_points())))
             }
-            Level::Given(_) => rayon::join(|| self.orient(cloud, level, rotate), report),
+            Level::Given(_) => {
+                let (used, report) = rayon::join(|| self.orient(cloud, level, rotate), report);
+                (used, Some(report))
+            }
         };
         let used = used?;
         let rule = Talukder(self.derived.predicate);
@@ -290,6 +298,8 @@ impl Detector {
                 (mask, None)
             }
         };
+        let (valid, np) =
+            report.unwrap_or_else(|| crate::window::valid_and_work_of(cloud, &window, &[self.full.points()]));
         let ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(Detection { backend: self.backend, mask, valid, np, ms, stages, level: used })
     }

@@ -92,6 +92,13 @@ impl Full {
         Ok((&self.mask, &self.partner))
     }
 
+    /// The points of the last search's grid (x, y, z in the predicate's
+    /// frame, sorted by cell): the valid points whose coordinates there
+    /// are finite, so in the camera frame every valid point of the cloud.
+    pub fn points(&self) -> [&[f32]; 3] {
+        [&self.grid.x, &self.grid.y, &self.grid.z]
+    }
+
     /// `cloud` rotated by `r` into `out`, and the grid's survey of it.
     fn rotate(&mut self, cloud: &Cloud, r: &Rotation, out: &mut Cloud) -> Result<()> {
         crate::level::shape_like(cloud, out)?;
