@@ -39,7 +39,16 @@ pub fn valid_and_work_of(cloud: &Cloud, c: &WindowConsts, valid: &[[&[f32]; 3]])
     if cloud.is_scanner() {
         return scanner_work(valid.iter().map(|v| v[0].len()).sum());
     }
-    work_of(c, cloud.width().max(cloud.height()), valid.par_iter().copied())
+    // Long columns (a grid's points) in pieces, for the threads, as the
+    // pixels above (no change on this machine's two cores).
+    let pieces = valid.par_iter().flat_map(|&[x, y, z]| {
+        let n = x.len().min(y.len()).min(z.len());
+        (0..n.div_ceil(CHUNK)).into_par_iter().map(move |k| {
+            let r = crate::chunks::range(k, CHUNK, n);
+            [&x[r.clone()], &y[r.clone()], &z[r]]
+        })
+    });
+    work_of(c, cloud.width().max(cloud.height()), pieces)
 }
 
 /// `v` valid points of a scanner: `v·(v − 1)` pairs.
