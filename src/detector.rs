@@ -259,27 +259,27 @@ impl Detector {
         // pass that surveys its grid: one read of the cloud, not two.
         let engine = self.backend.engine();
         let rotate = !matches!(engine, Engine::CpuFull | Engine::CpuProper);
-        // In the camera frame cpu-full's grid (which `cpu` builds first)
-        // holds exactly the valid points: the report reads them after the
-        // search, not every pixel (KITTI's stereo frame: 0.93 of its time,
-        // 0.92 of its CPU time; Kinect frames 0.98 of their CPU time).
-        let from_grid = level == Level::Camera && !rotate;
         let (used, report) = match level {
-            Level::Camera => (self.orient(cloud, level, rotate), (!from_grid).then(report)),
-            // The floor estimate copies the valid points: the report reads
-            // those, not every pixel (KITTI's stereo frame, a fifth of its
-            // pixels valid: 0.95–0.97 of the level frame's time; Kinect
-            // frames, mostly valid: no change).
+            // In the camera frame cpu-full's grid (which `cpu` builds
+            // first) holds exactly the valid points: the report reads them
+            // after the search (`None` here), not every pixel (KITTI's
+            // stereo frame: 0.93 of its time, 0.92 of its CPU time; Kinect
+            // frames 0.98 of their CPU time).
+            Level::Camera if !rotate => (self.orient(cloud, level, rotate)?, None),
+            Level::Camera => (self.orient(cloud, level, rotate)?, Some(report())),
+            // The floor estimate copies this frame's valid points: the
+            // report reads those, not every pixel (KITTI's stereo frame, a
+            // fifth of its pixels valid: 0.95–0.97 of the level frame's
+            // time; Kinect frames, mostly valid: no change).
             Level::Auto => {
-                let used = self.orient(cloud, level, rotate);
+                let used = self.orient(cloud, level, rotate)?;
                 (used, Some(crate::window::valid_and_work_of(cloud, &window, &self.floor.valid_points())))
             }
             Level::Given(_) => {
                 let (used, report) = rayon::join(|| self.orient(cloud, level, rotate), report);
-                (used, Some(report))
+                (used?, Some(report))
             }
         };
-        let used = used?;
         let rule = Talukder(self.derived.predicate);
         let (consts, c) = (&self.derived.window, &self.derived.predicate);
         let (mask, stages) = match (engine, rotate || used.is_camera()) {

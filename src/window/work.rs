@@ -24,12 +24,7 @@ pub fn valid_and_work(cloud: &Cloud, c: &WindowConsts) -> (usize, u64) {
         return scanner_work(cloud.valid_count());
     }
     let n = cloud.len();
-    let (xs, ys, zs) = (&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]);
-    let chunk = |k: usize| {
-        let r = crate::chunks::range(k, CHUNK, n);
-        [&xs[r.clone()], &ys[r.clone()], &zs[r]]
-    };
-    work_of(c, cloud.width().max(cloud.height()), (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk))
+    work_of(c, cloud.width().max(cloud.height()), &[[&cloud.x[..n], &cloud.y[..n], &cloud.z[..n]]])
 }
 
 /// [`valid_and_work`] of `cloud` from columns (x, y, z) that hold its
@@ -39,16 +34,7 @@ pub fn valid_and_work_of(cloud: &Cloud, c: &WindowConsts, valid: &[[&[f32]; 3]])
     if cloud.is_scanner() {
         return scanner_work(valid.iter().map(|v| v[0].len()).sum());
     }
-    // Long columns (a grid's points) in pieces, for the threads, as the
-    // pixels above (no change on this machine's two cores).
-    let pieces = valid.par_iter().flat_map(|&[x, y, z]| {
-        let n = x.len().min(y.len()).min(z.len());
-        (0..n.div_ceil(CHUNK)).into_par_iter().map(move |k| {
-            let r = crate::chunks::range(k, CHUNK, n);
-            [&x[r.clone()], &y[r.clone()], &z[r]]
-        })
-    });
-    work_of(c, cloud.width().max(cloud.height()), pieces)
+    work_of(c, cloud.width().max(cloud.height()), valid)
 }
 
 /// `v` valid points of a scanner: `v·(v − 1)` pairs.
@@ -58,11 +44,18 @@ fn scanner_work(v: usize) -> (usize, u64) {
 
 /// The valid points among the columns and their work, in an image whose
 /// sides' larger is `k`: integer sums, the same however the points are
-/// grouped.
-fn work_of<'a>(c: &WindowConsts, k: u32, columns: impl ParallelIterator<Item = [&'a [f32]; 3]>) -> (usize, u64) {
+/// grouped. Each column in pieces of [`CHUNK`], for the threads.
+fn work_of(c: &WindowConsts, k: u32, columns: &[[&[f32]; 3]]) -> (usize, u64) {
+    let pieces = columns.par_iter().flat_map(|&[x, y, z]| {
+        let n = x.len().min(y.len()).min(z.len());
+        (0..n.div_ceil(CHUNK)).into_par_iter().map(move |p| {
+            let r = crate::chunks::range(p, CHUNK, n);
+            [&x[r.clone()], &y[r.clone()], &z[r]]
+        })
+    });
     let fast = in_two_steps(c.c_w, k) && in_two_steps(c.c_h, k);
     let avx2 = crate::cpu::lanes::has_avx2();
-    columns
+    pieces
         .map(|[x, y, z]| {
             if !fast {
                 return walking(c, k, [x, y, z]);
