@@ -244,16 +244,20 @@ impl Points {
             .zip(split_at_ends(oz.as_mut_slice(), ends))
             .enumerate()
             .for_each(|(b, ((ox, oy), oz))| {
-                let first = b * BLOCK;
+                let r = b * BLOCK..(b * BLOCK + BLOCK).min(m);
+                let (x, y, z, flags) = (&x[r.clone()], &y[r.clone()], &z[r.clone()], &flags[r]);
+                // Each point goes to the next free place, which only an
+                // inlier takes: no branch per point (most are inliers,
+                // the others scattered among them). Once the block's
+                // inliers are all in place, the points left are outliers.
+                let len = ox.len().min(oy.len()).min(oz.len());
                 let mut k = 0;
-                for (w, bytes) in flags[first..(first + BLOCK).min(m)].chunks(8).enumerate() {
-                    let mut word = [0u8; 8];
-                    word[..bytes.len()].copy_from_slice(bytes);
-                    each_set(u64::from_le_bytes(word), |j| {
-                        let i = first + w * 8 + j;
-                        (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
-                        k += 1;
-                    });
+                for (i, &f) in flags.iter().enumerate() {
+                    if k == len {
+                        break;
+                    }
+                    (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
+                    k += f as usize;
                 }
             });
         let [x, y, z, _] = out.columns();
