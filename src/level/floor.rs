@@ -441,10 +441,19 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
             .zip(&firsts)
             .for_each(|(((((x, y), z), t), list), &first)| {
                 let [lx, ly, lz] = list.columns();
-                let picks = (first.next_multiple_of(step) - first..list.len()).step_by(step);
-                for ((((k, x), y), z), t) in picks.zip(x).zip(y).zip(z).zip(t) {
+                let from = first.next_multiple_of(step) - first;
+                let picks = x.len().min(y.len()).min(z.len()).min(t.len());
+                // The pieces were cut so that every pick lies in its list:
+                // the last one checked once, the loop has no check a pick
+                // (the picks' iterator zipped with the outputs had one:
+                // without it the whole estimate takes 0.85–0.95 of the
+                // time, alternating in one process).
+                let in_list = lx.len().min(ly.len()).min(lz.len());
+                assert!(picks == 0 || from + (picks - 1) * step < in_list, "a list's picks lie in it");
+                for o in 0..picks {
+                    let k = from + o * step;
                     let p = Vector3::new(lx[k] as f64, ly[k] as f64, lz[k] as f64);
-                    (*x, *y, *z, *t) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
+                    (x[o], y[o], z[o], t[o]) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
                 }
             });
     };
@@ -619,6 +628,43 @@ mod tests {
                 let got: Vec<[u32; 3]> = (0..kept.len()).map(|j| [kx[j], ky[j], kz[j]].map(f32::to_bits)).collect();
                 assert_eq!(got, want, "m {m} scanner {scanner}");
             }
+        }
+    }
+
+    /// Both samples are every k-th valid point by rank (from the first),
+    /// with its tolerance, across the chunks' lists: each list's picks
+    /// start where the ranks before it left off.
+    #[test]
+    fn the_samples_are_every_kth_valid_point() {
+        let mut next = rng(11);
+        // Seven chunks of pixels, about 77 k valid: steps of 2 and 19.
+        let n = 100_003;
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        for i in 0..n {
+            let valid = (i / 5) % 3 != 0 || next() < 0.3;
+            x.push((next() - 0.5) as f32);
+            y.push(1.0 + 0.01 * next() as f32);
+            z.push(if valid { 0.5 + 3.0 * next() as f32 } else { 0.0 });
+        }
+        let cloud = Cloud::new(n as u32, 1, x, y, z).unwrap();
+        let mut b = Buffers::default();
+        let _ = estimate_with(&cloud, &mut b);
+        let valid: Vec<usize> = (0..n).filter(|&i| cloud.z[i] > 0.0).collect();
+        for (points, wanted) in [(&b.hyp, RANSAC_POINTS), (&b.refine, REFINE_POINTS)] {
+            let step = valid.len().div_ceil(wanted);
+            assert!(step > 1, "step {step}");
+            let want: Vec<[u64; 4]> = valid
+                .iter()
+                .step_by(step)
+                .map(|&i| {
+                    let p = [cloud.x[i], cloud.y[i], cloud.z[i]].map(f64::from);
+                    [p[0], p[1], p[2], tolerance(p[2])].map(f64::to_bits)
+                })
+                .collect();
+            let [px, py, pz, pt] = points.columns();
+            let got: Vec<[u64; 4]> =
+                (0..points.len()).map(|i| [px[i], py[i], pz[i], pt[i]].map(f64::to_bits)).collect();
+            assert_eq!(got, want, "step {step}");
         }
     }
 
