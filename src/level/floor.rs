@@ -328,6 +328,12 @@ fn valid_points_in(scanner: bool, [x, y, z]: [&[f32]; 3], [ox, oy, oz]: [&mut [f
     let mut k = 0;
     for start in (0..m).step_by(64) {
         let end = (start + 64).min(m);
+        // A camera's point is invalid where z is not positive, whatever x
+        // and y: a block with no such z is skipped before they are read
+        // (a stereo frame's holes and sky: most of KITTI's pixels).
+        if !scanner && !z[start..end].iter().fold(false, |any, &z| any | (z > 0.0)) {
+            continue;
+        }
         let mut flags = [0u8; 64];
         for (f, j) in flags.iter_mut().zip(start..end) {
             *f = is_valid_for(scanner, x[j], y[j], z[j]) as u8;
@@ -610,6 +616,12 @@ mod tests {
                     1 => [f32::NAN, 0.5, 2.0],
                     2 if a < 0.5 => [0.1, 0.2, -(b as f32)],
                     _ => [a as f32 - 0.5, 0.3, (b - 0.2) as f32],
+                };
+                // Whole blocks of 64 without a positive depth (skipped by
+                // a camera's rule), one with a NaN x.
+                let p = match i {
+                    128..320 => [if i == 200 { f32::NAN } else { p[0] }, p[1], 0.0],
+                    _ => p,
                 };
                 x.push(p[0]);
                 y.push(p[1]);
