@@ -30,6 +30,15 @@ pub fn is_valid_point(x: f32, y: f32, z: f32) -> bool {
     x.is_finite() & y.is_finite() & z.is_finite() & (z > 0.0)
 }
 
+/// Whether, by [`is_valid_point`], no point with these depths is valid
+/// whatever its x and y: no z is positive. A pass over a camera's pixels
+/// skips such a block before reading its x and y (a stereo frame's holes
+/// and sky are most of KITTI's pixels).
+#[inline(always)]
+pub fn no_valid_depth(z: &[f32]) -> bool {
+    !z.iter().fold(false, |any, &z| any | (z > 0.0))
+}
+
 /// A scanner's rule: finite and `(x·x + y·y) + z·z > 0` (f32, this order).
 #[inline(always)]
 pub fn is_valid_range_point(x: f32, y: f32, z: f32) -> bool {

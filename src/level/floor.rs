@@ -6,7 +6,7 @@
 //! (its upward normal within [`MAX_TILT_DEG`] of the camera's up axis,
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
 use crate::chunks::{split_at_ends, Slots};
-use crate::cloud::{is_valid_for, Cloud};
+use crate::cloud::{is_valid_for, no_valid_depth, Cloud};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -328,10 +328,7 @@ fn valid_points_in(scanner: bool, [x, y, z]: [&[f32]; 3], [ox, oy, oz]: [&mut [f
     let mut k = 0;
     for start in (0..m).step_by(64) {
         let end = (start + 64).min(m);
-        // A camera's point is invalid where z is not positive, whatever x
-        // and y: a block with no such z is skipped before they are read
-        // (a stereo frame's holes and sky: most of KITTI's pixels).
-        if !scanner && !z[start..end].iter().fold(false, |any, &z| any | (z > 0.0)) {
+        if !scanner && no_valid_depth(&z[start..end]) {
             continue;
         }
         let mut flags = [0u8; 64];

@@ -3,7 +3,7 @@
 //! plain slices, compiled twice: for any x86-64 and, chosen at run time,
 //! for AVX2, where they run four or eight pixels a step (`floor` is then
 //! one instruction; on the base x86-64 it is a libm call).
-use crate::cloud::{is_valid_for, Cloud};
+use crate::cloud::{is_valid_for, no_valid_depth, Cloud};
 use crate::cpu::lanes::has_avx2;
 use crate::level::Rotation;
 use crate::threshold::{of_ordered, ordered};
@@ -113,9 +113,15 @@ fn survey_in<const SCANNER: bool>(v: [&[f32]; 6]) -> Survey {
     let mut b = Bounds::new();
     let n = v[0].len();
     let [cx, cy, cz, px, py, pz] = [&v[0][..n], &v[1][..n], &v[2][..n], &v[3][..n], &v[4][..n], &v[5][..n]];
-    for i in 0..n {
-        let p = [px[i], py[i], pz[i]];
-        b.add(usable::<SCANNER>([cx[i], cy[i], cz[i]], p), p);
+    for start in (0..n).step_by(SKIP) {
+        let r = start..(start + SKIP).min(n);
+        if !SCANNER && no_valid_depth(&cz[r.clone()]) {
+            continue;
+        }
+        for i in r {
+            let p = [px[i], py[i], pz[i]];
+            b.add(usable::<SCANNER>([cx[i], cy[i], cz[i]], p), p);
+        }
     }
     b.survey()
 }
@@ -194,14 +200,23 @@ fn rotate_and_survey_in<const SCANNER: bool>(
     let n = cx.len().min(cy.len()).min(cz.len()).min(ox.len()).min(oy.len()).min(oz.len());
     let (cx, cy, cz, ox, oy, oz) = (&cx[..n], &cy[..n], &cz[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]);
     let mut b = Bounds::new();
-    for i in 0..n {
-        let c = [cx[i], cy[i], cz[i]];
-        // Inlined into the AVX2 copy and vectorized (no call in it).
-        let q = r.apply(c);
-        let valid = is_valid_for(SCANNER, c[0], c[1], c[2]);
-        let q = if valid { q } else { [f32::NAN; 3] };
-        (ox[i], oy[i], oz[i]) = (q[0], q[1], q[2]);
-        b.add(usable::<SCANNER>(c, q), q);
+    for start in (0..n).step_by(SKIP) {
+        let rg = start..(start + SKIP).min(n);
+        if !SCANNER && no_valid_depth(&cz[rg.clone()]) {
+            for o in [&mut ox[rg.clone()], &mut oy[rg.clone()], &mut oz[rg.clone()]] {
+                o.fill(f32::NAN);
+            }
+            continue;
+        }
+        for i in rg {
+            let c = [cx[i], cy[i], cz[i]];
+            // Inlined into the AVX2 copy and vectorized (no call in it).
+            let q = r.apply(c);
+            let valid = is_valid_for(SCANNER, c[0], c[1], c[2]);
+            let q = if valid { q } else { [f32::NAN; 3] };
+            (ox[i], oy[i], oz[i]) = (q[0], q[1], q[2]);
+            b.add(usable::<SCANNER>(c, q), q);
+        }
     }
     b.survey()
 }
@@ -241,6 +256,13 @@ fn keys_avx2(
     }
 }
 
+/// Pixels a test of [`no_valid_depth`] in the survey and the rotation: a
+/// block without a valid depth is not read further (KITTI's stereo frame:
+/// 0.96–0.975 of cpu-full's time in the camera frame, 0.95–0.97 of its CPU
+/// time in the level frame, with the keys' skip; the Kinect frames
+/// unchanged).
+const SKIP: usize = 64;
+
 /// Pixels a step of [`keys_in`].
 const BLOCK: usize = 256;
 
@@ -268,6 +290,17 @@ fn keys_in<const SCANNER: bool, const AVX2: bool, const ROTATED: bool>(
     let mut packed = Packed { x: [0.0; BLOCK + 8], y: [0.0; BLOCK + 8], z: [0.0; BLOCK + 8], pixel: [0; BLOCK + 8] };
     for start in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - start);
+        // A block without a point skipped on one column (most of KITTI's
+        // stereo pixels are holes or sky): NaN where invalid (`ROTATED`),
+        // else a camera's depth not positive.
+        let r = start..start + m;
+        let none = match ROTATED {
+            true => !pz[r].iter().fold(false, |any, z| any | z.is_finite()),
+            false => !SCANNER && no_valid_depth(&cz[r]),
+        };
+        if none {
+            continue;
+        }
         // All ones where usable: a lane mask.
         let (mut usable_at, mut count) = ([0u32; BLOCK], 0);
         for (j, at) in usable_at[..m].iter_mut().enumerate() {
@@ -476,7 +509,9 @@ mod tests {
             *a = (0..n).map(|_| (next() * 6.0 - 3.0) as f32).collect();
         }
         for i in 0..n {
-            if next() < 0.3 {
+            // A run of whole blocks without a valid depth (of the survey's
+            // and of the keys' steps), skipped unread.
+            if next() < 0.3 || (BLOCK..600).contains(&i) {
                 v[2][i] = [f32::NAN, 0.0, -1.0][i % 3];
             }
         }
@@ -496,7 +531,19 @@ mod tests {
                 rotated: false,
             };
             for range in [0..n, 5..n - 3] {
-                let expected = survey(&inputs, range.clone());
+                // The count and bounds of the usable points, one by one.
+                let mut expected = Survey { count: 0, lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] };
+                for i in range.clone() {
+                    let (c, q) = ([cloud.x[i], cloud.y[i], cloud.z[i]], [want.x[i], want.y[i], want.z[i]]);
+                    if is_valid_for(scanner, c[0], c[1], c[2]) && q.iter().all(|v| v.is_finite()) {
+                        expected.count += 1;
+                        for a in 0..3 {
+                            (expected.lo[a], expected.hi[a]) = (expected.lo[a].min(q[a]), expected.hi[a].max(q[a]));
+                        }
+                    }
+                }
+                let surveyed = survey(&inputs, range.clone());
+                assert_eq!((surveyed.count, surveyed.lo, surveyed.hi), (expected.count, expected.lo, expected.hi));
                 let c = [&cloud.x[range.clone()], &cloud.y[range.clone()], &cloud.z[range.clone()]];
                 let mut outs = vec![];
                 let mut out = [vec![0.0; range.len()], vec![0.0; range.len()], vec![0.0; range.len()]];
