@@ -537,8 +537,8 @@ mod tests {
                     let (c, q) = ([cloud.x[i], cloud.y[i], cloud.z[i]], [want.x[i], want.y[i], want.z[i]]);
                     if is_valid_for(scanner, c[0], c[1], c[2]) && q.iter().all(|v| v.is_finite()) {
                         expected.count += 1;
-                        for a in 0..3 {
-                            (expected.lo[a], expected.hi[a]) = (expected.lo[a].min(q[a]), expected.hi[a].max(q[a]));
+                        for (a, &v) in q.iter().enumerate() {
+                            (expected.lo[a], expected.hi[a]) = (expected.lo[a].min(v), expected.hi[a].max(v));
                         }
                     }
                 }
