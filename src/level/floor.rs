@@ -446,11 +446,11 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
                 let [lx, ly, lz] = list.columns();
                 let from = first.next_multiple_of(step) - first;
                 let picks = x.len().min(y.len()).min(z.len()).min(t.len());
-                // The pieces were cut so that every pick lies in its list:
-                // the last one checked once, the loop has no check a pick
-                // (the picks' iterator zipped with the outputs had one:
-                // without it the whole estimate takes 0.85–0.95 of the
-                // time, alternating in one process).
+                // The pieces were cut so that every pick lies in its list
+                // (checked once, for the last). An index loop over the
+                // outputs, where the picks' iterator zipped with four
+                // outputs was: the whole estimate takes 0.85–0.95 of the
+                // time (alternating in one process).
                 let in_list = lx.len().min(ly.len()).min(lz.len());
                 assert!(picks == 0 || from + (picks - 1) * step < in_list, "a list's picks lie in it");
                 for o in 0..picks {
