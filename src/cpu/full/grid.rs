@@ -89,6 +89,8 @@ pub struct Grid {
     surveys: Vec<Survey>,
     /// The cells some part touched, ascending.
     touched: Vec<u32>,
+    /// Part p's chunks: `cuts[p]..cuts[p + 1]`.
+    cuts: Vec<usize>,
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
@@ -336,7 +338,14 @@ impl Grid {
         // The keys in pixel order, in parts of whole chunks (one a thread),
         // each part counting its points per cell.
         let parts = rayon::current_num_threads().clamp(1, 8).min(chunks.max(1));
-        let part_chunks = |p: usize| chunks::range(p, chunks.div_ceil(parts), chunks);
+        // Runs of chunks of about equal work: a chunk's points, and a
+        // little for each of its pixels (a pass over an empty block reads
+        // its depths only). KITTI's stereo points lie in its lower rows:
+        // equal runs of chunks left most to one thread (balanced, 0.97 of
+        // its camera frame's time, alternating in one process).
+        chunks::balanced_cuts(chunks, |c| surveys[c].count as u64 + CHUNK as u64 / 32, parts, &mut self.cuts);
+        let cuts = &self.cuts;
+        let part_chunks = |p: usize| cuts[p]..cuts[p + 1];
         let mut ends = Vec::with_capacity(parts);
         for p in 0..parts {
             let here: u32 = surveys[part_chunks(p)].iter().map(|s| s.count).sum();
@@ -587,6 +596,36 @@ mod tests {
             *z = f32::NAN;
         }
         Cloud::new(n as u32, 1, x, y, z).unwrap()
+    }
+
+    /// A frame whose points all lie in its last chunks (KITTI's lie in its
+    /// lower rows): the parts split those points about evenly, and the grid
+    /// is the one a single thread builds (same cells, same order of points:
+    /// each part's chunks follow the last part's).
+    #[test]
+    fn parts_share_the_points_and_keep_their_order() {
+        let mut c = cloud(8 * CHUNK, 1.0, 7);
+        let empty = 5 * CHUNK;
+        c.z[..empty].iter_mut().for_each(|z| *z = 0.0);
+        let build = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut g = Grid::default();
+            pool.install(|| g.build(&c, &c, 0.2 / 3.0));
+            g
+        };
+        let (one, three) = (build(1), build(3));
+        assert_eq!((&one.filled, &one.points, &one.pixel), (&three.filled, &three.points, &three.pixel));
+        assert_eq!((&one.x, &one.y, &one.z), (&three.x, &three.y, &three.z));
+        let chunk_points: Vec<u32> = three.surveys.iter().map(|s| s.count).collect();
+        assert!(chunk_points[..5].iter().all(|&n| n == 0), "{chunk_points:?}");
+        let per_part: Vec<u32> = three.cuts.windows(2).map(|w| chunk_points[w[0]..w[1]].iter().sum()).collect();
+        assert_eq!(per_part.len(), 3);
+        // Three chunks of points, one a part (not the whole frame's
+        // chunks in equal runs, which gave the first part none).
+        assert!(
+            per_part.iter().all(|&n| n > 0 && n <= chunk_points[5..].iter().max().copied().unwrap()),
+            "{per_part:?}"
+        );
     }
 
     /// The grid built in reused buffers, over frames whose cells change in
