@@ -199,7 +199,34 @@ impl<'a> CellTables<'a> {
     /// The tables of one slot, whose points start at `base`.
     fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
         let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, .. } = self;
-        let (leaf_count, bounds) = (&mut leaf_count[0], &mut boxes[0]);
+        if seg.len() <= FEW {
+            // A few points (a sparse cloud's cells: KITTI's stereo frame
+            // holds 12 a cell): sorted in place by sub-cube, stably (the
+            // counting sort's order), then gathered; no table of every
+            // sub-cube to clear and walk (KITTI: 0.97–0.98 of the CPU time,
+            // either frame, alternating in one process; the Kinect frames'
+            // cells hold hundreds).
+            for i in 1..seg.len() {
+                let e = seg[i];
+                let mut j = i;
+                while j > 0 && seg[j - 1].0 > e.0 {
+                    seg[j] = seg[j - 1];
+                    j -= 1;
+                }
+                seg[j] = e;
+            }
+            for (k, e) in seg.iter().enumerate() {
+                let i = e.1 as usize;
+                (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
+            }
+            let runs = seg.chunk_by(|a, b| a.0 == b.0).scan(0, |at, run| {
+                let r = *at..*at + run.len();
+                *at = r.end;
+                Some(r)
+            });
+            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0]);
+            return;
+        }
         // Counts and cursors per sub-cube, a run of points of one
         // sub-cube in a register (as the cells' above).
         let mut start = [0u32; SUBS];
@@ -229,31 +256,49 @@ impl<'a> CellTables<'a> {
             (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
             at += 1;
         }
-        let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
-        let mut k = 0;
-        for s in (0..SUBS).filter(|&s| count[s] != 0) {
-            let r = start[s] as usize..(start[s] + count[s]) as usize;
-            let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-            for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
-                for &v in v {
-                    // Finite values: a select is one `minss`,
-                    // `f32::min` three (its NaN rule).
-                    lo[a] = if v < lo[a] { v } else { lo[a] };
-                    hi[a] = if v > hi[a] { v } else { hi[a] };
-                }
-            }
-            // The min and max of f32 values: exact in f64.
-            let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
-            for a in 0..3 {
-                clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
-                chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
-            }
-            leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
-            k += 1;
-        }
-        *leaf_count = k as u8;
-        *bounds = (clo, chi);
+        let runs = (0..SUBS).filter(|&s| count[s] != 0).map(|s| start[s] as usize..(start[s] + count[s]) as usize);
+        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0]);
     }
+}
+
+/// Points of a cell up to which its points are sorted in place, not
+/// counted by sub-cube.
+const FEW: usize = 24;
+
+/// The leaves of a cell from its runs of one sub-cube each (ranges of
+/// `x, y, z`, ascending), with their tight boxes, and the cell's box.
+#[inline(always)]
+fn cut_leaves(
+    runs: impl Iterator<Item = std::ops::Range<usize>>,
+    base: u32,
+    [x, y, z]: [&[f32]; 3],
+    leaves: &mut [Leaf],
+    leaf_count: &mut u8,
+    bounds: &mut ([f64; 3], [f64; 3]),
+) {
+    let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    let mut k = 0;
+    for r in runs {
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
+            for &v in v {
+                // Finite values: a select is one `minss`,
+                // `f32::min` three (its NaN rule).
+                lo[a] = if v < lo[a] { v } else { lo[a] };
+                hi[a] = if v > hi[a] { v } else { hi[a] };
+            }
+        }
+        // The min and max of f32 values: exact in f64.
+        let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
+        for a in 0..3 {
+            clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
+            chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
+        }
+        leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
+        k += 1;
+    }
+    *leaf_count = k as u8;
+    *bounds = (clo, chi);
 }
 
 impl Grid {
@@ -596,6 +641,67 @@ mod tests {
             *z = f32::NAN;
         }
         Cloud::new(n as u32, 1, x, y, z).unwrap()
+    }
+
+    /// Every cell's leaves, few points or many (both sorts): one leaf a
+    /// sub-cube, ascending, each holding its points in pixel order (the
+    /// counting sort's, stable) with their exact box; the cell's box
+    /// bounds its leaves'. Keys made again by the keys' rule.
+    #[test]
+    fn leaves_hold_one_sub_cube_each_in_pixel_order() {
+        let (mut few, mut many) = (0, 0);
+        for (n, spread, seed) in [(3_000, 3.0, 11), (20_000, 2.0, 12), (60_000, 0.4, 13), (400, 0.3, 14)] {
+            let c = cloud(n, spread, seed);
+            let mut g = Grid::default();
+            g.build(&c, &c, 0.2 / 3.0);
+            let sub_shift = g.shift - SUB.trailing_zeros();
+            let rule = KeyRule { inv: g.inv, lo: g.lo, shift: g.shift, sub_shift, dims: g.dims };
+            for s in 0..g.filled.len() {
+                let members = g.points[s] as usize..g.points[s + 1] as usize;
+                match members.len() <= FEW {
+                    true => few += 1,
+                    false => many += 1,
+                }
+                let mut at = members.start;
+                let mut last_sub = None;
+                let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
+                for l in g.leaves(s) {
+                    assert_eq!(l.start as usize, at, "cell {s}: leaves cover its points in order");
+                    at = l.end as usize;
+                    let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+                    let mut subs = vec![];
+                    for q in l.start as usize..l.end as usize {
+                        let p = [g.x[q], g.y[q], g.z[q]];
+                        let i = g.pixel[q] as usize;
+                        assert_eq!(
+                            p.map(f32::to_bits),
+                            [c.x[i], c.y[i], c.z[i]].map(f32::to_bits),
+                            "the pixel's point"
+                        );
+                        let key = rule.key(p);
+                        assert_eq!(key >> SUB_BITS, g.filled[s], "cell {s}: a point of another cell");
+                        subs.push(key & (SUBS as u32 - 1));
+                        for a in 0..3 {
+                            (lo[a], hi[a]) = (lo[a].min(p[a] as f64), hi[a].max(p[a] as f64));
+                        }
+                        assert!(
+                            q == l.start as usize || g.pixel[q - 1] < g.pixel[q],
+                            "cell {s}: pixel order in a leaf"
+                        );
+                    }
+                    assert!(subs.iter().all(|&u| u == subs[0]), "cell {s}: a leaf of one sub-cube");
+                    assert!(last_sub < Some(subs[0]), "cell {s}: leaves by ascending sub-cube");
+                    last_sub = Some(subs[0]);
+                    assert_eq!((l.lo, l.hi), (lo, hi), "cell {s}: a leaf's tight box");
+                    for a in 0..3 {
+                        (clo[a], chi[a]) = (clo[a].min(lo[a]), chi[a].max(hi[a]));
+                    }
+                }
+                assert_eq!(at, members.end, "cell {s}: leaves cover its points");
+                assert_eq!(g.boxes[s], (clo, chi), "cell {s}: its box");
+            }
+        }
+        assert!(few > 100 && many > 100, "cells of few points {few}, of many {many}");
     }
 
     /// A frame whose points all lie in its last chunks (KITTI's lie in its

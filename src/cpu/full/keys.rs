@@ -68,7 +68,7 @@ impl KeyRule {
     /// outside the bounds (not usable, its key thrown away) must not trip
     /// an overflow check.
     #[inline(always)]
-    fn key(&self, p: [f32; 3]) -> u32 {
+    pub(super) fn key(&self, p: [f32; 3]) -> u32 {
         // (No `array::map` here or below: it is not inlined into the AVX2
         // copies, and a call per pixel stops the vectorizer.)
         let r = |a: usize| fine_of(p[a] as f64, self.inv).wrapping_sub(self.lo[a]) as u32;
