@@ -1,7 +1,8 @@
 //! The shared Kinect frames for the benches. `OBSDET_BENCH_FRAMES=milk,tum`
 //! picks frames (default: all three), `OBSDET_BENCH_HALF=1` halves their
 //! resolution and the focal length (the same scene, a quarter the pixels,
-//! windows half as wide: for quick runs on slow devices).
+//! windows half as wide: for quick runs on slow devices). [`kitti`] is the
+//! KITTI stereo frame.
 use obsdet::io::{self, CameraFile, ImageOptions};
 use obsdet::{Cloud, Params, Preset};
 use std::path::PathBuf;
@@ -44,4 +45,29 @@ pub fn frames() -> Vec<Frame> {
             }
         })
         .collect()
+}
+
+/// The KITTI stereo frame (1242×375 disparities, a fifth of them valid)
+/// with the kinect preset's thresholds and the frame's own focal length,
+/// as the README's KITTI timings; `None` (and a line saying why) if it
+/// cannot be read, or when `OBSDET_BENCH_FRAMES` does not name `kitti`
+/// (it is then not wanted; the default names it). Never halved.
+// Only benches/cpu.rs times it; the other benches share this module.
+#[allow(dead_code)]
+pub fn kitti() -> Option<Frame> {
+    let wanted = std::env::var("OBSDET_BENCH_FRAMES").map_or(true, |w| w.split(',').any(|w| w == "kitti"));
+    if !wanted {
+        return None;
+    }
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/stereo/kitti2015_000005_10_disparity.png");
+    let (fx, cx, cy) = (721.5377, 609.5593, 172.854);
+    let camera = CameraFile { fx, fy: fx, cx, cy, depth_scale: 1000.0, baseline: Some(0.5327), size: None };
+    match io::load(&path, &ImageOptions { camera: Some(camera), disparity: true, ..Default::default() }) {
+        Ok(f) => Some(Frame { name: "kitti", cloud: f.cloud, params: Params { focal: fx, ..Preset::Kinect.params() } }),
+        Err(e) => {
+            eprintln!("skipping kitti: {e}");
+            None
+        }
+    }
 }
