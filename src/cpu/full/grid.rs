@@ -201,20 +201,13 @@ impl<'a> CellTables<'a> {
         let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, .. } = self;
         if seg.len() <= FEW {
             // A few points (a sparse cloud's cells: KITTI's stereo frame
-            // holds 12 a cell): sorted in place by sub-cube, stably (the
-            // counting sort's order), then gathered; no table of every
+            // holds 12 a cell): sorted by sub-cube, stably (the counting
+            // sort's order; std's sort of so few keeps its scratch on the
+            // stack: no allocation a frame), then gathered; no table of every
             // sub-cube to clear and walk (KITTI: 0.97–0.98 of the CPU time,
             // either frame, alternating in one process; the Kinect frames'
             // cells hold hundreds).
-            for i in 1..seg.len() {
-                let e = seg[i];
-                let mut j = i;
-                while j > 0 && seg[j - 1].0 > e.0 {
-                    seg[j] = seg[j - 1];
-                    j -= 1;
-                }
-                seg[j] = e;
-            }
+            seg.sort_by_key(|e| e.0);
             for (k, e) in seg.iter().enumerate() {
                 let i = e.1 as usize;
                 (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
