@@ -370,3 +370,61 @@ fn cxx_loops_give_the_same_mask_beside_the_fair_baselines() {
     let o = obsdet(&["bench", "--cxx", "--scaling"]);
     assert!(!o.status.success() && text(&o).contains("cannot be used with"), "{}", text(&o));
 }
+
+/// `--scenes N` renders N generated rooms as Kinect-like depth images with
+/// their cameras into --out/scenes and benches them as one more log; the
+/// same N renders the same files; bad calls name what is wrong.
+#[test]
+fn scenes_are_rendered_as_kinect_frames_and_benched_as_one_more_log() {
+    let dir = out_dir("bench-scenes");
+    let (_, one) = inputs(&dir);
+    let out = dir.join("out");
+    let args =
+        ["bench", "--scenes", "2", "--backends", "cpu-full", "--out", out.to_str().unwrap(), one.to_str().unwrap()];
+    let o = obsdet(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let scenes = out.join("scenes");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let frames = report["frames"].as_array().unwrap();
+    let logs: Vec<&str> = frames.iter().map(|f| f["log"].as_str().unwrap()).collect();
+    assert_eq!(logs, ["one", "scenes", "scenes"], "{report}");
+    for (k, f) in frames[1..].iter().enumerate() {
+        let png = scenes.join(format!("room-{:02}.png", k + 1));
+        assert_eq!(f["path"].as_str().unwrap(), png.display().to_string());
+        assert_eq!((f["width"].as_u64(), f["height"].as_u64()), (Some(640), Some(480)));
+        assert!(f["valid"].as_u64().unwrap() > 150_000, "{f}");
+        // The camera beside it is the one the frame was read with.
+        let camera = io::CameraFile::read(&png.with_extension("toml")).unwrap();
+        assert_eq!((camera.fx, camera.fy, camera.size), (525.0, 525.0, Some([640, 480])));
+        assert_eq!(f["focal"].as_f64(), Some(525.0));
+        let depth = io::png::read_u16(&png).unwrap();
+        assert!(depth.data.iter().all(|&d| d == 0 || (500..8000).contains(&d)));
+        // Boxes and walls stand in every room: obstacles, not the whole frame.
+        let run =
+            report["runs"].as_array().unwrap().iter().find(|r| r["frame"].as_u64() == Some(k as u64 + 1)).unwrap();
+        let obstacles = run["obstacles"].as_u64().unwrap();
+        assert!(obstacles > 1000 && obstacles < f["valid"].as_u64().unwrap(), "{run}");
+    }
+    let first = std::fs::read(scenes.join("room-01.png")).unwrap();
+    assert_ne!(first, std::fs::read(scenes.join("room-02.png")).unwrap(), "two rooms, two pictures");
+    // Again: the same files, rewritten whole.
+    let o = obsdet(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(first, std::fs::read(scenes.join("room-01.png")).unwrap());
+    let out = out.to_str().unwrap();
+    let taken = scenes.join("room-01.png");
+    let cases: &[(&[&str], &str)] = &[
+        (&["bench", "--scenes", "0", "--out", out], "scenes: must be 1 to 99, not 0"),
+        (&["bench", "--scenes", "100", "--out", out], "1 to 99"),
+        (&["bench", "--scenes", "1", "--fx", "500", "--out", out], "own camera"),
+        (&["bench", "--scenes", "1", "--scaling", "--out", out], "cannot be used with"),
+        (&["bench", "--scenes", "1", taken.to_str().unwrap(), "--out", out], "would overwrite the input"),
+    ];
+    for (args, needle) in cases {
+        let o = obsdet(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

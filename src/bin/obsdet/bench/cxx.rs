@@ -57,8 +57,10 @@ fn time(d: &mut Detector, cloud: &obsdet::Cloud, repeat: usize) -> Result<(f64, 
     Ok((best.0, best.1.expect("repeat ≥ 1")))
 }
 
-pub fn run(a: &BenchArgs) -> Result<()> {
-    let frames = super::frames_of(&a.inputs)?;
+/// On the frames of the inputs and then on `scenes` (`--scenes`).
+pub fn run(a: &BenchArgs, scenes: &[PathBuf]) -> Result<()> {
+    let mut frames = super::frames_of(&a.inputs)?;
+    frames.extend_from_slice(scenes);
     let work = super::prepare_out(a, &frames, "cxx.md", "cxx")?;
     let binary = build(&work)?;
     let mut t = String::from("# The fair baselines against C++ -O3 loops\n\n");

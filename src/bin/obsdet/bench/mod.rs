@@ -5,6 +5,7 @@ mod options;
 pub(crate) mod peer;
 pub(crate) mod plots;
 mod record;
+mod rooms;
 pub(crate) mod scaling;
 mod system;
 mod tables;
@@ -27,7 +28,7 @@ use std::time::Instant;
 pub struct BenchArgs {
     /// Frames (.pcd, 16-bit .png/.tif/.tiff) or directories. A directory is a
     /// log whose frames run in name order; a file is a log of one frame.
-    #[arg(required_unless_present = "scaling", value_name = "INPUT")]
+    #[arg(required_unless_present_any = ["scaling", "scenes"], value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
     /// Backends to time, comma-separated. Default: every backend but
     /// cpu-full, with the vk ones only on a GPU (not on a CPU device).
@@ -68,6 +69,53 @@ pub struct BenchArgs {
     /// bit. Writes cxx.md.
     #[arg(long, conflicts_with_all = ["scaling", "peer", "reference", "backends"])]
     pub cxx: bool,
+    /// Also N generated indoor scenes, one more log after the inputs
+    /// (with --cxx too): rooms drawn from seeds 1 to N (a camera 0.4–1.6 m
+    /// up, pitched 0–35° down and rolled ±8°, walls, 3–9 boxes of 3 cm to
+    /// 1.2 m), rendered as Kinect-like 640×480 depth images (its axial
+    /// noise, millimetres, 0.5–8 m) into --out/scenes: room-01.png with
+    /// room-01.toml, its camera, and so on.
+    #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "peer"])]
+    pub scenes: Option<usize>,
+}
+
+/// The most scenes `--scenes` renders (two digits in their names).
+const MAX_SCENES: usize = 99;
+
+/// Renders `--scenes`' rooms into `--out/scenes`; their frames, in order.
+fn write_scenes(a: &BenchArgs) -> Result<Vec<PathBuf>> {
+    let Some(n) = a.scenes else { return Ok(vec![]) };
+    if !(1..=MAX_SCENES).contains(&n) {
+        return Err(Error::param("scenes", format!("must be 1 to {MAX_SCENES}, not {n}")));
+    }
+    let flags = a.camera.image_flags();
+    if !flags.is_empty() {
+        return Err(Error::param(
+            "scenes",
+            format!("the scenes come with their own camera; {} would apply to them too: drop them", flags.join(", ")),
+        ));
+    }
+    let dir = a.out.join("scenes");
+    let names: Vec<PathBuf> = (1..=n).map(|k| dir.join(format!("room-{k:02}"))).collect();
+    let mut files = crate::paths::Run::default();
+    for f in frames_of(&a.inputs)? {
+        files.input(&f);
+    }
+    for name in &names {
+        files.output("--out", &name.with_extension("png"));
+        files.output("--out", &name.with_extension("toml"));
+    }
+    files.check()?;
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    for (seed, name) in (1u64..).zip(&names) {
+        let (image, camera) = rooms::Room::generated(seed).kinect_image(seed);
+        let toml = toml::to_string(&camera).expect("a camera always serializes");
+        // The camera first: a depth image never stands without its own.
+        io::atomic::write(&name.with_extension("toml"), toml.as_bytes())?;
+        io::png::write_u16(&name.with_extension("png"), &image)?;
+    }
+    println!("obsdet bench: rendered {n} scene(s) into {}", dir.display());
+    Ok(names.iter().map(|n| n.with_extension("png")).collect())
 }
 
 /// Every frame of `inputs` (folders in name order).
@@ -105,14 +153,18 @@ fn logs(inputs: &[PathBuf]) -> Result<Vec<Log>> {
     for input in inputs {
         let frames = crate::args::frames_in(input)?;
         let stem = input.file_stem().or(input.file_name()).map_or("log".into(), |s| s.to_string_lossy().to_string());
-        // Two inputs with one name stay two logs.
-        let name = match logs.iter().filter(|l| l.name == stem || l.name.starts_with(&format!("{stem}#"))).count() {
-            0 => stem,
-            n => format!("{stem}#{}", n + 1),
-        };
-        logs.push(Log { name, frames });
+        logs.push(Log { name: unique(&logs, stem), frames });
     }
     Ok(logs)
+}
+
+/// `stem`, or `stem#2`, `stem#3`… when `logs` has it: two inputs with one
+/// name stay two logs.
+fn unique(logs: &[Log], stem: String) -> String {
+    match logs.iter().filter(|l| l.name == stem || l.name.starts_with(&format!("{stem}#"))).count() {
+        0 => stem,
+        n => format!("{stem}#{}", n + 1),
+    }
 }
 
 impl BenchArgs {
@@ -154,10 +206,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.scaling {
         return scaling::run(&a);
     }
+    let scenes = write_scenes(&a)?;
     if a.cxx {
-        return cxx::run(&a);
+        return cxx::run(&a, &scenes);
     }
-    let logs = logs(&a.inputs)?;
+    let mut logs = logs(&a.inputs)?;
+    if !scenes.is_empty() {
+        logs.push(Log { name: unique(&logs, "scenes".into()), frames: scenes });
+    }
     // The report's files never overwrite a frame or a camera file.
     let mut files = crate::paths::Run::default();
     let all: Vec<PathBuf> = logs.iter().flat_map(|l| l.frames.clone()).collect();

@@ -9,6 +9,7 @@
 //! camera frame and, for backends that take it, in the level frame (the
 //! floor estimate); the exponent b of ms ≈ a·valid^b is fitted by least
 //! squares on the logarithms. Writes scaling.md and scaling.png.
+use super::rooms::Room;
 use super::BenchArgs;
 use obsdet::{Backend, Cloud, Detector, Error, Level, Params, Result};
 use std::fmt::Write as _;
@@ -22,77 +23,9 @@ fn focal(width: u32) -> f64 {
     0.8203125 * width as f64
 }
 
-/// An axis-aligned box standing on the floor (level frame: y down, the
-/// floor at y = 0, the camera above it).
-struct Block {
-    lo: [f64; 3],
-    hi: [f64; 3],
-}
-
-const CAMERA_HEIGHT: f64 = 1.0;
-const PITCH_DEG: f64 = 15.0;
-const WALL_Z: f64 = 6.0;
-
-fn blocks() -> [Block; 4] {
-    let b = |x0: f64, x1: f64, z0: f64, z1: f64, h: f64| Block { lo: [x0, -h, z0], hi: [x1, 0.0, z1] };
-    [b(-1.2, -0.7, 2.0, 2.5, 0.4), b(-0.2, 0.3, 2.8, 3.2, 0.8), b(0.8, 1.4, 2.2, 2.6, 0.3), b(-2.0, 2.0, 4.8, 5.0, 0.9)]
-}
-
-/// Where the ray o + t·d first meets the box, t > 0.
-fn hit(b: &Block, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
-    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
-    for k in 0..3 {
-        if d[k].abs() < 1e-12 {
-            if o[k] < b.lo[k] || o[k] > b.hi[k] {
-                return None;
-            }
-            continue;
-        }
-        let (a, c) = ((b.lo[k] - o[k]) / d[k], (b.hi[k] - o[k]) / d[k]);
-        t0 = t0.max(a.min(c));
-        t1 = t1.min(a.max(c));
-    }
-    (t0 <= t1 && t0 > 0.0).then_some(t0)
-}
-
-/// The scene at `width × height`, camera-frame points (x right, y down,
-/// z forward), depth-quantized like a 1 mm depth image.
+/// The scene at `width × height` ([`Room::scaling`], no noise).
 pub fn scene(width: u32, height: u32) -> Cloud {
-    let f = focal(width);
-    let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
-    let (s, c) = PITCH_DEG.to_radians().sin_cos();
-    // Camera → level: a rotation about x by the pitch (the camera looks down).
-    let to_level = |p: [f64; 3]| [p[0], c * p[1] + s * p[2], -s * p[1] + c * p[2]];
-    let origin = [0.0, -CAMERA_HEIGHT, 0.0];
-    let blocks = blocks();
-    let n = (width * height) as usize;
-    let (mut x, mut y, mut z) = (vec![f32::NAN; n], vec![f32::NAN; n], vec![f32::NAN; n]);
-    for v in 0..height {
-        for u in 0..width {
-            let ray = [(u as f64 - cx) / f, (v as f64 - cy) / f, 1.0];
-            let d = to_level(ray);
-            let mut t = f64::INFINITY;
-            if d[1] > 1e-9 {
-                t = CAMERA_HEIGHT / d[1]; // the floor, y = 0
-            }
-            if d[2] > 1e-9 {
-                t = t.min((WALL_Z - origin[2]) / d[2]);
-            }
-            for b in &blocks {
-                if let Some(tb) = hit(b, origin, d) {
-                    t = t.min(tb);
-                }
-            }
-            // Depth along the camera's z, quantized to millimetres; beyond
-            // 8 m nothing returns (as a Kinect).
-            let depth = (t * 1000.0).round() / 1000.0;
-            if depth.is_finite() && depth < 8.0 {
-                let i = (v * width + u) as usize;
-                (x[i], y[i], z[i]) = ((ray[0] * depth) as f32, (ray[1] * depth) as f32, depth as f32);
-            }
-        }
-    }
-    Cloud::new(width, height, x, y, z).expect("a rendered cloud is well formed")
+    Room::scaling().cloud(width, height, focal(width))
 }
 
 /// The exponent b of y ≈ a·x^b, least squares on ln x, ln y.
@@ -187,13 +120,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 
 fn table(clouds: &[Cloud], series: &[Series], p: &Params) -> String {
     let mut t = String::from("# Cost growth: one rendered scene at four sizes\n\n");
+    let room = Room::scaling();
     let _ = writeln!(
         t,
-        "Ray-cast floor, wall and boxes, camera {CAMERA_HEIGHT} m up pitched {PITCH_DEG}° down, f = 0.82·width \
+        "Ray-cast floor, wall and boxes, camera {} m up pitched {}° down, f = 0.82·width \
          (the same field of view); H_T {} m, H_max {} m, θ_T {}°. Best of the repeats after one untimed \
          detection per size; the exponent b fits \
          ms ≈ a·valid^b by least squares on the logarithms.\n",
-        p.ht, p.hmax, p.theta_deg
+        room.camera_height, room.pitch_deg, p.ht, p.hmax, p.theta_deg
     );
     t.push_str("| backend (frame) |");
     for c in clouds {
