@@ -58,6 +58,18 @@ impl Reach {
         self.hmax_hi + self.pad
     }
 
+    /// The range of |dy| between heights in `(alo, ahi)` and in `(lo, hi)`,
+    /// widened by the pad.
+    #[inline(always)]
+    pub fn dy_range(&self, (alo, ahi): (f64, f64), (lo, hi): (f64, f64)) -> (f64, f64) {
+        abs_range(lo - ahi - self.pad, hi - alo + self.pad)
+    }
+
+    /// The absolute slack on distances.
+    pub fn pad(&self) -> f64 {
+        self.pad
+    }
+
     /// Whether some |dy| in [dy_min, dy_max] can lie in (H_T, H_max).
     #[inline(always)]
     pub fn band_meets(&self, dy_min: f64, dy_max: f64) -> bool {
@@ -85,7 +97,7 @@ impl Reach {
     /// monotone under rounding.
     #[inline(always)]
     pub fn boxes_may_match(&self, (alo, ahi): ([f64; 3], [f64; 3]), (lo, hi): ([f64; 3], [f64; 3])) -> bool {
-        let (dy_min, dy_max) = abs_range(lo[1] - ahi[1] - self.pad, hi[1] - alo[1] + self.pad);
+        let (dy_min, dy_max) = self.dy_range((alo[1], ahi[1]), (lo[1], hi[1]));
         let r = self.radius(dy_max);
         let (dx, dz) = (interval_gap((lo[0], hi[0]), (alo[0], ahi[0])), interval_gap((lo[2], hi[2]), (alo[2], ahi[2])));
         // `&`, not `&&`: both sides are cheap, a branch on each is not.

@@ -564,7 +564,6 @@ impl Grid {
     /// mark, only how soon a pivot stops.
     pub fn candidates(&self, reach: &Reach, s: usize, out: &mut Vec<(u32, u32)>) {
         let (lo, hi) = self.boxes[s];
-        let r = reach.radius(reach.max_dy());
         let range = |a: usize, lo: f64, hi: f64| self.coord(a, lo)..=self.coord(a, hi);
         // Vertically, the cells a band's middle (H_T + H_max) / 2 away first:
         // their points are most often partners, where nearer cells hold
@@ -573,9 +572,21 @@ impl Grid {
         let k = self.filled[s] as usize;
         let home = [k % self.dims[0], k / self.dims[0] % self.dims[1], k / self.dims[0] / self.dims[1]];
         out.clear();
-        let xs = range(0, lo[0] - r, hi[0] + r);
-        for cz in range(2, lo[2] - r, hi[2] + r) {
-            for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
+        for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
+            // A layer of cells whose heights all lie within H_T of the box's,
+            // or beyond H_max, holds no partner; the others reach as far
+            // horizontally as the cone at their largest |dy| (a double cone,
+            // not a cylinder: 0.55 of the cells probed on a noisy room).
+            // Exact: a cell's box lies in its layer's heights, and every
+            // bound grows with the box (see `Reach::boxes_may_match`).
+            let (y0, y1) = self.layer_heights(cy, reach.pad());
+            let (dy_min, dy_max) = reach.dy_range((lo[1], hi[1]), (y0, y1));
+            if !reach.band_meets(dy_min, dy_max) {
+                continue;
+            }
+            let r = reach.radius(dy_max);
+            let xs = range(0, lo[0] - r, hi[0] + r);
+            for cz in range(2, lo[2] - r, hi[2] + r) {
                 let row = (cz * self.dims[1] + cy) * self.dims[0];
                 for cx in self.filled_in(row, *xs.start(), *xs.end()) {
                     let t = self.slot[row + cx];
@@ -611,6 +622,18 @@ impl Grid {
         })
     }
 
+    /// Heights bounding every point of the layer of cells `cy`: its fine
+    /// coordinates' span in metres, widened by `pad` (far more than the
+    /// rounding of [`fine_of`]), and open at the grid's first and last
+    /// layers (where [`Grid::coord`] and [`fine_of`] clamp).
+    fn layer_heights(&self, cy: usize, pad: f64) -> (f64, f64) {
+        let f0 = self.lo[1] as f64 + (cy << self.shift) as f64;
+        let y0 = if cy == 0 { f64::NEG_INFINITY } else { f0 / self.inv - pad };
+        let last = cy + 1 >= self.dims[1];
+        let y1 = if last { f64::INFINITY } else { (f0 + (1u64 << self.shift) as f64) / self.inv + pad };
+        (y0, y1)
+    }
+
     /// The cell coordinate of `value` on `axis`, clamped to the grid: the
     /// points' own rule, so that every point lies in the cells spanned by
     /// any interval holding it (the rule is monotone).
@@ -634,6 +657,37 @@ mod tests {
             *z = f32::NAN;
         }
         Cloud::new(n as u32, 1, x, y, z).unwrap()
+    }
+
+    /// A cell's candidates are exactly the filled cells whose boxes may
+    /// match its box: the layers skipped and the narrower reach of near
+    /// layers drop none. Dense and sparse clouds, a thin band (kinect) and
+    /// a wide one (stereo), and a sparse cloud whose grid is coarser.
+    #[test]
+    fn candidates_are_every_cell_whose_box_may_match() {
+        use crate::params::Preset;
+        let mut total = 0;
+        for preset in [Preset::Kinect, Preset::Stereo] {
+            let c = preset.params().derived().predicate;
+            for (n, spread, seed) in [(5_000, 1.0, 21), (3_000, 3.0, 22), (400, 40.0, 23)] {
+                let cl = cloud(n, spread, seed);
+                let mut g = Grid::default();
+                g.build(&cl, &cl, c.hmax as f64 / 3.0);
+                let reach = Reach::new(&c, g.cell * crate::cpu::bounds::SLACK);
+                let mut out = vec![];
+                for s in 0..g.filled.len() {
+                    g.candidates(&reach, s, &mut out);
+                    let mut got: Vec<u32> = out.iter().map(|c| c.1).collect();
+                    got.sort_unstable();
+                    let all = 0..g.filled.len() as u32;
+                    let want: Vec<u32> =
+                        all.filter(|&t| reach.boxes_may_match(g.boxes[s], g.boxes[t as usize])).collect();
+                    assert_eq!(got, want, "{preset:?}, seed {seed}, cell {s}");
+                    total += want.len();
+                }
+            }
+        }
+        assert!(total > 10_000, "{total}: the clouds have cells to find");
     }
 
     /// Every cell's leaves, few points or many (both sorts): one leaf a
