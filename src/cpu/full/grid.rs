@@ -576,7 +576,9 @@ impl Grid {
             // A layer of cells whose heights all lie within H_T of the box's,
             // or beyond H_max, holds no partner; the others reach as far
             // horizontally as the cone at their largest |dy| (a double cone,
-            // not a cylinder: 0.55 of the cells probed on a noisy room).
+            // not a cylinder: 0.66–0.87 of the cells probed on the shared
+            // Kinect frames and two generated rooms; all on KITTI's stereo
+            // frame, whose cells of ~1 m each span the whole band).
             // Exact: a cell's box lies in its layer's heights, and every
             // bound grows with the box (see `Reach::boxes_may_match`).
             let (y0, y1) = self.layer_heights(cy, reach.pad());
