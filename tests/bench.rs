@@ -411,12 +411,18 @@ fn scenes_are_rendered_as_kinect_frames_and_benched_as_one_more_log() {
     let o = obsdet(&args);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(first, std::fs::read(scenes.join("room-01.png")).unwrap());
+    // The camera flags are the inputs'; a scene keeps its own camera.
+    let other = dir.join("other");
+    let args = ["bench", "--scenes", "1", "--fx", "500", "--backends", "cpu-full", "--out", other.to_str().unwrap()];
+    let o = obsdet(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(other.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["frames"][0]["focal"].as_f64(), Some(525.0), "{report}");
     let out = out.to_str().unwrap();
     let taken = scenes.join("room-01.png");
     let cases: &[(&[&str], &str)] = &[
         (&["bench", "--scenes", "0", "--out", out], "scenes: must be 1 to 99, not 0"),
         (&["bench", "--scenes", "100", "--out", out], "1 to 99"),
-        (&["bench", "--scenes", "1", "--fx", "500", "--out", out], "own camera"),
         (&["bench", "--scenes", "1", "--scaling", "--out", out], "cannot be used with"),
         (&["bench", "--scenes", "1", taken.to_str().unwrap(), "--out", out], "would overwrite the input"),
     ];

@@ -72,7 +72,7 @@ pub fn run(a: &BenchArgs, scenes: &[PathBuf]) -> Result<()> {
     t.push_str("| frame | cpu-single ms | C++ ms | ratio | cpu-multi ms | C++ OpenMP ms | ratio | masks |\n");
     t.push_str("|---|---:|---:|---:|---:|---:|---:|---|\n");
     for path in &frames {
-        let frame = a.camera.load(path)?;
+        let frame = super::camera_of(a, scenes, path).load(path)?;
         let params = a.method.params(frame.camera.as_ref())?;
         let stem = path.file_stem().unwrap_or_default().to_string_lossy().to_string();
         let input = work.join(format!("{stem}.bin"));

@@ -74,7 +74,8 @@ pub struct BenchArgs {
     /// up, pitched 0–35° down and rolled ±8°, walls, 3–9 boxes of 3 cm to
     /// 1.2 m), rendered as Kinect-like 640×480 depth images (its axial
     /// noise, millimetres, 0.5–8 m) into --out/scenes: room-01.png with
-    /// room-01.toml, its camera, and so on.
+    /// room-01.toml, its camera, and so on. They are read with that
+    /// camera whatever the camera flags say (those are for the inputs).
     #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "peer"])]
     pub scenes: Option<usize>,
 }
@@ -87,13 +88,6 @@ fn write_scenes(a: &BenchArgs) -> Result<Vec<PathBuf>> {
     let Some(n) = a.scenes else { return Ok(vec![]) };
     if !(1..=MAX_SCENES).contains(&n) {
         return Err(Error::param("scenes", format!("must be 1 to {MAX_SCENES}, not {n}")));
-    }
-    let flags = a.camera.image_flags();
-    if !flags.is_empty() {
-        return Err(Error::param(
-            "scenes",
-            format!("the scenes come with their own camera; {} would apply to them too: drop them", flags.join(", ")),
-        ));
     }
     let dir = a.out.join("scenes");
     let names: Vec<PathBuf> = (1..=n).map(|k| dir.join(format!("room-{k:02}"))).collect();
@@ -116,6 +110,15 @@ fn write_scenes(a: &BenchArgs) -> Result<Vec<PathBuf>> {
     }
     println!("obsdet bench: rendered {n} scene(s) into {}", dir.display());
     Ok(names.iter().map(|n| n.with_extension("png")).collect())
+}
+
+/// The camera flags frame `path` is read with: none for a scene of
+/// `--scenes` (its camera file beside it), the command's for the others.
+fn camera_of<'a>(a: &'a BenchArgs, scenes: &[PathBuf], path: &Path) -> std::borrow::Cow<'a, CameraArgs> {
+    match scenes.iter().any(|s| s == path) {
+        true => std::borrow::Cow::Owned(CameraArgs::default()),
+        false => std::borrow::Cow::Borrowed(&a.camera),
+    }
 }
 
 /// Every frame of `inputs` (folders in name order).
@@ -212,14 +215,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     let mut logs = logs(&a.inputs)?;
     if !scenes.is_empty() {
-        logs.push(Log { name: unique(&logs, "scenes".into()), frames: scenes });
+        logs.push(Log { name: unique(&logs, "scenes".into()), frames: scenes.clone() });
     }
     // The report's files never overwrite a frame or a camera file.
     let mut files = crate::paths::Run::default();
     let all: Vec<PathBuf> = logs.iter().flat_map(|l| l.frames.clone()).collect();
     for path in &all {
         files.input(path);
-        if let Some((Some(camera), _)) = a.camera.camera_file_for(path)? {
+        if let Some((Some(camera), _)) = camera_of(&a, &scenes, path).camera_file_for(path)? {
             files.input(&camera);
         }
     }
@@ -272,7 +275,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         a.repeat
     );
     if let (Some(r), Some(first)) = (reference_detector.as_mut(), logs.first().map(|l| &l.frames[0])) {
-        estimate_reference(&a, r, first, frames_total)?;
+        estimate_reference(&a, &camera_of(&a, &scenes, first), r, first, frames_total)?;
     }
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -293,7 +296,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     'logs: for log in &logs {
         for path in &log.frames {
             bar.set_message(format!("{}: loading {}", log.name, path.display()));
-            let frame = a.camera.load(path)?;
+            let frame = camera_of(&a, &scenes, path).load(path)?;
             let params = a.method.params(frame.camera.as_ref())?;
             let first_frame = record.frames.is_empty();
             let index = record.frames.len();
@@ -452,8 +455,14 @@ fn write_outputs(out: &Path, record: &mut Record, agreements: &[Agreement]) -> R
 /// Prints how long the untimed reference will take, from one detection on
 /// the first frame at half resolution (a quarter of the points, each with
 /// about a quarter of the neighbours: 16× less work).
-fn estimate_reference(a: &BenchArgs, reference: &mut Detector, first: &Path, frames: usize) -> Result<()> {
-    let frame = a.camera.load(first)?;
+fn estimate_reference(
+    a: &BenchArgs,
+    camera: &CameraArgs,
+    reference: &mut Detector,
+    first: &Path,
+    frames: usize,
+) -> Result<()> {
+    let frame = camera.load(first)?;
     let half = frame.cloud.decimated(2)?;
     let mut params = a.method.params(frame.camera.as_ref())?;
     params.focal /= 2.0;
