@@ -18,6 +18,7 @@ pub mod method;
 pub mod obstacles;
 pub mod params;
 pub mod render;
+pub mod rng;
 #[cfg(feature = "ros")]
 pub mod ros;
 pub mod sensor;

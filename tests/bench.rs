@@ -39,6 +39,17 @@ fn rows(markdown: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Each call fails, without a panic, with a message holding its needle.
+fn fails_naming(cases: &[(&[&str], &str)]) {
+    for (args, needle) in cases {
+        let o = obsdet(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
 fn num(cell: &str) -> f64 {
     cell.trim_end_matches('×').parse().unwrap_or_else(|_| panic!("not a number: {cell:?}"))
 }
@@ -243,13 +254,7 @@ fn bad_bench_calls_name_what_is_wrong() {
         (&["bench", bare.to_str().unwrap(), "--backends", "cpu", "--out", out], "intrinsics"),
         (&["bench", log, "--cameras", "/nonexistent", "--backends", "cpu", "--out", out], "intrinsics"),
     ];
-    for (args, needle) in cases {
-        let o = obsdet(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
-        assert!(!err.contains("panicked"), "{err}");
-    }
+    fails_naming(cases);
 }
 
 /// Without --backends, the vk backends are the bench's own choice (the
@@ -426,11 +431,5 @@ fn scenes_are_rendered_as_kinect_frames_and_benched_as_one_more_log() {
         (&["bench", "--scenes", "1", "--scaling", "--out", out], "cannot be used with"),
         (&["bench", "--scenes", "1", taken.to_str().unwrap(), "--out", out], "would overwrite the input"),
     ];
-    for (args, needle) in cases {
-        let o = obsdet(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
-        assert!(!err.contains("panicked"), "{err}");
-    }
+    fails_naming(cases);
 }

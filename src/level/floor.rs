@@ -7,6 +7,7 @@
 //! `(0, −1, 0)`) and hold at least [`MIN_SHARE`] of the valid points.
 use crate::chunks::{split_at_ends, Slots};
 use crate::cloud::{is_valid_for, no_valid_depth, Cloud};
+use crate::rng::SplitMix;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -466,8 +467,9 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     sample(refine_step, refine);
     let (hyp, refine) = (&b.hyp, &b.refine);
     let min_cos = MAX_TILT_DEG.to_radians().cos();
-    let mut rng = SplitMix(SEED);
-    let draws: Vec<[usize; 3]> = (0..HYPOTHESES).map(|_| [0; 3].map(|_| rng.below(hyp.len()))).collect();
+    let mut rng = SplitMix::new(SEED);
+    let draws: Vec<[usize; 3]> =
+        (0..HYPOTHESES).map(|_| [0; 3].map(|_| rng.below(hyp.len() as u64) as usize)).collect();
     let [hx, hy, hz, _] = hyp.columns();
     let at = |i: usize| Vector3::new(hx[i], hy[i], hz[i]);
     // The first hypothesis with the most inliers.
@@ -570,30 +572,13 @@ fn fit_about(points: &Points, [sx, sy, sz]: [f64; 3]) -> Option<(Vector3<f64>, f
     oriented(&eig.eigenvectors.column(i).into_owned(), &c)
 }
 
-/// SplitMix64: a tiny fixed-seed generator, the same on every machine.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn rng(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = SplitMix(seed);
-        move || (s.next() >> 11) as f64 / (1u64 << 53) as f64
+        let mut s = SplitMix::new(seed);
+        move || s.unit()
     }
 
     /// The valid points, in order, for runs of valid and invalid points

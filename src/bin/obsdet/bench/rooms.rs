@@ -6,6 +6,7 @@
 //! nearer than 0.5 m or beyond 8 m), so the claims are measured on frames
 //! nobody tuned for as well as on the shared ones.
 use obsdet::io::{depth::Image16, CameraFile};
+use obsdet::rng::SplitMix;
 use obsdet::Cloud;
 
 /// An axis-aligned box standing on the floor (level frame: y down, the
@@ -91,7 +92,7 @@ impl Room {
     /// ±8°, a back wall 4–7 m ahead, side walls (two rooms in three), and
     /// 3–9 boxes from 3 cm (below any preset's H_T) to 1.2 m high.
     pub fn generated(seed: u64) -> Room {
-        let mut r = SplitMix(seed ^ 0x6f62_7364_6574_0001);
+        let mut r = SplitMix::new(seed ^ 0x6f62_7364_6574_0001);
         let wall_z = r.between(4.0, 7.0);
         let side_x = (r.below(3) > 0).then(|| r.between(1.5, 3.5));
         let half = side_x.unwrap_or(3.5);
@@ -170,7 +171,7 @@ impl Room {
     /// camera.
     pub fn kinect_image(&self, seed: u64) -> (Image16, CameraFile) {
         let ((width, height), f) = (SCENE_SIZE, SCENE_FOCAL);
-        let mut r = SplitMix(seed ^ 0x6e6f_6973_6500_0002);
+        let mut r = SplitMix::new(seed ^ 0x6e6f_6973_6500_0002);
         let mut data = vec![0u16; (width * height) as usize];
         for v in 0..height {
             for u in 0..width {
@@ -185,38 +186,6 @@ impl Room {
         let camera =
             CameraFile { fx: f, fy: f, cx, cy, depth_scale: 1000.0, baseline: None, size: Some([width, height]) };
         (Image16 { width, height, data }, camera)
-    }
-}
-
-/// SplitMix64: small, seeded, the same on every machine.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn between(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-
-    /// A standard normal draw (Box–Muller).
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (1.0 - self.unit(), self.unit());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     }
 }
 
