@@ -143,8 +143,13 @@ impl Room {
         t
     }
 
+    /// The principal point of a `width × height` render: the image's middle.
+    fn centre(width: u32, height: u32) -> (f64, f64) {
+        ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0)
+    }
+
     fn ray(width: u32, height: u32, f: f64, u: u32, v: u32) -> [f64; 3] {
-        let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+        let (cx, cy) = Self::centre(width, height);
         [(u as f64 - cx) / f, (v as f64 - cy) / f, 1.0]
     }
 
@@ -176,13 +181,15 @@ impl Room {
         for v in 0..height {
             for u in 0..width {
                 let z = self.depth(Self::ray(width, height, f, u, v));
-                let noisy = z + kinect_sigma(z) * r.normal();
-                if (KINECT_RANGE.0..KINECT_RANGE.1).contains(&noisy) {
-                    data[(v * width + u) as usize] = (noisy * 1000.0).round() as u16;
+                // Millimetres first, the range on them: every value kept is
+                // 500 to 7999 (a miss, infinite, is NaN or infinite here).
+                let mm = ((z + kinect_sigma(z) * r.normal()) * 1000.0).round();
+                if (KINECT_RANGE.0 * 1000.0..KINECT_RANGE.1 * 1000.0).contains(&mm) {
+                    data[(v * width + u) as usize] = mm as u16;
                 }
             }
         }
-        let (cx, cy) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
+        let (cx, cy) = Self::centre(width, height);
         let camera =
             CameraFile { fx: f, fy: f, cx, cy, depth_scale: 1000.0, baseline: None, size: Some([width, height]) };
         (Image16 { width, height, data }, camera)
