@@ -44,6 +44,26 @@ pub struct Leaf {
     pub hi: [f64; 3],
 }
 
+/// A cell's leaves by layer of sub-cubes along z (the highest bits of a
+/// sub-cube's key, so each layer's leaves are one run of the cell's):
+/// layer k's leaves are `start[k]..start[k + 1]`, and `boxes[k]` is the
+/// tight box of their points (an empty layer's is empty, never tested).
+/// A box that cannot match a pivots' leaf rules out its whole layer.
+#[derive(Clone, Copy, Debug)]
+pub struct Slabs {
+    pub start: [u8; SUB + 1],
+    pub boxes: [([f64; 3], [f64; 3]); SUB],
+}
+
+impl Default for Slabs {
+    fn default() -> Self {
+        Slabs { start: [0; SUB + 1], boxes: [([f64::MAX; 3], [f64::MIN; 3]); SUB] }
+    }
+}
+
+/// A sub-cube's z layer is its key shifted right by this (x and y below).
+const LAYER_SHIFT: u32 = 2 * SUB.trailing_zeros();
+
 /// The binned cloud, with the buffers of its build.
 #[derive(Default)]
 pub struct Grid {
@@ -74,6 +94,8 @@ pub struct Grid {
     leaves: Vec<Leaf>,
     leaf_base: Vec<u32>,
     leaf_count: Vec<u8>,
+    /// Per slot: its leaves by z layer of sub-cubes.
+    slabs: Vec<Slabs>,
     /// The valid points sorted by cell and leaf (the predicate's frame).
     pub x: Vec<f32>,
     pub y: Vec<f32>,
@@ -139,6 +161,7 @@ struct CellTables<'a> {
     leaves: &'a mut [Leaf],
     leaf_count: &'a mut [u8],
     boxes: &'a mut [([f64; 3], [f64; 3])],
+    slabs: &'a mut [Slabs],
 }
 
 /// Points below which a part of the cells is filled on one thread.
@@ -159,8 +182,9 @@ impl<'a> CellTables<'a> {
         let (leaves, leaves_) = self.leaves.split_at_mut(nl);
         let (leaf_count, leaf_count_) = self.leaf_count.split_at_mut(k);
         let (boxes, boxes_) = self.boxes.split_at_mut(k);
+        let (slabs, slabs_) = self.slabs.split_at_mut(k);
         (
-            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes },
+            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes, slabs },
             CellTables {
                 first: m,
                 sorted: sorted_,
@@ -171,6 +195,7 @@ impl<'a> CellTables<'a> {
                 leaves: leaves_,
                 leaf_count: leaf_count_,
                 boxes: boxes_,
+                slabs: slabs_,
             },
         )
     }
@@ -198,7 +223,7 @@ impl<'a> CellTables<'a> {
 
     /// The tables of one slot, whose points start at `base`.
     fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
-        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, .. } = self;
+        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, slabs, .. } = self;
         if seg.len() <= FEW {
             // A few points (a sparse cloud's cells: KITTI's stereo frame
             // holds 12 a cell): sorted by sub-cube, stably (the counting
@@ -215,9 +240,9 @@ impl<'a> CellTables<'a> {
             let runs = seg.chunk_by(|a, b| a.0 == b.0).scan(0, |at, run| {
                 let r = *at..*at + run.len();
                 *at = r.end;
-                Some(r)
+                Some((run[0].0, r))
             });
-            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0]);
+            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut slabs[0]);
             return;
         }
         // Counts and cursors per sub-cube, a run of points of one
@@ -249,8 +274,9 @@ impl<'a> CellTables<'a> {
             (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
             at += 1;
         }
-        let runs = (0..SUBS).filter(|&s| count[s] != 0).map(|s| start[s] as usize..(start[s] + count[s]) as usize);
-        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0]);
+        let runs =
+            (0..SUBS).filter(|&s| count[s] != 0).map(|s| (s as u32, start[s] as usize..(start[s] + count[s]) as usize));
+        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut slabs[0]);
     }
 }
 
@@ -258,20 +284,25 @@ impl<'a> CellTables<'a> {
 /// counted by sub-cube.
 const FEW: usize = 24;
 
-/// The leaves of a cell from its runs of one sub-cube each (ranges of
-/// `x, y, z`, ascending), with their tight boxes, and the cell's box.
+/// The leaves of a cell from its runs of one sub-cube each (the sub-cube,
+/// and its range of `x, y, z`; ascending), with their tight boxes, the
+/// cell's box and its layers'.
 #[inline(always)]
 fn cut_leaves(
-    runs: impl Iterator<Item = std::ops::Range<usize>>,
+    runs: impl Iterator<Item = (u32, std::ops::Range<usize>)>,
     base: u32,
     [x, y, z]: [&[f32]; 3],
     leaves: &mut [Leaf],
     leaf_count: &mut u8,
     bounds: &mut ([f64; 3], [f64; 3]),
+    slabs: &mut Slabs,
 ) {
     let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    *slabs = Slabs::default();
+    let mut layer = 0;
     let mut k = 0;
-    for r in runs {
+    for (sub, r) in runs {
+        let slab = (sub >> LAYER_SHIFT) as usize & (SUB - 1);
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
             for &v in v {
@@ -283,12 +314,24 @@ fn cut_leaves(
         }
         // The min and max of f32 values: exact in f64.
         let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
+        let sb = &mut slabs.boxes[slab];
         for a in 0..3 {
             clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
             chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
+            sb.0[a] = if lo[a] < sb.0[a] { lo[a] } else { sb.0[a] };
+            sb.1[a] = if hi[a] > sb.1[a] { hi[a] } else { sb.1[a] };
+        }
+        // Runs come in ascending sub-cubes, so in ascending layers: the
+        // layers up to this one start here or before.
+        while layer < slab {
+            layer += 1;
+            slabs.start[layer] = k as u8;
         }
         leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
         k += 1;
+    }
+    for e in &mut slabs.start[layer + 1..] {
+        *e = k as u8;
     }
     *leaf_count = k as u8;
     *bounds = (clo, chi);
@@ -532,6 +575,7 @@ impl Grid {
         sized(&mut self.leaves, *self.leaf_base.last().unwrap_or(&0) as usize, Leaf::default());
         sized(&mut self.leaf_count, slots, 0);
         sized(&mut self.boxes, slots, ([0.0; 3], [0.0; 3]));
+        sized(&mut self.slabs, slots, Slabs::default());
         let tables = CellTables {
             first: 0,
             sorted: &mut self.sorted,
@@ -542,6 +586,7 @@ impl Grid {
             leaves: &mut self.leaves,
             leaf_count: &mut self.leaf_count,
             boxes: &mut self.boxes,
+            slabs: &mut self.slabs,
         };
         tables.fill(&self.points, &self.leaf_base, inputs.pts);
     }
@@ -550,6 +595,11 @@ impl Grid {
     pub fn leaves(&self, s: usize) -> &[Leaf] {
         let base = self.leaf_base[s] as usize;
         &self.leaves[base..base + self.leaf_count[s] as usize]
+    }
+
+    /// Slot `s`'s leaves by z layer of sub-cubes.
+    pub fn slabs(&self, s: usize) -> &Slabs {
+        &self.slabs[s]
     }
 
     /// Valid points in the grid.
@@ -697,6 +747,8 @@ mod tests {
     /// counting sort's, stable) with their exact box; the cell's box
     /// bounds its leaves'. Keys made again by the keys' rule.
     #[test]
+    /// Also each cell's layers of sub-cubes along z: a leaf lies in the run
+    /// of its layer, and each layer's box is the tight box of its leaves.
     fn leaves_hold_one_sub_cube_each_in_pixel_order() {
         let (mut few, mut many) = (0, 0);
         for (n, spread, seed) in [(3_000, 3.0, 11), (20_000, 2.0, 12), (60_000, 0.4, 13), (400, 0.3, 14)] {
@@ -714,7 +766,10 @@ mod tests {
                 let mut at = members.start;
                 let mut last_sub = None;
                 let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
-                for l in g.leaves(s) {
+                let slabs = g.slabs(s);
+                let mut layers = Slabs::default().boxes;
+                assert_eq!((slabs.start[0], slabs.start[SUB]), (0, g.leaves(s).len() as u8), "cell {s}: layers");
+                for (i, l) in g.leaves(s).iter().enumerate() {
                     assert_eq!(l.start as usize, at, "cell {s}: leaves cover its points in order");
                     at = l.end as usize;
                     let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
@@ -742,8 +797,18 @@ mod tests {
                     assert!(last_sub < Some(subs[0]), "cell {s}: leaves by ascending sub-cube");
                     last_sub = Some(subs[0]);
                     assert_eq!((l.lo, l.hi), (lo, hi), "cell {s}: a leaf's tight box");
+                    let layer = (subs[0] >> LAYER_SHIFT) as usize;
+                    let run = slabs.start[layer] as usize..slabs.start[layer + 1] as usize;
+                    assert!(run.contains(&i), "cell {s}: leaf {i} of layer {layer} outside {run:?}");
                     for a in 0..3 {
                         (clo[a], chi[a]) = (clo[a].min(lo[a]), chi[a].max(hi[a]));
+                        let b = &mut layers[layer];
+                        (b.0[a], b.1[a]) = (b.0[a].min(lo[a]), b.1[a].max(hi[a]));
+                    }
+                }
+                for k in 0..SUB {
+                    if slabs.start[k] < slabs.start[k + 1] {
+                        assert_eq!(slabs.boxes[k], layers[k], "cell {s}: layer {k}'s tight box");
                     }
                 }
                 assert_eq!(at, members.end, "cell {s}: leaves cover its points");

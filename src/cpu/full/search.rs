@@ -121,9 +121,24 @@ impl<'a> Search<'a> {
                             break;
                         }
                         rest_tested = true;
-                        for (i, b) in leaves.iter().enumerate().skip(first) {
-                            // The hint was looked at already.
-                            todo |= ((i != hint && reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))) as u64) << i;
+                        // Layer by layer of t's sub-cubes along z, a layer
+                        // whose box cannot match ruled out whole (its box
+                        // holds each of its leaves' boxes, and the test is
+                        // monotone in the box, so each of them would fail):
+                        // 0.77 / 0.87 of cpu-full's time on milk_cartoon /
+                        // tum's camera frames and 0.83 on generated room 01's
+                        // (pairs of binaries alternated, medians of ten),
+                        // where most of these tests failed one by one.
+                        let slabs = grid.slabs(t);
+                        for (z, &slab) in slabs.boxes.iter().enumerate() {
+                            let (from, to) = ((slabs.start[z] as usize).max(first), slabs.start[z + 1] as usize);
+                            if from >= to || !reach.boxes_may_match((a.lo, a.hi), slab) {
+                                continue;
+                            }
+                            for (i, b) in leaves.iter().enumerate().take(to).skip(from) {
+                                // The hint was looked at already.
+                                todo |= ((i != hint && reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))) as u64) << i;
+                            }
                         }
                         continue;
                     }
