@@ -4,7 +4,8 @@
 //! each on average: a sparse cloud's candidate lists cost more than its
 //! shorter leaves save),
 //! each cube's points sorted by sub-cube (4 × 4 × 4 a cube) into leaves,
-//! all as contiguous x, y, z arrays. A leaf's box is tight, so a floor's
+//! all as contiguous x, y, z arrays, with the tight box of each layer of
+//! a cube's sub-cubes along z (a layer's leaves are one run). A leaf's box is tight, so a floor's
 //! leaves are as thin as the floor and a tilted plane's leaves as thin as
 //! the plane there: boxes that small reject each other whole.
 //!
