@@ -19,6 +19,11 @@ use crate::chunks::{self, split_at_ends};
 use crate::cloud::Cloud;
 use rayon::prelude::*;
 
+/// Rings (horizontal) and heights a candidate's rank tells apart.
+const RANKS: usize = 8;
+/// Candidates of a cell up to which they are sorted in place.
+const FEW_CANDIDATES: usize = 16;
+
 /// Upper bound on grid cells, so memory stays small for spread-out clouds.
 const MAX_CELLS: f64 = (1u64 << 22) as f64;
 /// Sub-cubes a cell (a leaf is one sub-cube's points): 4³ keys in the six
@@ -611,9 +616,10 @@ impl Grid {
     /// Into `out`, the slots of the filled cells that may hold a partner of
     /// some point of slot `s` (their boxes may match its box), horizontally
     /// nearest first (a partner is most often straight above or below),
-    /// and among those the likeliest height first. The order changes no
-    /// mark, only how soon a pivot stops.
-    pub fn candidates(&self, reach: &Reach, s: usize, out: &mut Vec<(u32, u32)>) {
+    /// and among those the likeliest height first (each entry: its rank in
+    /// that order, its slot). The order changes no mark, only how soon a
+    /// pivot stops. `probed` is scratch.
+    pub fn candidates(&self, reach: &Reach, s: usize, out: &mut Vec<(u32, u32)>, probed: &mut Vec<(u32, u32)>) {
         let (lo, hi) = self.boxes[s];
         let range = |a: usize, lo: f64, hi: f64| self.coord(a, lo)..=self.coord(a, hi);
         // Vertically, the cells a band's middle (H_T + H_max) / 2 away first:
@@ -622,7 +628,7 @@ impl Grid {
         let best_up = (reach.mid_dy() / self.cell).round() as usize;
         let k = self.filled[s] as usize;
         let home = [k % self.dims[0], k / self.dims[0] % self.dims[1], k / self.dims[0] / self.dims[1]];
-        out.clear();
+        probed.clear();
         for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
             // A layer of cells whose heights all lie within H_T of the box's,
             // or beyond H_max, holds no partner; the others reach as far
@@ -646,12 +652,39 @@ impl Grid {
                     if reach.boxes_may_match((lo, hi), self.boxes[t as usize]) {
                         let ring = cx.abs_diff(home[0]).max(cz.abs_diff(home[2]));
                         let up = cy.abs_diff(home[1]).abs_diff(best_up);
-                        out.push((((ring.min(0xffff) << 16) | up.min(0xffff)) as u32, t));
+                        // Nearer rings and heights than these are told
+                        // apart, farther ones come in the order probed.
+                        let rank = ring.min(RANKS - 1) * RANKS + up.min(RANKS - 1);
+                        probed.push((rank as u32, t));
                     }
                 }
             }
         }
-        out.sort_unstable();
+        // By rank, stably. A few (a sparse cloud's cells: KITTI's) by
+        // insertion (std's stable sort of so few keeps its scratch on the
+        // stack), more by counting: the ranks are few (a comparison sort of
+        // a cell's few dozen candidates was a tenth of cpu-full's
+        // instructions on generated room 04).
+        out.clear();
+        if probed.len() <= FEW_CANDIDATES {
+            out.extend_from_slice(probed);
+            out.sort_by_key(|c| c.0);
+            return;
+        }
+        let mut first = [0u32; RANKS * RANKS];
+        for c in probed.iter() {
+            first[c.0 as usize] += 1;
+        }
+        let mut sum = 0;
+        for f in first.iter_mut() {
+            (*f, sum) = (sum, sum + *f);
+        }
+        out.resize(probed.len(), (0, 0));
+        for &c in probed.iter() {
+            let at = &mut first[c.0 as usize];
+            out[*at as usize] = c;
+            *at += 1;
+        }
     }
 
     /// The x coordinates in `x0..=x1` (x0 ≤ x1) of the filled cells
@@ -727,9 +760,10 @@ mod tests {
                 let mut g = Grid::default();
                 g.build(&cl, &cl, c.hmax as f64 / 3.0);
                 let reach = Reach::new(&c, g.cell * crate::cpu::bounds::SLACK);
-                let mut out = vec![];
+                let (mut out, mut probed) = (vec![], vec![]);
                 for s in 0..g.filled.len() {
-                    g.candidates(&reach, s, &mut out);
+                    g.candidates(&reach, s, &mut out, &mut probed);
+                    assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "cell {s}: candidates by rank");
                     let mut got: Vec<u32> = out.iter().map(|c| c.1).collect();
                     got.sort_unstable();
                     let all = 0..g.filled.len() as u32;

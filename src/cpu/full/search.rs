@@ -36,7 +36,7 @@ const NO_HINT: u32 = u32::MAX;
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates
 /// (each: the leaf of it that last gave partners, or [`NO_HINT`]; the
 /// cell's slot).
-type Scratch = (Vec<u32>, Vec<(u32, u32)>);
+type Scratch = (Vec<u32>, Vec<(u32, u32)>, Vec<(u32, u32)>);
 
 impl<'a> Search<'a> {
     /// Marks in `found` (one per sorted point, all false) every point of
@@ -81,9 +81,9 @@ impl<'a> Search<'a> {
 
     /// The pivots of cell `slot`, leaf by leaf.
     #[inline(always)]
-    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates): &mut Scratch) {
+    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates, probed): &mut Scratch) {
         let (grid, reach) = (self.grid, &self.reach);
-        grid.candidates(reach, slot, candidates);
+        grid.candidates(reach, slot, candidates, probed);
         // The sort keys are spent: the same field keeps each candidate's
         // hint (see below).
         candidates.iter_mut().for_each(|c| c.0 = NO_HINT);
