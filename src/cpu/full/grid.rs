@@ -841,9 +841,9 @@ mod tests {
                         (b.0[a], b.1[a]) = (b.0[a].min(lo[a]), b.1[a].max(hi[a]));
                     }
                 }
-                for k in 0..SUB {
-                    if slabs.start[k] < slabs.start[k + 1] {
-                        assert_eq!(slabs.boxes[k], layers[k], "cell {s}: layer {k}'s tight box");
+                for (k, (layer, run)) in layers.iter().zip(slabs.start.windows(2)).enumerate() {
+                    if run[0] < run[1] {
+                        assert_eq!(&slabs.boxes[k], layer, "cell {s}: layer {k}'s tight box");
                     }
                 }
                 assert_eq!(at, members.end, "cell {s}: leaves cover its points");
