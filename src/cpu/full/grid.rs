@@ -5,9 +5,10 @@
 //! shorter leaves save),
 //! each cube's points sorted by sub-cube (4 × 4 × 4 a cube) into leaves,
 //! all as contiguous x, y, z arrays, with the tight box of each layer of
-//! a cube's sub-cubes along z (a layer's leaves are one run). A leaf's box is tight, so a floor's
-//! leaves are as thin as the floor and a tilted plane's leaves as thin as
-//! the plane there: boxes that small reject each other whole.
+//! a cube's sub-cubes along z (a layer's leaves are one run). A leaf's box
+//! is tight, so a floor's leaves are as thin as the floor and a tilted
+//! plane's leaves as thin as the plane there: boxes that small reject each
+//! other whole.
 //!
 //! Every buffer is kept for the next frame (a stream allocates nothing
 //! once its first frame is done: fresh large buffers cost page faults).
@@ -56,14 +57,14 @@ pub struct Leaf {
 /// tight box of their points (an empty layer's is empty, never tested).
 /// A box that cannot match a pivots' leaf rules out its whole layer.
 #[derive(Clone, Copy, Debug)]
-pub struct Slabs {
+pub struct ZLayers {
     pub start: [u8; SUB + 1],
     pub boxes: [([f64; 3], [f64; 3]); SUB],
 }
 
-impl Default for Slabs {
+impl Default for ZLayers {
     fn default() -> Self {
-        Slabs { start: [0; SUB + 1], boxes: [([f64::MAX; 3], [f64::MIN; 3]); SUB] }
+        ZLayers { start: [0; SUB + 1], boxes: [([f64::MAX; 3], [f64::MIN; 3]); SUB] }
     }
 }
 
@@ -101,7 +102,7 @@ pub struct Grid {
     leaf_base: Vec<u32>,
     leaf_count: Vec<u8>,
     /// Per slot: its leaves by z layer of sub-cubes.
-    slabs: Vec<Slabs>,
+    z_layers: Vec<ZLayers>,
     /// The valid points sorted by cell and leaf (the predicate's frame).
     pub x: Vec<f32>,
     pub y: Vec<f32>,
@@ -167,7 +168,7 @@ struct CellTables<'a> {
     leaves: &'a mut [Leaf],
     leaf_count: &'a mut [u8],
     boxes: &'a mut [([f64; 3], [f64; 3])],
-    slabs: &'a mut [Slabs],
+    z_layers: &'a mut [ZLayers],
 }
 
 /// Points below which a part of the cells is filled on one thread.
@@ -188,9 +189,9 @@ impl<'a> CellTables<'a> {
         let (leaves, leaves_) = self.leaves.split_at_mut(nl);
         let (leaf_count, leaf_count_) = self.leaf_count.split_at_mut(k);
         let (boxes, boxes_) = self.boxes.split_at_mut(k);
-        let (slabs, slabs_) = self.slabs.split_at_mut(k);
+        let (z_layers, z_layers_) = self.z_layers.split_at_mut(k);
         (
-            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes, slabs },
+            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes, z_layers },
             CellTables {
                 first: m,
                 sorted: sorted_,
@@ -201,7 +202,7 @@ impl<'a> CellTables<'a> {
                 leaves: leaves_,
                 leaf_count: leaf_count_,
                 boxes: boxes_,
-                slabs: slabs_,
+                z_layers: z_layers_,
             },
         )
     }
@@ -229,7 +230,7 @@ impl<'a> CellTables<'a> {
 
     /// The tables of one slot, whose points start at `base`.
     fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
-        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, slabs, .. } = self;
+        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, z_layers, .. } = self;
         if seg.len() <= FEW {
             // A few points (a sparse cloud's cells: KITTI's stereo frame
             // holds 12 a cell): sorted by sub-cube, stably (the counting
@@ -248,7 +249,7 @@ impl<'a> CellTables<'a> {
                 *at = r.end;
                 Some((run[0].0, r))
             });
-            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut slabs[0]);
+            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut z_layers[0]);
             return;
         }
         // Counts and cursors per sub-cube, a run of points of one
@@ -282,7 +283,7 @@ impl<'a> CellTables<'a> {
         }
         let runs =
             (0..SUBS).filter(|&s| count[s] != 0).map(|s| (s as u32, start[s] as usize..(start[s] + count[s]) as usize));
-        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut slabs[0]);
+        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut z_layers[0]);
     }
 }
 
@@ -301,14 +302,14 @@ fn cut_leaves(
     leaves: &mut [Leaf],
     leaf_count: &mut u8,
     bounds: &mut ([f64; 3], [f64; 3]),
-    slabs: &mut Slabs,
+    layers: &mut ZLayers,
 ) {
     let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
-    *slabs = Slabs::default();
+    *layers = ZLayers::default();
     let mut layer = 0;
     let mut k = 0;
     for (sub, r) in runs {
-        let slab = (sub >> LAYER_SHIFT) as usize & (SUB - 1);
+        let its = (sub >> LAYER_SHIFT) as usize & (SUB - 1);
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
             for &v in v {
@@ -320,23 +321,23 @@ fn cut_leaves(
         }
         // The min and max of f32 values: exact in f64.
         let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
-        let sb = &mut slabs.boxes[slab];
+        let lb = &mut layers.boxes[its];
         for a in 0..3 {
             clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
             chi[a] = if hi[a] > chi[a] { hi[a] } else { chi[a] };
-            sb.0[a] = if lo[a] < sb.0[a] { lo[a] } else { sb.0[a] };
-            sb.1[a] = if hi[a] > sb.1[a] { hi[a] } else { sb.1[a] };
+            lb.0[a] = if lo[a] < lb.0[a] { lo[a] } else { lb.0[a] };
+            lb.1[a] = if hi[a] > lb.1[a] { hi[a] } else { lb.1[a] };
         }
         // Runs come in ascending sub-cubes, so in ascending layers: the
         // layers up to this one start here or before.
-        while layer < slab {
+        while layer < its {
             layer += 1;
-            slabs.start[layer] = k as u8;
+            layers.start[layer] = k as u8;
         }
         leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
         k += 1;
     }
-    for e in &mut slabs.start[layer + 1..] {
+    for e in &mut layers.start[layer + 1..] {
         *e = k as u8;
     }
     *leaf_count = k as u8;
@@ -581,7 +582,7 @@ impl Grid {
         sized(&mut self.leaves, *self.leaf_base.last().unwrap_or(&0) as usize, Leaf::default());
         sized(&mut self.leaf_count, slots, 0);
         sized(&mut self.boxes, slots, ([0.0; 3], [0.0; 3]));
-        sized(&mut self.slabs, slots, Slabs::default());
+        sized(&mut self.z_layers, slots, ZLayers::default());
         let tables = CellTables {
             first: 0,
             sorted: &mut self.sorted,
@@ -592,7 +593,7 @@ impl Grid {
             leaves: &mut self.leaves,
             leaf_count: &mut self.leaf_count,
             boxes: &mut self.boxes,
-            slabs: &mut self.slabs,
+            z_layers: &mut self.z_layers,
         };
         tables.fill(&self.points, &self.leaf_base, inputs.pts);
     }
@@ -604,8 +605,8 @@ impl Grid {
     }
 
     /// Slot `s`'s leaves by z layer of sub-cubes.
-    pub fn slabs(&self, s: usize) -> &Slabs {
-        &self.slabs[s]
+    pub fn z_layers(&self, s: usize) -> &ZLayers {
+        &self.z_layers[s]
     }
 
     /// Valid points in the grid.
@@ -781,9 +782,9 @@ mod tests {
     /// sub-cube, ascending, each holding its points in pixel order (the
     /// counting sort's, stable) with their exact box; the cell's box
     /// bounds its leaves'. Keys made again by the keys' rule.
-    #[test]
     /// Also each cell's layers of sub-cubes along z: a leaf lies in the run
     /// of its layer, and each layer's box is the tight box of its leaves.
+    #[test]
     fn leaves_hold_one_sub_cube_each_in_pixel_order() {
         let (mut few, mut many) = (0, 0);
         for (n, spread, seed) in [(3_000, 3.0, 11), (20_000, 2.0, 12), (60_000, 0.4, 13), (400, 0.3, 14)] {
@@ -801,9 +802,9 @@ mod tests {
                 let mut at = members.start;
                 let mut last_sub = None;
                 let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
-                let slabs = g.slabs(s);
-                let mut layers = Slabs::default().boxes;
-                assert_eq!((slabs.start[0], slabs.start[SUB]), (0, g.leaves(s).len() as u8), "cell {s}: layers");
+                let z_layers = g.z_layers(s);
+                let mut layers = ZLayers::default().boxes;
+                assert_eq!((z_layers.start[0], z_layers.start[SUB]), (0, g.leaves(s).len() as u8), "cell {s}: layers");
                 for (i, l) in g.leaves(s).iter().enumerate() {
                     assert_eq!(l.start as usize, at, "cell {s}: leaves cover its points in order");
                     at = l.end as usize;
@@ -833,7 +834,7 @@ mod tests {
                     last_sub = Some(subs[0]);
                     assert_eq!((l.lo, l.hi), (lo, hi), "cell {s}: a leaf's tight box");
                     let layer = (subs[0] >> LAYER_SHIFT) as usize;
-                    let run = slabs.start[layer] as usize..slabs.start[layer + 1] as usize;
+                    let run = z_layers.start[layer] as usize..z_layers.start[layer + 1] as usize;
                     assert!(run.contains(&i), "cell {s}: leaf {i} of layer {layer} outside {run:?}");
                     for a in 0..3 {
                         (clo[a], chi[a]) = (clo[a].min(lo[a]), chi[a].max(hi[a]));
@@ -841,9 +842,9 @@ mod tests {
                         (b.0[a], b.1[a]) = (b.0[a].min(lo[a]), b.1[a].max(hi[a]));
                     }
                 }
-                for (k, (layer, run)) in layers.iter().zip(slabs.start.windows(2)).enumerate() {
+                for (k, (layer, run)) in layers.iter().zip(z_layers.start.windows(2)).enumerate() {
                     if run[0] < run[1] {
-                        assert_eq!(&slabs.boxes[k], layer, "cell {s}: layer {k}'s tight box");
+                        assert_eq!(&z_layers.boxes[k], layer, "cell {s}: layer {k}'s tight box");
                     }
                 }
                 assert_eq!(at, members.end, "cell {s}: leaves cover its points");

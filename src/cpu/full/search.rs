@@ -125,14 +125,14 @@ impl<'a> Search<'a> {
                         // whose box cannot match ruled out whole (its box
                         // holds each of its leaves' boxes, and the test is
                         // monotone in the box, so each of them would fail):
-                        // 0.77 / 0.87 of cpu-full's time on milk_cartoon /
-                        // tum's camera frames and 0.83 on generated room 01's
-                        // (pairs of binaries alternated, medians of ten),
-                        // where most of these tests failed one by one.
-                        let slabs = grid.slabs(t);
-                        for (z, &slab) in slabs.boxes.iter().enumerate() {
-                            let (from, to) = ((slabs.start[z] as usize).max(first), slabs.start[z + 1] as usize);
-                            if from >= to || !reach.boxes_may_match((a.lo, a.hi), slab) {
+                        // 0.77–0.84 / 0.87–0.95 of cpu-full's time on
+                        // milk_cartoon / tum's camera frames and 0.83–0.88
+                        // on generated room 01's (binaries alternated, two
+                        // runs), where most of these tests failed one by one.
+                        let layers = grid.z_layers(t);
+                        for (z, &layer) in layers.boxes.iter().enumerate() {
+                            let (from, to) = ((layers.start[z] as usize).max(first), layers.start[z + 1] as usize);
+                            if from >= to || !reach.boxes_may_match((a.lo, a.hi), layer) {
                                 continue;
                             }
                             for (i, b) in leaves.iter().enumerate().take(to).skip(from) {
