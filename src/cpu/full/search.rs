@@ -35,7 +35,8 @@ const NO_HINT: u32 = u32::MAX;
 
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates
 /// (each: the leaf of it that last gave partners, or [`NO_HINT`]; the
-/// cell's slot).
+/// cell's slot), and [`Grid::candidates`]' scratch (the cells probed,
+/// before their ranking).
 type Scratch = (Vec<u32>, Vec<(u32, u32)>, Vec<(u32, u32)>);
 
 impl<'a> Search<'a> {
