@@ -14,16 +14,16 @@
 //! once its first frame is done: fresh large buffers cost page faults).
 //! The build is parallel: over chunks of pixels (a survey, then the keys
 //! and a counting sort by cell in one part a thread), and over cells.
-use super::super::bounds::Reach;
 use super::keys::{self, fine_of, Inputs, KeyRule, Survey, SUB, SUB_BITS};
 use crate::chunks::{self, split_at_ends};
 use crate::cloud::Cloud;
 use rayon::prelude::*;
 
+mod candidates;
+pub use candidates::Probe;
+
 /// Rings (horizontal) and heights a candidate's rank tells apart.
 const RANKS: usize = 8;
-/// Candidates of a cell up to which they are sorted in place.
-const FEW_CANDIDATES: usize = 16;
 
 /// Upper bound on grid cells, so memory stays small for spread-out clouds.
 const MAX_CELLS: f64 = (1u64 << 22) as f64;
@@ -613,126 +613,12 @@ impl Grid {
     pub fn len(&self) -> usize {
         self.pixel.len()
     }
-
-    /// Into `out`, the slots of the filled cells that may hold a partner of
-    /// some point of slot `s` (their boxes may match its box), horizontally
-    /// nearest first (a partner is most often straight above or below),
-    /// and among those the likeliest height first (each entry: its rank in
-    /// that order, its slot). The order changes no mark, only how soon a
-    /// pivot stops. `probed` is scratch.
-    pub fn candidates(&self, reach: &Reach, s: usize, out: &mut Vec<(u32, u32)>, probed: &mut Vec<(u32, u32)>) {
-        let (lo, hi) = self.boxes[s];
-        let range = |a: usize, lo: f64, hi: f64| self.coord(a, lo)..=self.coord(a, hi);
-        // Vertically, the cells a band's middle (H_T + H_max) / 2 away first:
-        // their points are most often partners, where nearer cells hold
-        // many pairs just under H_T.
-        let best_up = (reach.mid_dy() / self.cell).round() as usize;
-        let k = self.filled[s] as usize;
-        let home = [k % self.dims[0], k / self.dims[0] % self.dims[1], k / self.dims[0] / self.dims[1]];
-        probed.clear();
-        for cy in range(1, lo[1] - reach.max_dy(), hi[1] + reach.max_dy()) {
-            // A layer of cells whose heights all lie within H_T of the box's,
-            // or beyond H_max, holds no partner; the others reach as far
-            // horizontally as the cone at their largest |dy| (a double cone,
-            // not a cylinder: 0.66–0.87 of the cells probed on the shared
-            // Kinect frames and two generated rooms; all on KITTI's stereo
-            // frame, whose cells of ~1 m each span the whole band).
-            // Exact: a cell's box lies in its layer's heights, and every
-            // bound grows with the box (see `Reach::boxes_may_match`).
-            let (y0, y1) = self.layer_heights(cy, reach.pad());
-            let (dy_min, dy_max) = reach.dy_range((lo[1], hi[1]), (y0, y1));
-            if !reach.band_meets(dy_min, dy_max) {
-                continue;
-            }
-            let r = reach.radius(dy_max);
-            let xs = range(0, lo[0] - r, hi[0] + r);
-            for cz in range(2, lo[2] - r, hi[2] + r) {
-                let row = (cz * self.dims[1] + cy) * self.dims[0];
-                for cx in self.filled_in(row, *xs.start(), *xs.end()) {
-                    let t = self.slot[row + cx];
-                    if reach.boxes_may_match((lo, hi), self.boxes[t as usize]) {
-                        let ring = cx.abs_diff(home[0]).max(cz.abs_diff(home[2]));
-                        let up = cy.abs_diff(home[1]).abs_diff(best_up);
-                        // Nearer rings and heights than these are told
-                        // apart, farther ones come in the order probed.
-                        let rank = ring.min(RANKS - 1) * RANKS + up.min(RANKS - 1);
-                        probed.push((rank as u32, t));
-                    }
-                }
-            }
-        }
-        // By rank, stably. A few (a sparse cloud's cells: KITTI's) by
-        // insertion (std's stable sort of so few keeps its scratch on the
-        // stack), more by counting: the ranks are few (a comparison sort of
-        // a cell's few dozen candidates was a tenth of cpu-full's
-        // instructions on generated room 04).
-        out.clear();
-        if probed.len() <= FEW_CANDIDATES {
-            out.extend_from_slice(probed);
-            out.sort_by_key(|c| c.0);
-            return;
-        }
-        let mut first = [0u32; RANKS * RANKS];
-        for c in probed.iter() {
-            first[c.0 as usize] += 1;
-        }
-        let mut sum = 0;
-        for f in first.iter_mut() {
-            (*f, sum) = (sum, sum + *f);
-        }
-        out.resize(probed.len(), (0, 0));
-        for &c in probed.iter() {
-            let at = &mut first[c.0 as usize];
-            out[*at as usize] = c;
-            *at += 1;
-        }
-    }
-
-    /// The x coordinates in `x0..=x1` (x0 ≤ x1) of the filled cells
-    /// of the row of cells starting at index `row`, ascending: 64 cells a
-    /// word of `occupied`.
-    fn filled_in(&self, row: usize, x0: usize, x1: usize) -> impl Iterator<Item = usize> + '_ {
-        (x0..=x1).step_by(64).flat_map(move |from| {
-            let (len, k) = ((x1 + 1 - from).min(64), row + from);
-            let (w, off) = (k / 64, k % 64);
-            // Two words shifted into one (`occupied` has a word past the
-            // cells); the bits past the range dropped.
-            let two = (self.occupied[w] >> off) | ((self.occupied[w + 1] << 1) << (63 - off));
-            let mut bits = two & (u64::MAX >> (64 - len)); // 1 ≤ len ≤ 64
-            std::iter::from_fn(move || {
-                (bits != 0).then(|| {
-                    let b = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    from + b
-                })
-            })
-        })
-    }
-
-    /// Heights bounding every point of the layer of cells `cy`: its fine
-    /// coordinates' span in metres, widened by `pad` (far more than the
-    /// rounding of [`fine_of`]), and open at the grid's first and last
-    /// layers (where [`Grid::coord`] and [`fine_of`] clamp).
-    fn layer_heights(&self, cy: usize, pad: f64) -> (f64, f64) {
-        let f0 = self.lo[1] as f64 + (cy << self.shift) as f64;
-        let y0 = if cy == 0 { f64::NEG_INFINITY } else { f0 / self.inv - pad };
-        let last = cy + 1 >= self.dims[1];
-        let y1 = if last { f64::INFINITY } else { (f0 + (1u64 << self.shift) as f64) / self.inv + pad };
-        (y0, y1)
-    }
-
-    /// The cell coordinate of `value` on `axis`, clamped to the grid: the
-    /// points' own rule, so that every point lies in the cells spanned by
-    /// any interval holding it (the rule is monotone).
-    fn coord(&self, axis: usize, value: f64) -> usize {
-        let r = fine_of(value, self.inv) as i64 - self.lo[axis] as i64;
-        (r.max(0) >> self.shift).min(self.dims[axis] as i64 - 1) as usize
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cpu::bounds::Reach;
 
     /// A cloud of `n` random points in a box of side `spread` m, a few
     /// invalid.
@@ -750,10 +636,13 @@ mod tests {
     /// match its box: the layers skipped and the narrower reach of near
     /// layers drop none. Dense and sparse clouds, a thin band (kinect) and
     /// a wide one (stereo), and a sparse cloud whose grid is coarser.
+    /// They come in the documented order (rank: ring, then the layer's
+    /// distance from the band's middle; then y, z, x), recomputed here from
+    /// the cells' coordinates; the first ring alone, then the rest.
     #[test]
     fn candidates_are_every_cell_whose_box_may_match() {
         use crate::params::Preset;
-        let mut total = 0;
+        let (mut total, mut farther) = (0, 0);
         for preset in [Preset::Kinect, Preset::Stereo] {
             let c = preset.params().derived().predicate;
             for (n, spread, seed) in [(5_000, 1.0, 21), (3_000, 3.0, 22), (400, 40.0, 23)] {
@@ -761,21 +650,42 @@ mod tests {
                 let mut g = Grid::default();
                 g.build(&cl, &cl, c.hmax as f64 / 3.0);
                 let reach = Reach::new(&c, g.cell * crate::cpu::bounds::SLACK);
-                let (mut out, mut probed) = (vec![], vec![]);
+                let best_up = (reach.mid_dy() / g.cell).round() as usize;
+                let at = |t: u32| {
+                    let k = g.filled[t as usize] as usize;
+                    [k % g.dims[0], k / g.dims[0] % g.dims[1], k / g.dims[0] / g.dims[1]]
+                };
+                let (mut out, mut probe) = (vec![], Probe::default());
                 for s in 0..g.filled.len() {
-                    g.candidates(&reach, s, &mut out, &mut probed);
-                    assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "cell {s}: candidates by rank");
-                    let mut got: Vec<u32> = out.iter().map(|c| c.1).collect();
-                    got.sort_unstable();
+                    let h = at(s as u32);
+                    let order = |t: u32| {
+                        let [x, y, z] = at(t);
+                        let ring = x.abs_diff(h[0]).max(z.abs_diff(h[2])).min(RANKS - 1);
+                        let up = y.abs_diff(h[1]).abs_diff(best_up).min(RANKS - 1);
+                        (ring * RANKS + up, y, z, x)
+                    };
                     let all = 0..g.filled.len() as u32;
-                    let want: Vec<u32> =
+                    let mut want: Vec<u32> =
                         all.filter(|&t| reach.boxes_may_match(g.boxes[s], g.boxes[t as usize])).collect();
+                    want.sort_by_key(|&t| order(t));
+                    g.probe(&reach, s, &mut probe);
+                    out.clear();
+                    if g.next_ring(&reach, &mut probe, &mut out) {
+                        let ring0 = want.iter().take_while(|&&t| order(t).0 < RANKS).count();
+                        assert_eq!(out.len(), ring0, "{preset:?}, seed {seed}, cell {s}: the first ring alone");
+                        farther += (g.next_ring(&reach, &mut probe, &mut out) as usize) * (want.len() - ring0);
+                    }
+                    assert!(!g.next_ring(&reach, &mut probe, &mut out), "cell {s}: every ring made");
+                    let got: Vec<u32> = out.iter().map(|c| c.1).collect();
                     assert_eq!(got, want, "{preset:?}, seed {seed}, cell {s}");
+                    assert!(out.iter().all(|&(rank, t)| rank as usize == order(t).0), "cell {s}: ranks");
+                    g.candidates(&reach, s, &mut out, &mut probe);
+                    assert_eq!(out.iter().map(|c| c.1).collect::<Vec<_>>(), want, "cell {s}: the whole list");
                     total += want.len();
                 }
             }
         }
-        assert!(total > 10_000, "{total}: the clouds have cells to find");
+        assert!(total > 10_000 && farther > 5_000, "{total}, {farther}: the clouds have cells to find");
     }
 
     /// Every cell's leaves, few points or many (both sorts): one leaf a

@@ -206,8 +206,8 @@ impl Full {
         let reach = Reach::new(c, grid.cell * SLACK);
         let per_cell: Vec<Vec<u32>> = (0..grid.filled.len())
             .into_par_iter()
-            .map_init(<(Vec<_>, Vec<_>)>::default, |(out, probed), s| {
-                grid.candidates(&reach, s, out, probed);
+            .map_init(<(Vec<_>, grid::Probe)>::default, |(out, probe), s| {
+                grid.candidates(&reach, s, out, probe);
                 out.iter().map(|&(_, t)| t).collect()
             })
             .collect();

@@ -3,7 +3,7 @@
 //! partners, and in each cell its leaf where they were found), their leaves
 //! whose boxes may match the pivots' leaf, and in each such leaf the first
 //! partner of every pivot not yet marked, eight candidates a step.
-use super::grid::{Grid, Leaf};
+use super::grid::{Grid, Leaf, Probe};
 use crate::cpu::bounds::{Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
@@ -34,10 +34,10 @@ const ONE_BY_ONE: usize = 4;
 const NO_HINT: u32 = u32::MAX;
 
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates
-/// (each: the leaf of it that last gave partners, or [`NO_HINT`]; the
-/// cell's slot), and [`Grid::candidates`]' scratch (the cells probed,
-/// before their ranking).
-type Scratch = (Vec<u32>, Vec<(u32, u32)>, Vec<(u32, u32)>);
+/// made so far (each: the leaf of it that last gave partners, or
+/// [`NO_HINT`]; the cell's slot), and the cell's [`Probe`], which makes
+/// them a ring at a time.
+type Scratch = (Vec<u32>, Vec<(u32, u32)>, Probe);
 
 impl<'a> Search<'a> {
     /// Marks in `found` (one per sorted point, all false) every point of
@@ -82,22 +82,31 @@ impl<'a> Search<'a> {
 
     /// The pivots of cell `slot`, leaf by leaf.
     #[inline(always)]
-    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates, probed): &mut Scratch) {
+    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates, probe): &mut Scratch) {
         let (grid, reach) = (self.grid, &self.reach);
-        grid.candidates(reach, slot, candidates, probed);
-        // The sort keys are spent: the same field keeps each candidate's
-        // hint (see below).
-        candidates.iter_mut().for_each(|c| c.0 = NO_HINT);
+        grid.probe(reach, slot, probe);
+        candidates.clear();
         for a in grid.leaves(slot) {
             left.clear();
             left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
             // The candidate where this leaf's pivots last found partners
             // goes first for the next leaf (see below).
             let mut last_hit = 0;
-            'cells: for (j, candidate) in candidates.iter_mut().enumerate() {
-                if left.is_empty() {
-                    break;
-                }
+            let mut next = 0;
+            'cells: while !left.is_empty() {
+                let Some(candidate) = candidates.get_mut(next) else {
+                    // The next ring's candidates, only now that a pivot
+                    // is left after the cells made so far. The ranks are
+                    // spent: the same field keeps each one's hint (below).
+                    let made = candidates.len();
+                    if !grid.next_ring(reach, probe, candidates) {
+                        break;
+                    }
+                    candidates[made..].iter_mut().for_each(|c| c.0 = NO_HINT);
+                    continue;
+                };
+                let j = next;
+                next += 1;
                 let (hint, t) = (candidate.0 as usize, candidate.1 as usize);
                 if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
                     continue;
