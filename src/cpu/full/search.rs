@@ -32,6 +32,9 @@ const ONE_BY_ONE: usize = 4;
 
 /// No leaf of a candidate cell has given partners yet.
 const NO_HINT: u32 = u32::MAX;
+/// Points of a pivots' leaf up to which their box tests against a long
+/// leaf run at once ([`Search::near_flags`]).
+const NEAR_RUN: usize = 128;
 
 /// A thread's buffers: a leaf's pivots not yet marked, a cell's candidates
 /// made so far (each: the leaf of it that last gave partners, or
@@ -86,6 +89,7 @@ impl<'a> Search<'a> {
         let (grid, reach) = (self.grid, &self.reach);
         grid.probe(reach, slot, probe);
         candidates.clear();
+        let mut near = [0u8; NEAR_RUN];
         for a in grid.leaves(slot) {
             left.clear();
             left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
@@ -177,11 +181,23 @@ impl<'a> Search<'a> {
                     // The pivots still without a partner, kept in place
                     // (a loop, not `retain`: a closure would not inherit AVX2).
                     let mut kept = 0;
-                    for i in 0..left.len() {
-                        let p = left[i] as usize;
-                        if !self.found[p].load(Relaxed) && !self.pair::<AVX2>(p, b) {
-                            left[kept] = p as u32;
-                            kept += 1;
+                    if let Some((from, near)) = self.near_flags(left, b, &mut near) {
+                        for i in 0..left.len() {
+                            let p = left[i] as usize;
+                            let near = near[p - from] != 0;
+                            let paired = self.found[p].load(Relaxed) || near && self.hit_pair::<AVX2>(p, b);
+                            if !paired {
+                                left[kept] = p as u32;
+                                kept += 1;
+                            }
+                        }
+                    } else {
+                        for i in 0..left.len() {
+                            let p = left[i] as usize;
+                            if !self.found[p].load(Relaxed) && !self.pair::<AVX2>(p, b) {
+                                left[kept] = p as u32;
+                                kept += 1;
+                            }
                         }
                     }
                     if kept < left.len() {
@@ -218,6 +234,38 @@ impl<'a> Search<'a> {
         if b.end - b.start > LANES as u32 && !self.reach.may_match(pp.map(f64::from), b.lo, b.hi) {
             return false;
         }
+        self.hit_pair::<AVX2>(p, b)
+    }
+
+    /// For the pivots `left` (ascending, not empty) against a long leaf `b`
+    /// (more than [`LANES`] points): each one's [`Reach::may_match`] with
+    /// b's box, one byte a point from the first pivot to the last (and
+    /// where that run starts), every point at once (a loop the compiler
+    /// vectorizes, four f64 lanes a step, where [`Search::pair`] tested
+    /// each pivot on its own: the same test, the same answers). None where
+    /// `b` is short (no box test), the run too long for `out`, or the
+    /// pivots too sparse in it to pay for a test of every point.
+    #[inline(always)]
+    fn near_flags<'o>(&self, left: &[u32], b: &Leaf, out: &'o mut [u8; NEAR_RUN]) -> Option<(usize, &'o [u8])> {
+        let (start, end) = (left[0] as usize, left[left.len() - 1] as usize + 1);
+        if b.end - b.start <= LANES as u32 || end - start > NEAR_RUN || left.len() * 4 < end - start {
+            return None;
+        }
+        let g = self.grid;
+        let (x, y, z) = (&g.x[start..end], &g.y[start..end], &g.z[start..end]);
+        let out = &mut out[..end - start];
+        for (((f, &x), &y), &z) in out.iter_mut().zip(x).zip(y).zip(z) {
+            *f = self.reach.may_match([x as f64, y as f64, z as f64], b.lo, b.hi) as u8;
+        }
+        Some((start, out))
+    }
+
+    /// Whether pivot `p` has a partner in leaf `b` (no box test); if so
+    /// both are marked.
+    #[inline(always)]
+    fn hit_pair<const AVX2: bool>(&self, p: usize, b: &Leaf) -> bool {
+        let g = self.grid;
+        let pp = [g.x[p], g.y[p], g.z[p]];
         match self.hit::<AVX2>(pp, b) {
             Some(q) => {
                 self.pair_found(p, q);
