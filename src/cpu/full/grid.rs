@@ -3,7 +3,8 @@
 //! 2·H_max / 3 where the finest cells would hold fewer than 100 points
 //! each on average: a sparse cloud's candidate lists cost more than its
 //! shorter leaves save),
-//! each cube's points sorted by sub-cube (4 × 4 × 4 a cube) into leaves,
+//! each cube's points sorted by sub-cube (4 × 4 × 4 a cube; octets of 2 × 2
+//! × 2 of them in a cube whose sub-cubes hold few points) into leaves,
 //! all as contiguous x, y, z arrays, with the tight box of each layer of
 //! a cube's sub-cubes along z (a layer's leaves are one run). A leaf's box
 //! is tight, so a floor's leaves are as thin as the floor and a tilted
@@ -42,7 +43,8 @@ const SPARSE: f64 = 100.0;
 /// [`Grid::build_surveyed`]).
 pub const CHUNK: usize = 1 << 15;
 
-/// One sub-cube's points: `start..end` in the sorted arrays, and their box.
+/// One sub-cube's (or octet's, see [`SPARSE_LEAF`]) points: `start..end`
+/// in the sorted arrays, and their box.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Leaf {
     pub start: u32,
@@ -68,7 +70,9 @@ impl Default for ZLayers {
     }
 }
 
-/// A sub-cube's z layer is its key shifted right by this (x and y below).
+/// A sub-cube's z layer is its key shifted right by this (x and y below;
+/// an octet's, the lower of its two: its layer's box holds its points all
+/// the same).
 const LAYER_SHIFT: u32 = 2 * SUB.trailing_zeros();
 
 /// The binned cloud, with the buffers of its build.
@@ -231,6 +235,13 @@ impl<'a> CellTables<'a> {
     /// The tables of one slot, whose points start at `base`.
     fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
         let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, z_layers, .. } = self;
+        // A sparse cell's leaves are octets of sub-cubes (see SPARSE_LEAF).
+        if seg.len() < SPARSE_LEAF * SUBS {
+            let occupied = seg.iter().fold(0u64, |m, e| m | 1 << e.0).count_ones() as usize;
+            if seg.len() < SPARSE_LEAF * occupied {
+                seg.iter_mut().for_each(|e| e.0 &= OCTET);
+            }
+        }
         if seg.len() <= FEW {
             // A few points (a sparse cloud's cells: KITTI's stereo frame
             // holds 12 a cell): sorted by sub-cube, stably (the counting
@@ -290,6 +301,19 @@ impl<'a> CellTables<'a> {
 /// Points of a cell up to which its points are sorted in place, not
 /// counted by sub-cube.
 const FEW: usize = 24;
+
+/// Points a leaf, on average over a cell's occupied sub-cubes, below which
+/// the cell's leaves are its octets of 2 × 2 × 2 sub-cubes instead: a leaf
+/// of one or two points costs its pivots a walk of the candidates each and
+/// its candidates a box test each, about what testing its points costs.
+/// Measured (cpu-full's instructions, one thread, a whole `detect`):
+/// generated room 04, 1.4 points a sub-cube, 0.85 / 0.86 (camera / level),
+/// room 01 0.96 / 0.94, KITTI's stereo frame 0.98; the shared Kinect
+/// frames, 5–6 points a sub-cube, within 1.01. (Any partition into leaves
+/// is exact: each keeps its tight box.)
+const SPARSE_LEAF: usize = 4;
+/// The bits of a sub-cube's key that name its octet: each axis's high bit.
+const OCTET: u32 = 0b10_10_10;
 
 /// The leaves of a cell from its runs of one sub-cube each (the sub-cube,
 /// and its range of `x, y, z`; ascending), with their tight boxes, the
@@ -695,8 +719,8 @@ mod tests {
     /// Also each cell's layers of sub-cubes along z: a leaf lies in the run
     /// of its layer, and each layer's box is the tight box of its leaves.
     #[test]
-    fn leaves_hold_one_sub_cube_each_in_pixel_order() {
-        let (mut few, mut many) = (0, 0);
+    fn leaves_hold_one_sub_cube_or_octet_each_in_pixel_order() {
+        let (mut few, mut many, mut octets) = (0, 0, 0);
         for (n, spread, seed) in [(3_000, 3.0, 11), (20_000, 2.0, 12), (60_000, 0.4, 13), (400, 0.3, 14)] {
             let c = cloud(n, spread, seed);
             let mut g = Grid::default();
@@ -709,6 +733,12 @@ mod tests {
                     true => few += 1,
                     false => many += 1,
                 }
+                // A sparse cell's leaves are octets of its sub-cubes.
+                let subs_of = |q: usize| rule.key([g.x[q], g.y[q], g.z[q]]) & (SUBS as u32 - 1);
+                let occupied = members.clone().fold(0u64, |m, q| m | 1 << subs_of(q)).count_ones() as usize;
+                let merged = members.len() < SPARSE_LEAF * occupied;
+                octets += merged as usize;
+                let leaf_key = |sub: u32| if merged { sub & OCTET } else { sub };
                 let mut at = members.start;
                 let mut last_sub = None;
                 let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
@@ -730,7 +760,7 @@ mod tests {
                         );
                         let key = rule.key(p);
                         assert_eq!(key >> SUB_BITS, g.filled[s], "cell {s}: a point of another cell");
-                        subs.push(key & (SUBS as u32 - 1));
+                        subs.push(leaf_key(key & (SUBS as u32 - 1)));
                         for a in 0..3 {
                             (lo[a], hi[a]) = (lo[a].min(p[a] as f64), hi[a].max(p[a] as f64));
                         }
@@ -739,8 +769,8 @@ mod tests {
                             "cell {s}: pixel order in a leaf"
                         );
                     }
-                    assert!(subs.iter().all(|&u| u == subs[0]), "cell {s}: a leaf of one sub-cube");
-                    assert!(last_sub < Some(subs[0]), "cell {s}: leaves by ascending sub-cube");
+                    assert!(subs.iter().all(|&u| u == subs[0]), "cell {s}: a leaf of one sub-cube (or octet)");
+                    assert!(last_sub < Some(subs[0]), "cell {s}: leaves by ascending sub-cube (or octet)");
                     last_sub = Some(subs[0]);
                     assert_eq!((l.lo, l.hi), (lo, hi), "cell {s}: a leaf's tight box");
                     let layer = (subs[0] >> LAYER_SHIFT) as usize;
@@ -762,6 +792,7 @@ mod tests {
             }
         }
         assert!(few > 100 && many > 100, "cells of few points {few}, of many {many}");
+        assert!(octets > 100 && octets + 100 < few + many, "cells of octets {octets} of {}", few + many);
     }
 
     /// A frame whose points all lie in its last chunks (KITTI's lie in its
