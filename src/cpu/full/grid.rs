@@ -2,7 +2,8 @@
 //! larger, so that a spread-out cloud keeps at most two cells a point, and
 //! 2·H_max / 3 where the finest cells would hold fewer than 100 points
 //! each on average: a sparse cloud's candidate lists cost more than its
-//! shorter leaves save),
+//! shorter leaves save; the frame after such a one starts there, and
+//! checks exactly that it should have),
 //! each cube's points sorted by sub-cube (4 × 4 × 4 a cube; octets of 2 × 2
 //! × 2 of them in a cube whose sub-cubes hold few points) into leaves,
 //! all as contiguous x, y, z arrays, with the tight box of each layer of
@@ -124,6 +125,9 @@ pub struct Grid {
     touched: Vec<u32>,
     /// Part p's chunks: `cuts[p]..cuts[p + 1]`.
     cuts: Vec<usize>,
+    /// The last build at the finest cells found them sparse and doubled
+    /// them: the next one starts doubled ([`Grid::build_coarser`]).
+    coarse_first: bool,
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.
@@ -139,6 +143,9 @@ fn sized<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
 struct Part {
     count: Vec<u32>,
     touched: Vec<u32>,
+    /// Per cell of a build started doubled: bit o, its octant o (a cell of
+    /// the finest size) holds points of this part.
+    octants: Vec<u8>,
 }
 
 /// Adds a run of `run` points of `cell` to a part's counts (a first one
@@ -150,6 +157,14 @@ fn add_run(count: &mut [u32], touched: &mut Vec<u32>, cell: u32, run: u32) {
         touched.push(cell);
     }
     *c += run;
+}
+
+/// The octant of a point's cell its key lies in (0..8): the high bit of
+/// each axis's sub-cube coordinate, which in a doubled cell is the low bit
+/// of its cell at the finest size.
+#[inline(always)]
+fn octant(key: u32) -> u32 {
+    ((key >> 1) & 1) | ((key >> 2) & 2) | ((key >> 3) & 4)
 }
 
 /// The `sorted` buffer shared by the parts of the parallel scatter.
@@ -440,6 +455,15 @@ impl Grid {
         while dims_at(shift).iter().map(|&d| d as f64).product::<f64>() > most {
             shift += 1;
         }
+        // A stream's frames are alike: where the last build found the
+        // finest cells sparse, this one starts doubled and counts, per
+        // doubled cell, its octants holding points, which are the finest
+        // cells that would be filled: the same test as below then says
+        // whether the finest build would have doubled too, and where it
+        // would not, that one is made (so the grid is always the one a
+        // fresh build makes; a wrong guess costs what a right one saves).
+        let started_doubled = coarser == 0 && shift == SUB.trailing_zeros() && self.coarse_first;
+        let coarser = if started_doubled { 1 } else { coarser };
         shift += coarser;
         let dims = dims_at(shift);
         let cells = dims.iter().product::<usize>();
@@ -481,13 +505,16 @@ impl Grid {
             |(p, (out, part))| {
                 // All zero (see the scatter below).
                 sized(&mut part.count, cells, 0);
+                if started_doubled {
+                    sized(&mut part.octants, cells, 0);
+                }
                 part.touched.clear();
-                let Part { count, touched, .. } = part;
+                let Part { count, touched, octants } = part;
                 let mut j = 0;
                 // Neighbouring pixels mostly share a cell: a run of them is
                 // counted in a register, its cell's count written once (an
                 // increment per point in memory waits for the one before).
-                let (mut cell, mut run) = (0, 0);
+                let (mut cell, mut run, mut run_octants) = (0, 0, 0u8);
                 for c in part_chunks(p) {
                     let range = chunks::range(c, CHUNK, n);
                     // The chunk's usable points, the next ones of `out`
@@ -496,13 +523,20 @@ impl Grid {
                     for &(key, _) in &out[j..j + k] {
                         if key >> SUB_BITS != cell {
                             add_run(count, touched, cell, run);
-                            (cell, run) = (key >> SUB_BITS, 0);
+                            if started_doubled {
+                                octants[cell as usize] |= run_octants;
+                            }
+                            (cell, run, run_octants) = (key >> SUB_BITS, 0, 0);
                         }
                         run += 1;
+                        run_octants |= 1 << octant(key);
                     }
                     j += k;
                 }
                 add_run(count, touched, cell, run);
+                if started_doubled {
+                    octants[cell as usize] |= run_octants;
+                }
             },
         );
         // The filled cells, and each (cell, part)'s first position: cell
@@ -524,6 +558,8 @@ impl Grid {
         self.touched.sort_unstable();
         self.touched.dedup();
         let mut sum = 0;
+        // Started doubled: the finest cells that would be filled.
+        let mut finest_filled = 0;
         for &k in &self.touched {
             let (k, first) = (k as usize, sum);
             // A part without points here keeps its zero (its cursor would
@@ -533,6 +569,13 @@ impl Grid {
                 if c != 0 {
                     (part.count[k], sum) = (sum, sum + c);
                 }
+            }
+            if started_doubled {
+                let mut any = 0;
+                for part in &mut self.parts[..parts] {
+                    any |= std::mem::take(&mut part.octants[k]);
+                }
+                finest_filled += any.count_ones() as usize;
             }
             self.slot[k] = self.filled.len() as u32;
             self.occupied[k / 64] |= 1 << (k % 64);
@@ -547,6 +590,7 @@ impl Grid {
             // past the points says so. Clear every table, build again.
             for part in &mut self.parts {
                 part.count.fill(0);
+                part.octants.fill(0);
             }
             self.slot.fill(u32::MAX);
             self.occupied.fill(0);
@@ -557,13 +601,21 @@ impl Grid {
         // to 6 m: 40 points a cell) pays more for each cell's candidate
         // list than it saves in shorter leaves: cells twice as large.
         // Coarser than that, the leaves grow longer than they prune.
-        if coarser == 0 && shift == SUB.trailing_zeros() && (total as f64) < SPARSE * self.filled.len() as f64 {
+        let sparse = |filled: usize| (total as f64) < SPARSE * filled as f64;
+        let finest = coarser == 0 && shift == SUB.trailing_zeros();
+        if (finest && sparse(self.filled.len())) || (started_doubled && !sparse(finest_filled)) {
             for part in &mut self.parts[..parts] {
                 for &k in &part.touched {
                     part.count[k as usize] = 0;
                 }
             }
-            return self.build_coarser(cloud, pts, wanted_cell, 1, true, rotated);
+            // Started doubled where the finest cells are not sparse:
+            // those are the grid (this build's survey stands).
+            self.coarse_first = finest;
+            return self.build_coarser(cloud, pts, wanted_cell, finest as u32, true, rotated);
+        }
+        if finest {
+            self.coarse_first = false;
         }
         sized(&mut self.sorted, total, (0, 0));
         let out = Scatter(self.sorted.as_mut_ptr());
@@ -795,6 +847,37 @@ mod tests {
         assert!(octets > 100 && octets + 100 < few + many, "cells of octets {octets} of {}", few + many);
     }
 
+    /// A point's octant in its doubled cell is its cell's at the finest
+    /// size, low bits (x, y, z): what a build started doubled counts as
+    /// the finest cells filled.
+    #[test]
+    fn a_keys_octant_is_its_finest_cells_low_bits() {
+        let c = cloud(5_000, 2.0, 21);
+        let inv = SUB as f64 / (0.2 / 3.0);
+        let usable: Vec<[f32; 3]> = (0..c.len()).filter(|&i| c.is_valid(i)).map(|i| c.point(i)).collect();
+        let fine = |p: &[f32; 3], a: usize| fine_of(p[a] as f64, inv);
+        let lo = [0, 1, 2].map(|a| usable.iter().map(|p| fine(p, a)).min().unwrap());
+        let hi = [0, 1, 2].map(|a| usable.iter().map(|p| fine(p, a)).max().unwrap());
+        let rule = |shift: u32| {
+            let dims = [0, 1, 2].map(|a| ((hi[a] - lo[a]) >> shift) as usize + 1);
+            KeyRule { inv, lo, shift, sub_shift: shift - SUB.trailing_zeros(), dims }
+        };
+        let (finest, doubled) = (rule(2), rule(3));
+        for p in &usable {
+            let k = (finest.key(*p) >> SUB_BITS) as usize;
+            let [d0, d1, _] = finest.dims;
+            let (x, y, z) = (k % d0, k / d0 % d1, k / d0 / d1);
+            let key = doubled.key(*p);
+            assert_eq!(octant(key) as usize, (x & 1) | (y & 1) << 1 | (z & 1) << 2, "{p:?}");
+            let [e0, e1, _] = doubled.dims;
+            assert_eq!(
+                (key >> SUB_BITS) as usize,
+                ((z >> 1) * e1 + (y >> 1)) * e0 + (x >> 1),
+                "{p:?}: its doubled cell"
+            );
+        }
+    }
+
     /// A frame whose points all lie in its last chunks (KITTI's lie in its
     /// lower rows): the parts split those points about evenly, and the grid
     /// is the one a single thread builds (same cells, same order of points:
@@ -837,6 +920,7 @@ mod tests {
             cloud(90_000, 0.5, 3),
             cloud(10, 30.0, 4),
             cloud(70_000, 3.0, 5),
+            cloud(70_000, 3.0, 6),
         ];
         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         let mut reused = Grid::default();
@@ -858,12 +942,18 @@ mod tests {
             );
             assert_eq!((&g[0].leaf_base, &g[0].leaf_count), (&g[1].leaf_base, &g[1].leaf_count), "frame {k}");
             assert_eq!(g[0].boxes, g[1].boxes, "frame {k}");
-            // Frames 0 and 4 are sparse at the finest cells (a few points
-            // each): doubled once; frame 2 (~175 a cell) is not; frame 3's
-            // cap made its cells coarser already.
+            // Frames 0, 4 and 5 are sparse at the finest cells (a few
+            // points each): doubled once; frame 2 (~175 a cell) is not;
+            // frame 3's cap made its cells coarser already.
             let side = (reused.cell / (0.2 / 3.0)).round() as u32;
-            let want = [Some(2), None, Some(1), Some(32), Some(2)][k];
+            let want = [Some(2), None, Some(1), Some(32), Some(2), Some(2)][k];
             assert!(want.is_none_or(|w| w == side), "frame {k}: cells {side}× the finest");
+            // The next build starts doubled after a sparse one (frame 1's
+            // cells, coarser by the cap, keep what frame 0 said): frame 2
+            // starts doubled and finds the finest cells are its grid,
+            // frame 5 starts doubled and keeps them.
+            let hint = [true, true, false, false, true, true][k];
+            assert_eq!(reused.coarse_first, hint, "frame {k}: the next build starts doubled");
             for part in &reused.parts {
                 assert!(part.count.iter().all(|&c| c == 0), "frame {k}: a part's counts left set");
             }
