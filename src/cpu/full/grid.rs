@@ -162,10 +162,23 @@ fn add_run(count: &mut [u32], touched: &mut Vec<u32>, cell: u32, run: u32) {
 /// The octant of a point's cell its key lies in (0..8): the high bit of
 /// each axis's sub-cube coordinate, which in a doubled cell is the low bit
 /// of its cell at the finest size.
-#[inline(always)]
-fn octant(key: u32) -> u32 {
+const fn octant(key: u32) -> u32 {
     ((key >> 1) & 1) | ((key >> 2) & 2) | ((key >> 3) & 4)
 }
+
+/// Per sub-cube (a key's six low bits): the bit of its [`octant`], what
+/// the count of a build started doubled ORs in for a point: one load, not
+/// the shifts and masks (generated room 04 in a stream: 0.95 of cpu-full's
+/// instructions).
+const OCTANT_BIT: [u8; SUBS] = {
+    let mut bits = [0; SUBS];
+    let mut sub = 0;
+    while sub < SUBS {
+        bits[sub] = 1 << octant(sub as u32);
+        sub += 1;
+    }
+    bits
+};
 
 /// The `sorted` buffer shared by the parts of the parallel scatter.
 struct Scatter(*mut (u32, u32));
@@ -250,6 +263,11 @@ impl<'a> CellTables<'a> {
     /// The tables of one slot, whose points start at `base`.
     fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
         let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, z_layers, .. } = self;
+        // Arrays of one length on each side: one bounds check a point for
+        // the reads of the gathers below and one for the writes, not seven
+        // (generated room 04: 0.97 of cpu-full's instructions).
+        let (n, m) = (px.len(), seg.len());
+        let (py, pz, x, y, z, pixel) = (&py[..n], &pz[..n], &mut x[..m], &mut y[..m], &mut z[..m], &mut pixel[..m]);
         // A sparse cell's leaves are octets of sub-cubes (see SPARSE_LEAF).
         if seg.len() < SPARSE_LEAF * SUBS {
             let occupied = seg.iter().fold(0u64, |m, e| m | 1 << e.0).count_ones() as usize;
@@ -350,8 +368,11 @@ fn cut_leaves(
     for (sub, r) in runs {
         let its = (sub >> LAYER_SHIFT) as usize & (SUB - 1);
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for (a, v) in [&x[r.clone()], &y[r.clone()], &z[r.clone()]].into_iter().enumerate() {
-            for &v in v {
+        // One pass over the points for all three axes: a leaf holds a few
+        // points, so a loop an axis was mostly its own overhead (room 04:
+        // 0.97 of cpu-full's instructions).
+        for ((&px, &py), &pz) in x[r.clone()].iter().zip(&y[r.clone()]).zip(&z[r.clone()]) {
+            for (a, v) in [px, py, pz].into_iter().enumerate() {
                 // Finite values: a select is one `minss`,
                 // `f32::min` three (its NaN rule).
                 lo[a] = if v < lo[a] { v } else { lo[a] };
@@ -529,7 +550,7 @@ impl Grid {
                             (cell, run, run_octants) = (key >> SUB_BITS, 0, 0);
                         }
                         run += 1;
-                        run_octants |= 1 << octant(key);
+                        run_octants |= OCTANT_BIT[key as usize % SUBS];
                     }
                     j += k;
                 }
