@@ -48,6 +48,14 @@ impl Reach {
         }
     }
 
+    /// A slope k with |dy| ≥ k·(h − pad) − pad for every compatible pair
+    /// (h its horizontal distance): what [`Reach::boxes_may_match`] relies
+    /// on, h ≤ (|dy| + pad)·cone + pad, with k = 1 / cone (a hair less,
+    /// for the division's rounding).
+    pub fn slope(&self) -> f64 {
+        (1.0 - 1e-9) / self.cone
+    }
+
     /// The middle of the |dy| band.
     pub fn mid_dy(&self) -> f64 {
         (self.ht_lo + self.hmax_hi) / 2.0

@@ -10,7 +10,8 @@
 //! a cube's sub-cubes along z (a layer's leaves are one run). A leaf's box
 //! is tight, so a floor's leaves are as thin as the floor and a tilted
 //! plane's leaves as thin as the plane there: boxes that small reject each
-//! other whole.
+//! other whole. Where asked, each leaf and cell also gets oblique bounds
+//! ([`Oblique`]), which reject a tilted plane's boxes that match.
 //!
 //! Every buffer is kept for the next frame (a stream allocates nothing
 //! once its first frame is done: fresh large buffers cost page faults).
@@ -19,10 +20,13 @@
 use super::keys::{self, fine_of, Inputs, KeyRule, Survey, SUB, SUB_BITS};
 use crate::chunks::{self, split_at_ends};
 use crate::cloud::Cloud;
+use crate::cpu::bounds::SLACK;
 use rayon::prelude::*;
 
 mod candidates;
+mod oblique;
 pub use candidates::Probe;
+pub use oblique::{Oblique, Widen};
 
 /// Rings (horizontal) and heights a candidate's rank tells apart.
 const RANKS: usize = 8;
@@ -108,6 +112,14 @@ pub struct Grid {
     leaf_count: Vec<u8>,
     /// Per slot: its leaves by z layer of sub-cubes.
     z_layers: Vec<ZLayers>,
+    /// Per leaf (as `leaves`) and per slot: the oblique bounds of its
+    /// points, where the last build made them ([`Grid::has_oblique`]).
+    oblique: Vec<Oblique>,
+    cell_oblique: Vec<Oblique>,
+    /// The slope of the next builds' oblique bounds, if any.
+    slope: Option<f64>,
+    /// The last build made oblique bounds.
+    oblique_built: bool,
     /// The valid points sorted by cell and leaf (the predicate's frame).
     pub x: Vec<f32>,
     pub y: Vec<f32>,
@@ -198,8 +210,10 @@ struct CellTables<'a> {
     z: &'a mut [f32],
     pixel: &'a mut [u32],
     leaves: &'a mut [Leaf],
+    oblique: &'a mut [Oblique],
     leaf_count: &'a mut [u8],
     boxes: &'a mut [([f64; 3], [f64; 3])],
+    cell_oblique: &'a mut [Oblique],
     z_layers: &'a mut [ZLayers],
 }
 
@@ -219,11 +233,13 @@ impl<'a> CellTables<'a> {
         let (z, z_) = self.z.split_at_mut(np);
         let (pixel, pixel_) = self.pixel.split_at_mut(np);
         let (leaves, leaves_) = self.leaves.split_at_mut(nl);
+        let (oblique, oblique_) = split_unless_empty(self.oblique, nl);
         let (leaf_count, leaf_count_) = self.leaf_count.split_at_mut(k);
         let (boxes, boxes_) = self.boxes.split_at_mut(k);
+        let (cell_oblique, cell_oblique_) = split_unless_empty(self.cell_oblique, k);
         let (z_layers, z_layers_) = self.z_layers.split_at_mut(k);
         (
-            CellTables { first: f, sorted, x, y, z, pixel, leaves, leaf_count, boxes, z_layers },
+            CellTables { first: f, sorted, x, y, z, pixel, leaves, oblique, leaf_count, boxes, cell_oblique, z_layers },
             CellTables {
                 first: m,
                 sorted: sorted_,
@@ -232,8 +248,10 @@ impl<'a> CellTables<'a> {
                 z: z_,
                 pixel: pixel_,
                 leaves: leaves_,
+                oblique: oblique_,
                 leaf_count: leaf_count_,
                 boxes: boxes_,
+                cell_oblique: cell_oblique_,
                 z_layers: z_layers_,
             },
         )
@@ -241,7 +259,7 @@ impl<'a> CellTables<'a> {
 
     /// Every slot's sort by sub-cube, coordinates (from the predicate's
     /// frame `pts`) and leaves: halves of about equal points in parallel.
-    fn fill(self, points: &[u32], leaf_base: &[u32], pts: [&[f32]; 3]) {
+    fn fill(self, points: &[u32], leaf_base: &[u32], pts: [&[f32]; 3], w: Option<&Widen>) {
         let (f, slots) = (self.first, self.leaf_count.len());
         let here = points[f + slots] - points[f];
         if slots > 1 && here > CELLS_GRAIN {
@@ -249,20 +267,48 @@ impl<'a> CellTables<'a> {
             let half = points[f] + here / 2;
             let k = points[f + 1..f + slots].partition_point(|&p| p <= half).clamp(1, slots - 1);
             let (a, b) = self.split(k, points, leaf_base);
-            rayon::join(|| a.fill(points, leaf_base, pts), || b.fill(points, leaf_base, pts));
+            rayon::join(|| a.fill(points, leaf_base, pts, w), || b.fill(points, leaf_base, pts, w));
             return;
         }
         let mut rest = self;
         for s in f..f + slots {
             let (one, others) = rest.split(1, points, leaf_base);
-            one.cell(points[s], pts);
+            one.cell(points[s], pts, w);
             rest = others;
         }
     }
 
     /// The tables of one slot, whose points start at `base`.
-    fn cell(self, base: u32, [px, py, pz]: [&[f32]; 3]) {
-        let CellTables { sorted: seg, x, y, z, pixel, leaves, leaf_count, boxes, z_layers, .. } = self;
+    fn cell(self, base: u32, pts: [&[f32]; 3], w: Option<&Widen>) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::lanes::has_avx2() {
+            // SAFETY: the CPU was just checked to support AVX2.
+            return unsafe { self.cell_avx2(base, pts, w) };
+        }
+        self.cell_in(base, pts, w)
+    }
+
+    /// [`CellTables::cell`] with AVX2: the oblique bounds' eight lanes a
+    /// point in one register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn cell_avx2(self, base: u32, pts: [&[f32]; 3], w: Option<&Widen>) {
+        self.cell_in(base, pts, w)
+    }
+
+    #[inline(always)]
+    fn cell_in(self, base: u32, [px, py, pz]: [&[f32]; 3], w: Option<&Widen>) {
+        let CellTables {
+            sorted: seg, x, y, z, pixel, leaves, oblique, leaf_count, boxes, cell_oblique, z_layers, ..
+        } = self;
+        let out = Cut {
+            leaves,
+            oblique,
+            leaf_count: &mut leaf_count[0],
+            bounds: &mut boxes[0],
+            cell_oblique: cell_oblique.first_mut(),
+            layers: &mut z_layers[0],
+        };
         // Arrays of one length on each side: one bounds check a point for
         // the reads of the gathers below and one for the writes, not seven
         // (generated room 04: 0.97 of cpu-full's instructions).
@@ -293,7 +339,7 @@ impl<'a> CellTables<'a> {
                 *at = r.end;
                 Some((run[0].0, r))
             });
-            cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut z_layers[0]);
+            cut_leaves(runs, base, [x, y, z], out, w);
             return;
         }
         // Counts and cursors per sub-cube, a run of points of one
@@ -327,7 +373,7 @@ impl<'a> CellTables<'a> {
         }
         let runs =
             (0..SUBS).filter(|&s| count[s] != 0).map(|s| (s as u32, start[s] as usize..(start[s] + count[s]) as usize));
-        cut_leaves(runs, base, [x, y, z], leaves, &mut leaf_count[0], &mut boxes[0], &mut z_layers[0]);
+        cut_leaves(runs, base, [x, y, z], out, w);
     }
 }
 
@@ -356,11 +402,10 @@ fn cut_leaves(
     runs: impl Iterator<Item = (u32, std::ops::Range<usize>)>,
     base: u32,
     [x, y, z]: [&[f32]; 3],
-    leaves: &mut [Leaf],
-    leaf_count: &mut u8,
-    bounds: &mut ([f64; 3], [f64; 3]),
-    layers: &mut ZLayers,
+    Cut { leaves, oblique, leaf_count, bounds, cell_oblique, layers }: Cut,
+    w: Option<&Widen>,
 ) {
+    let mut cell_ob = Oblique::default();
     let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
     *layers = ZLayers::default();
     let mut layer = 0;
@@ -394,7 +439,13 @@ fn cut_leaves(
             layer += 1;
             layers.start[layer] = k as u8;
         }
-        leaves[k] = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
+        let leaf = Leaf { start: base + r.start as u32, end: base + r.end as u32, lo, hi };
+        if let Some(w) = w {
+            let ob = Oblique::of(&x[r.clone()], &y[r.clone()], &z[r], &leaf, w);
+            cell_ob = cell_ob.union(&ob);
+            oblique[k] = ob;
+        }
+        leaves[k] = leaf;
         k += 1;
     }
     for e in &mut layers.start[layer + 1..] {
@@ -402,6 +453,29 @@ fn cut_leaves(
     }
     *leaf_count = k as u8;
     *bounds = (clo, chi);
+    if let Some(c) = cell_oblique {
+        *c = cell_ob;
+    }
+}
+
+/// `v` split at `k`, or two empty slices where `v` is empty (no oblique
+/// bounds this build).
+fn split_unless_empty<T>(v: &mut [T], k: usize) -> (&mut [T], &mut [T]) {
+    match v.is_empty() {
+        true => (&mut [], &mut []),
+        false => v.split_at_mut(k),
+    }
+}
+
+/// One cell's tables, as [`cut_leaves`] writes them.
+struct Cut<'a> {
+    leaves: &'a mut [Leaf],
+    oblique: &'a mut [Oblique],
+    leaf_count: &'a mut u8,
+    bounds: &'a mut ([f64; 3], [f64; 3]),
+    /// None where this build makes no oblique bounds.
+    cell_oblique: Option<&'a mut Oblique>,
+    layers: &'a mut ZLayers,
 }
 
 impl Grid {
@@ -676,7 +750,19 @@ impl Grid {
             sized(v, total, 0.0);
         }
         sized(&mut self.pixel, total, 0);
-        sized(&mut self.leaves, *self.leaf_base.last().unwrap_or(&0) as usize, Leaf::default());
+        let leaves = *self.leaf_base.last().unwrap_or(&0) as usize;
+        sized(&mut self.leaves, leaves, Leaf::default());
+        // The oblique bounds where asked for; otherwise their tables stay
+        // unwritten (handed on empty), but grow (untouched memory) so that
+        // a later frame that makes them allocates nothing.
+        let w = self.slope.map(|k| Widen::new(k, (k + 1.0) * self.cell * SLACK / 2.0));
+        self.oblique_built = w.is_some();
+        for (v, n) in [(&mut self.oblique, leaves), (&mut self.cell_oblique, slots)] {
+            match w {
+                Some(_) => sized(v, n, Oblique::default()),
+                None => v.reserve(n.saturating_sub(v.len())),
+            }
+        }
         sized(&mut self.leaf_count, slots, 0);
         sized(&mut self.boxes, slots, ([0.0; 3], [0.0; 3]));
         sized(&mut self.z_layers, slots, ZLayers::default());
@@ -688,17 +774,43 @@ impl Grid {
             z: &mut self.z,
             pixel: &mut self.pixel,
             leaves: &mut self.leaves,
+            oblique: if w.is_some() { &mut self.oblique[..] } else { &mut [] },
             leaf_count: &mut self.leaf_count,
             boxes: &mut self.boxes,
+            cell_oblique: if w.is_some() { &mut self.cell_oblique[..] } else { &mut [] },
             z_layers: &mut self.z_layers,
         };
-        tables.fill(&self.points, &self.leaf_base, inputs.pts);
+        tables.fill(&self.points, &self.leaf_base, inputs.pts, w.as_ref());
     }
 
     /// The leaves of slot `s`.
     pub fn leaves(&self, s: usize) -> &[Leaf] {
         let base = self.leaf_base[s] as usize;
         &self.leaves[base..base + self.leaf_count[s] as usize]
+    }
+
+    /// The last build made oblique bounds ([`Grid::set_slope`]).
+    pub fn has_oblique(&self) -> bool {
+        self.oblique_built
+    }
+
+    /// The oblique bounds of slot `s`'s leaves (as [`Grid::leaves`]),
+    /// where [`Grid::has_oblique`].
+    pub fn leaf_oblique(&self, s: usize) -> &[Oblique] {
+        let base = self.leaf_base[s] as usize;
+        &self.oblique[base..base + self.leaf_count[s] as usize]
+    }
+
+    /// The oblique bounds of slot `s`'s points, where [`Grid::has_oblique`].
+    pub fn cell_oblique(&self, s: usize) -> &Oblique {
+        &self.cell_oblique[s]
+    }
+
+    /// The slope of the next builds' oblique bounds, at most tan θ_T over
+    /// the rounding ([`crate::cpu::bounds::Reach::slope`]), or None for
+    /// none.
+    pub fn set_slope(&mut self, k: Option<f64>) {
+        self.slope = k;
     }
 
     /// Slot `s`'s leaves by z layer of sub-cubes.

@@ -38,6 +38,46 @@ pub struct Full {
     partner: Vec<AtomicU32>,
     /// The last [`Full::detect_with_partners`] mask.
     mask: Mask,
+    /// Whether the next build makes oblique bounds.
+    oblique: ObliqueGate,
+}
+
+/// Whether a build makes oblique bounds (`grid::Oblique`): they cost
+/// every frame a pass over its points and a table a leaf, and they pay
+/// where the predicate's frame holds a tilted plane (a pitched camera's
+/// floor in the camera frame), which a stream's frames share. A frame
+/// that made them and saw them rule out fewer than [`MIN_RULED_OUT`] of
+/// the boxes that matched is followed by [`REPROBE`] frames without; the
+/// first frame makes them. Any choice gives the same mask (they only
+/// prune, exactly).
+#[derive(Default)]
+struct ObliqueGate {
+    /// Frames still to build without them.
+    off_for: u32,
+}
+
+/// See [`ObliqueGate`]. Ruled out (of the boxes that matched): 0.46–0.81
+/// on the camera frames of pitched cameras (generated rooms 01, 02, 03,
+/// 06, milk_cartoon), 0.28 on tum's, 0.01–0.11 on level cameras' (rooms
+/// 04, 05, 07, 08) and grabber's (pitched past θ_T: its floor is
+/// obstacle), 0.02–0.15 on every level frame. Made on every frame, they
+/// cost room 04 0.13 of its time and saved room 01's camera frame 0.25.
+const MIN_RULED_OUT: f64 = 0.25;
+const REPROBE: u32 = 8;
+
+impl ObliqueGate {
+    fn on(&self) -> bool {
+        self.off_for == 0
+    }
+
+    /// After a search: its tally where it had oblique bounds.
+    fn update(&mut self, tally: Option<search::Tally>) {
+        self.off_for = match tally {
+            Some(t) if (t.ruled_out as f64) <= MIN_RULED_OUT * t.matched as f64 => REPROBE,
+            Some(_) => 0,
+            None => self.off_for.saturating_sub(1),
+        };
+    }
 }
 
 /// No partner (the pixel is not in the full mask).
@@ -147,6 +187,7 @@ impl Full {
         surveyed: bool,
     ) {
         let cell = c.hmax as f64 / 3.0;
+        self.grid.set_slope(self.oblique.on().then(|| Reach::new(c, 0.0).slope()));
         match surveyed {
             true => self.grid.build_surveyed(cloud, pts, cell),
             false => self.grid.build(cloud, pts, cell),
@@ -160,7 +201,8 @@ impl Full {
             self.partner.iter_mut().for_each(|f| *f.get_mut() = NO_PARTNER);
             self.partner.resize_with(cloud.len(), || AtomicU32::new(NO_PARTNER));
         }
-        search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
+        let tally = search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
+        self.oblique.update(tally);
         for (f, &q) in self.found.iter_mut().zip(&self.grid.pixel) {
             data[q as usize] = *f.get_mut() as u8;
         }
@@ -201,6 +243,8 @@ impl Full {
     /// [`Tables`] of `cloud` (validity) with `pts` (the predicate's
     /// frame), the grid built in these buffers (vk-full keeps one `Full`).
     pub fn tables(&mut self, cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Tables {
+        // The GPU's search has no oblique bounds.
+        self.grid.set_slope(None);
         self.grid.build(cloud, pts, c.hmax as f64 / 3.0);
         let grid = &self.grid;
         let reach = Reach::new(c, grid.cell * SLACK);
@@ -251,4 +295,50 @@ pub fn brute_force(cloud: &Cloud, pts: &Cloud, c: &PredicateConsts) -> Mask {
         })
         .collect();
     Mask::new(cloud.width(), cloud.height(), data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Preset;
+
+    /// A 40 × 30 lattice on the plane y = slope·z (z from 1 to 2.5 m, x
+    /// across 1.2 m), and a box 12 cm high on it (3 cm a side).
+    fn floor(slope: f32) -> Cloud {
+        let (w, h) = (40, 30);
+        let (mut x, mut y, mut z) = (vec![], vec![], vec![]);
+        for i in 0..w * h {
+            let (u, v) = ((i % w) as f32 / w as f32, (i / w) as f32 / h as f32);
+            let (px, pz) = (-0.6 + 1.2 * u, 1.0 + 1.5 * v);
+            let top = (0.45..0.5).contains(&u) && (0.45..0.5).contains(&v);
+            x.push(px);
+            y.push(slope * pz + if top { 0.12 } else { 0.0 });
+            z.push(pz);
+        }
+        Cloud::new(w as u32, h as u32, x, y, z).unwrap()
+    }
+
+    /// The first frame makes oblique bounds; a frame where they rule out
+    /// little (a level floor) is followed by REPROBE frames without, then
+    /// a frame with them; a tilted floor keeps them. Every mask, with
+    /// them or without, is the brute force's.
+    #[test]
+    fn oblique_bounds_follow_what_they_ruled_out() {
+        let c = Preset::Kinect.params().derived().predicate;
+        let (level, tilted) = (floor(0.0), floor(0.6));
+        let mut full = Full::new();
+        let mut made = vec![];
+        let frames: Vec<&Cloud> =
+            std::iter::repeat_n(&level, REPROBE as usize + 1).chain(std::iter::repeat_n(&tilted, 3)).collect();
+        for (k, cloud) in frames.iter().enumerate() {
+            let m = full.detect(cloud, cloud, &c);
+            made.push(full.grid.has_oblique());
+            assert_eq!(m.data, brute_force(cloud, cloud, &c).data, "frame {k}");
+        }
+        let mut want = vec![true];
+        want.extend(std::iter::repeat_n(false, REPROBE as usize));
+        // The reprobe lands on the tilted floor, which keeps them.
+        want.extend([true, true, true]);
+        assert_eq!(made, want);
+    }
 }

@@ -1,15 +1,16 @@
 //! cpu-full's search over its [`Grid`]: leaf by leaf of pivots, the
 //! candidate cells nearest first (but the one where the last leaf found
 //! partners, and in each cell its leaf where they were found), their leaves
-//! whose boxes may match the pivots' leaf, and in each such leaf the first
+//! whose boxes (and oblique bounds, where the grid has them) may match the
+//! pivots' leaf, and in each such leaf the first
 //! partner of every pivot not yet marked, eight candidates a step.
-use super::grid::{Grid, Leaf, Probe};
+use super::grid::{Grid, Leaf, Oblique, Probe};
 use crate::cpu::bounds::{Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
 use crate::params::PredicateConsts;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::Relaxed};
 
 /// One frame's search.
 pub struct Search<'a> {
@@ -24,6 +25,30 @@ pub struct Search<'a> {
     /// of them, each write a compatible pair), for the `cpu` backend to
     /// try first.
     partner: Option<&'a [AtomicU32]>,
+    /// Where the grid has oblique bounds: the boxes that matched and,
+    /// of those, the ones whose oblique bounds did not.
+    tally: [AtomicU64; 2],
+}
+
+/// Of a search with oblique bounds: the boxes (a pivots' leaf against a
+/// cell, then against a leaf) that matched, and how many of those the
+/// oblique bounds ruled out.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub matched: u64,
+    pub ruled_out: u64,
+}
+
+impl Tally {
+    /// Whether `b`'s oblique bounds rule out every pair with `a`'s (boxes
+    /// that matched), counted.
+    #[inline(always)]
+    fn rules_out(&mut self, a: &Oblique, b: &Oblique) -> bool {
+        let out = !a.may_match(b);
+        self.matched += 1;
+        self.ruled_out += out as u64;
+        out
+    }
 }
 
 /// Leaves of a candidate cell whose boxes are tested one by one, before
@@ -44,9 +69,19 @@ type Scratch = (Vec<u32>, Vec<(u32, u32)>, Probe);
 
 impl<'a> Search<'a> {
     /// Marks in `found` (one per sorted point, all false) every point of
-    /// `grid` with a partner under the predicate `c`.
-    pub fn run(grid: &'a Grid, c: &PredicateConsts, found: &'a [AtomicBool], partner: Option<&'a [AtomicU32]>) {
-        Search { grid, reach: Reach::new(c, grid.cell * SLACK), c: *c, found, partner }.all()
+    /// `grid` with a partner under the predicate `c`; where the grid has
+    /// oblique bounds, how much they pruned.
+    pub fn run(
+        grid: &'a Grid,
+        c: &PredicateConsts,
+        found: &'a [AtomicBool],
+        partner: Option<&'a [AtomicU32]>,
+    ) -> Option<Tally> {
+        let tally = Default::default();
+        let s = Search { grid, reach: Reach::new(c, grid.cell * SLACK), c: *c, found, partner, tally };
+        s.all();
+        let [matched, ruled_out] = s.tally.map(AtomicU64::into_inner);
+        grid.has_oblique().then_some(Tally { matched, ruled_out })
     }
 
     /// Marks `p` and `q`, a compatible pair.
@@ -66,31 +101,45 @@ impl<'a> Search<'a> {
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
         #[cfg(not(target_arch = "x86_64"))]
         let avx2 = false;
+        let oblique = self.grid.has_oblique();
         (0..self.grid.filled.len()).into_par_iter().for_each_init(Scratch::default, |scratch, slot| {
             #[cfg(target_arch = "x86_64")]
             if avx2 {
                 // SAFETY: the CPU was just checked to support AVX2.
-                return unsafe { self.cell_avx2(slot, scratch) };
+                return unsafe {
+                    match oblique {
+                        true => self.cell_avx2::<true>(slot, scratch),
+                        false => self.cell_avx2::<false>(slot, scratch),
+                    }
+                };
             }
             let _ = avx2;
-            self.cell::<false>(slot, scratch)
+            match oblique {
+                true => self.cell::<false, true>(slot, scratch),
+                false => self.cell::<false, false>(slot, scratch),
+            }
         });
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn cell_avx2(&self, slot: usize, scratch: &mut Scratch) {
-        self.cell::<true>(slot, scratch)
+    fn cell_avx2<const OB: bool>(&self, slot: usize, scratch: &mut Scratch) {
+        self.cell::<true, OB>(slot, scratch)
     }
 
-    /// The pivots of cell `slot`, leaf by leaf.
+    /// The pivots of cell `slot`, leaf by leaf; with `OB`, the grid's
+    /// oblique bounds tested after each box that matched.
     #[inline(always)]
-    fn cell<const AVX2: bool>(&self, slot: usize, (left, candidates, probe): &mut Scratch) {
+    fn cell<const AVX2: bool, const OB: bool>(&self, slot: usize, (left, candidates, probe): &mut Scratch) {
         let (grid, reach) = (self.grid, &self.reach);
         grid.probe(reach, slot, probe);
         candidates.clear();
         let mut near = [0u8; NEAR_RUN];
-        for a in grid.leaves(slot) {
+        // A tilted plane's boxes match where its oblique bounds do not (see
+        // `grid::Oblique`): with OB, tested after each box that matched.
+        let mut tally = Tally::default();
+        let own_oblique = if OB { grid.leaf_oblique(slot) } else { &[] };
+        for (ai, a) in grid.leaves(slot).iter().enumerate() {
             left.clear();
             left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
             // The candidate where this leaf's pivots last found partners
@@ -112,7 +161,9 @@ impl<'a> Search<'a> {
                 let j = next;
                 next += 1;
                 let (hint, t) = (candidate.0 as usize, candidate.1 as usize);
-                if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t]) {
+                if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t])
+                    || OB && tally.rules_out(&own_oblique[ai], grid.cell_oblique(t))
+                {
                     continue;
                 }
                 // Bit i: leaf i of t is still to be looked at. The first few
@@ -161,7 +212,9 @@ impl<'a> Search<'a> {
                     let one_by_one = i < first || hint_first;
                     hint_first = false;
                     let b = &leaves[i];
-                    if one_by_one && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi)) {
+                    if one_by_one && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))
+                        || OB && tally.rules_out(&own_oblique[ai], &grid.leaf_oblique(t)[i])
+                    {
                         continue;
                     }
                     if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
@@ -221,6 +274,10 @@ impl<'a> Search<'a> {
             if last_hit > 0 {
                 candidates[..=last_hit].rotate_right(1);
             }
+        }
+        if OB {
+            self.tally[0].fetch_add(tally.matched, Relaxed);
+            self.tally[1].fetch_add(tally.ruled_out, Relaxed);
         }
     }
 
