@@ -46,8 +46,8 @@ pub struct Full {
 /// every frame a pass over its points and a table a leaf, and they pay
 /// where the predicate's frame holds a tilted plane (a pitched camera's
 /// floor in the camera frame), which a stream's frames share. A frame
-/// that made them and saw them rule out fewer than [`MIN_RULED_OUT`] of
-/// the boxes that matched is followed by [`REPROBE`] frames without; the
+/// that made them and saw them rule out at most [`MIN_RULED_OUT`] of the
+/// boxes that matched is followed by [`REPROBE`] frames without; the
 /// first frame makes them. Any choice gives the same mask (they only
 /// prune, exactly).
 #[derive(Default)]

@@ -58,15 +58,16 @@ impl Oblique {
     /// The bounds of the points `x, y, z` (not empty), whose tight box is
     /// `leaf`'s.
     ///
-    /// Exact, as a bound: for a compatible pair, |dy| ≥ k·(h − pad)
-    /// (`Reach::slope`), and |du| ≤ h for a unit u, so the pair's
-    /// differences in both lanes of a direction are at least −k·pad when
-    /// dy > 0 (at most k·pad when dy < 0). Each lane is computed in f32
-    /// (a product and a sum of at most three terms, each of magnitude at
-    /// most M = |y| + k·(|x| + |z|), and u's rounding): its error is under
-    /// 2^-20·M; both bounds are widened by that and by the half margin, in
-    /// f32, by an amount that covers that subtraction's rounding too. Two sets' bounds that do not overlap in the
-    /// widened lanes therefore do not overlap by k·pad in the exact ones.
+    /// Exact, as a bound: for a compatible pair, |dy| ≥ k·(h − pad) − pad
+    /// ([`crate::cpu::bounds::Reach::slope`]), and |du| ≤ h for a unit u,
+    /// so the pair's differences in both lanes of a direction are at least
+    /// −(k + 1)·pad when dy > 0 (at most (k + 1)·pad when dy < 0). Each lane
+    /// is computed in f32 (a product and a sum of at most three terms, each
+    /// of magnitude at most M = |y| + k·(|x| + |z|), and u's rounding): its
+    /// error is under 2^-20·M. Both bounds are widened by that and by the
+    /// half margin, (k + 1)·pad / 2, in f32, by an amount that covers that
+    /// subtraction's rounding too: two sets whose widened lanes do not
+    /// overlap are more than (k + 1)·pad apart in the exact ones.
     #[inline(always)]
     pub fn of(x: &[f32], y: &[f32], z: &[f32], leaf: &Leaf, w: &Widen) -> Self {
         // Lane l: y + cx[l]·x + cz[l]·z.
