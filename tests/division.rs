@@ -6,8 +6,10 @@ use obsdet::window::{ceil_div, floor_div};
 fn ceil_ref(c: f32, z: f32, cap: u32) -> u32 {
     (0..=cap).find(|&k| k as f32 * z >= c).unwrap_or(cap)
 }
+/// The k that meet are 0..=answer (f32(k)·z grows with k), so the search
+/// walks up: caps of 2^24 stay quick.
 fn floor_ref(c: f32, z: f32, cap: u32) -> u32 {
-    (0..=cap).rev().find(|&k| k as f32 * z <= c).unwrap_or(0)
+    (0..=cap).take_while(|&k| k as f32 * z <= c).last().unwrap_or(0)
 }
 
 #[test]
@@ -83,6 +85,7 @@ fn caps_beyond_two_steps_walk_to_the_same_answer() {
         while z < 12.0 {
             for c in [29.4f32, 84.0, 252.0, f32::from_bits(84.0f32.to_bits() + 1)] {
                 assert_eq!(ceil_div(c, z, cap), ceil_ref(c, z, cap), "ceil c={c} z={z} cap={cap}");
+                assert_eq!(floor_div(c, z, cap), floor_ref(c, z, cap), "floor c={c} z={z} cap={cap}");
             }
             z = f32::from_bits(z.to_bits() + 199_999);
         }

@@ -60,7 +60,9 @@ use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
-use crate::window::{ceil_div, floor_div, WindowConsts};
+use crate::window::{
+    ceil_div, ceil_div_in_two_steps, floor_div, floor_div_in_two_steps, in_two_steps, integer, WindowConsts,
+};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
@@ -87,6 +89,121 @@ impl TileInfo {
     /// one it starts as; a live point's coordinates are finite).
     fn is_empty(&self) -> bool {
         self.lo[0] > self.hi[0]
+    }
+}
+
+/// One row of tiles (TILE image rows): the inputs to its pixels' windows
+/// and its tiles' bounds.
+struct TileRow<'r> {
+    /// The full mask: the only pixels with a window and in a box.
+    live: &'r [u8],
+    /// Camera-frame depths, the windows'.
+    depth: &'r [f32],
+    /// The predicate's coordinates.
+    pts: [&'r [f32]; 3],
+    /// The image's width.
+    w: usize,
+}
+
+/// What [`TileRow::fill`] writes per pixel: y or NaN, and the window.
+struct RowOut<'o> {
+    y_valid: &'o mut [f32],
+    o_lo: &'o mut [u32],
+    o_hi: &'o mut [u32],
+    a: &'o mut [u32],
+}
+
+impl TileRow<'_> {
+    /// Each pixel's y, or NaN outside the full mask, and its window
+    /// `[o_lo, o_hi, a]` (an empty one, (1, 0, 0), outside) into `out`, and
+    /// the bounds of each tile's live points and their windows into
+    /// `tiles` (empty on entry), in one pass. A full tile runs eight
+    /// pixels (a tile row) a step: every lane's window is computed, live or
+    /// not, and the dead ones' replaced, so there is no branch; it keeps
+    /// eight lanes of minima and maxima and folds them once (min and max
+    /// are exact: the order does not matter). A table of windows by depth
+    /// cost 3.3 ms of room 04's 6.9 ms in this backend: a noisy room has
+    /// too many depths to memoize.
+    #[inline(always)]
+    fn fill(&self, consts: &WindowConsts, k: u32, mut out: RowOut, tiles: &mut [TileInfo]) {
+        let (n, w) = (out.y_valid.len(), self.w);
+        let cs = [consts.c_lo, consts.c_hi, consts.c_a];
+        let fast = cs.iter().all(|&c| in_two_steps(c, k));
+        let cap = k as f32;
+        let down = n / w;
+        for (tx, t) in tiles.iter_mut().enumerate() {
+            let left = tx * TILE;
+            if !fast || left + TILE > w {
+                // The last, narrower tile, or constants beyond the two steps.
+                for i in (0..down).flat_map(|r| r * w + left..r * w + (left + TILE).min(w)) {
+                    self.pixel(consts, k, i, &mut out, t);
+                }
+                continue;
+            }
+            let mut low = [[f32::INFINITY; LANES]; 3];
+            let mut high = [[f32::NEG_INFINITY; LANES]; 3];
+            let (mut o_lo, mut o_hi, mut reach) = ([u32::MAX; LANES], [0u32; LANES], [0u32; LANES]);
+            for r in 0..down {
+                let at = r * w + left;
+                let f = |v: &[f32]| -> [f32; LANES] { v[at..at + LANES].try_into().expect("eight") };
+                let live: [u8; LANES] = self.live[at..at + LANES].try_into().expect("eight");
+                let (depth, xs, ys, zs) = (f(self.depth), f(self.pts[0]), f(self.pts[1]), f(self.pts[2]));
+                let (mut yv, mut lo, mut hi, mut a) = ([0f32; LANES], [0u32; LANES], [0u32; LANES], [0u32; LANES]);
+                for l in 0..LANES {
+                    let (z, on) = (depth[l], live[l] != 0);
+                    // Live pixels are valid: z > 0, where the two steps are exact.
+                    let recip = 1.0 / z;
+                    let wl = integer(floor_div_in_two_steps(cs[0], z, recip, cap));
+                    let wh = integer(ceil_div_in_two_steps(cs[1], z, recip, cap));
+                    let wa = integer(ceil_div_in_two_steps(cs[2], z, recip, cap));
+                    yv[l] = if on { ys[l] } else { f32::NAN };
+                    (lo[l], hi[l], a[l]) = if on { (wl, wh, wa) } else { (1, 0, 0) };
+                    // Live points are finite: plain comparisons, no NaN to order.
+                    for (axis, v) in [xs[l], ys[l], zs[l]].into_iter().enumerate() {
+                        let (v_lo, v_hi) = if on { (v, v) } else { (f32::INFINITY, f32::NEG_INFINITY) };
+                        low[axis][l] = if v_lo < low[axis][l] { v_lo } else { low[axis][l] };
+                        high[axis][l] = if v_hi > high[axis][l] { v_hi } else { high[axis][l] };
+                    }
+                    o_lo[l] = o_lo[l].min(if on { wl } else { u32::MAX });
+                    o_hi[l] = o_hi[l].max(hi[l]);
+                    reach[l] = reach[l].max(a[l]);
+                }
+                out.y_valid[at..at + LANES].copy_from_slice(&yv);
+                out.o_lo[at..at + LANES].copy_from_slice(&lo);
+                out.o_hi[at..at + LANES].copy_from_slice(&hi);
+                out.a[at..at + LANES].copy_from_slice(&a);
+            }
+            for axis in 0..3 {
+                t.lo[axis] = low[axis].iter().fold(t.lo[axis], |m, &v| m.min(v));
+                t.hi[axis] = high[axis].iter().fold(t.hi[axis], |m, &v| m.max(v));
+            }
+            t.o_lo = o_lo.into_iter().fold(t.o_lo, u32::min);
+            t.o_hi = o_hi.into_iter().fold(t.o_hi, u32::max);
+            t.a = reach.into_iter().fold(t.a, u32::max);
+        }
+    }
+
+    /// [`TileRow::fill`] for pixel `i` of tile `t`, with the walking division.
+    fn pixel(&self, consts: &WindowConsts, k: u32, i: usize, out: &mut RowOut, t: &mut TileInfo) {
+        if self.live[i] == 0 {
+            (out.y_valid[i], out.o_lo[i], out.o_hi[i], out.a[i]) = (f32::NAN, 1, 0, 0);
+            return;
+        }
+        let z = self.depth[i];
+        let window = [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
+        out.y_valid[i] = self.pts[1][i];
+        [out.o_lo[i], out.o_hi[i], out.a[i]] = window;
+        for (axis, v) in self.pts.iter().map(|v| v[i]).enumerate() {
+            t.lo[axis] = t.lo[axis].min(v);
+            t.hi[axis] = t.hi[axis].max(v);
+        }
+        (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(window[0]), t.o_hi.max(window[1]), t.a.max(window[2]));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn fill_avx2(&self, consts: &WindowConsts, k: u32, out: RowOut, tiles: &mut [TileInfo]) {
+        self.fill(consts, k, out, tiles)
     }
 }
 
@@ -152,6 +269,7 @@ impl<'a> Tiled<'a> {
         // (o_lo > o_hi, an empty window, outside the full mask), and the
         // bounds of each tile's points and windows.
         let rows = TILE * w;
+        let avx2 = lanes::has_avx2();
         b.y_valid
             .par_chunks_mut(rows)
             .zip(b.o_lo.par_chunks_mut(rows))
@@ -160,36 +278,21 @@ impl<'a> Tiled<'a> {
             .zip(b.tiles.par_chunks_mut(across))
             .enumerate()
             .for_each(|(ty, ((((yv, lo), hi), reach), tiles))| {
-                // Depth sensors quantize z, so a row holds few distinct
-                // depths: the window is a function of z alone, kept in a
-                // small table keyed by z's bits.
-                // (u32::MAX is a NaN, never a valid z: an empty slot.)
-                let mut seen = [(u32::MAX, [0u32; 3]); 256];
-                for j in 0..yv.len() {
-                    let i = ty * rows + j;
-                    // The full mask holds valid points only.
-                    if live.data[i] == 0 {
-                        (yv[j], lo[j], hi[j], reach[j]) = (f32::NAN, 1, 0, 0);
-                        continue;
-                    }
-                    let z = cloud.z[i];
-                    yv[j] = pts.y[i];
-                    let bits = z.to_bits();
-                    let slot = &mut seen[(bits ^ bits >> 8 ^ bits >> 16) as usize & 255];
-                    if slot.0 != bits {
-                        let window =
-                            [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
-                        *slot = (bits, window);
-                    }
-                    let [wl, wh, wa] = slot.1;
-                    [lo[j], hi[j], reach[j]] = slot.1;
-                    let t = &mut tiles[(j % w) / TILE];
-                    for (axis, value) in pts.point(i).into_iter().enumerate() {
-                        t.lo[axis] = t.lo[axis].min(value);
-                        t.hi[axis] = t.hi[axis].max(value);
-                    }
-                    (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(wl), t.o_hi.max(wh), t.a.max(wa));
+                let r = ty * rows..ty * rows + yv.len();
+                let row = TileRow {
+                    live: &live.data[r.clone()],
+                    depth: &cloud.z[r.clone()],
+                    pts: [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r]],
+                    w,
+                };
+                let out = RowOut { y_valid: yv, o_lo: lo, o_hi: hi, a: reach };
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU was checked to support AVX2 (`has_avx2`).
+                    return unsafe { row.fill_avx2(consts, k, out, tiles) };
                 }
+                let _ = avx2;
+                row.fill(consts, k, out, tiles);
             });
         let row_reach = b
             .tiles

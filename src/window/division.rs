@@ -23,6 +23,9 @@ pub fn ceil_div(c: f32, z: f32, cap: u32) -> u32 {
 /// The greatest `k ≥ 0` with `f32(k) * z ≤ c`, capped at `cap`.
 #[inline]
 pub fn floor_div(c: f32, z: f32, cap: u32) -> u32 {
+    if in_two_steps(c, cap) && z > 0.0 {
+        return floor_div_in_two_steps(c, z, 1.0 / z, cap as f32) as u32;
+    }
     let meets = |k: u32| (k as f32) * z <= c;
     let mut k = estimate(c, z, cap, f64::floor);
     while k > 0 && !meets(k) {
@@ -78,4 +81,35 @@ pub(crate) fn ceil_div_in_two_steps(c: f32, z: f32, recip: f32, cap: f32) -> f32
     } else {
         k
     }
+}
+
+/// [`floor_div`] without a loop or a branch for z > 0, as
+/// [`ceil_div_in_two_steps`] is for [`ceil_div`], and for the same reason:
+/// k meets (`f32(k)·z ≤ c`, true for every k up to the answer b, since
+/// rounding is monotone) surely if k ≤ q/(1+u) and only if k ≤ q/(1−u), so
+/// b lies in (q/(1+u) − 1, q/(1−u)], the estimate ⌊c·recip⌋ in
+/// (q(1−e) − 1, q(1+e)], and |b − k0| < 1 + q(u + e) < 2. One step down
+/// (k0 does not meet) or one up (k0 + 1 does) reaches b. A product below the
+/// normals is below c and meets, as its real value does; an infinite
+/// `recip` clamps to the cap, which then meets. Returns k as an f32, exact.
+#[inline(always)]
+pub(crate) fn floor_div_in_two_steps(c: f32, z: f32, recip: f32, cap: f32) -> f32 {
+    // A NaN estimate (NaN z) goes to 0.
+    let mut k = (c * recip).floor().max(0.0).min(cap);
+    // `meets` is false for a NaN product, which then steps down.
+    let meets = k * z <= c;
+    k = if k > 0.0 && !meets { k - 1.0 } else { k };
+    if k < cap && (k + 1.0) * z <= c {
+        k + 1.0
+    } else {
+        k
+    }
+}
+
+/// An integer-valued f32 in [0, 2^23) as an integer: k + 2^23 is exact and
+/// its mantissa is k. A bit operation, where `as` (saturating) would not
+/// vectorize.
+#[inline(always)]
+pub(crate) fn integer(k: f32) -> u32 {
+    (k + 8_388_608.0).to_bits() & 0x7f_ffff
 }

@@ -6,6 +6,7 @@ mod policy;
 mod work;
 
 pub use division::{ceil_div, floor_div};
+pub(crate) use division::{ceil_div_in_two_steps, floor_div_in_two_steps, in_two_steps, integer};
 pub use policy::{Rect, WindowPolicy, CLASS_SIZES, FIXED_SIZE};
 pub use work::{valid_and_work, valid_and_work_of};
 

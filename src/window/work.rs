@@ -6,7 +6,7 @@
 //! divide by walking, which cost 1.6 ms a Kinect frame and 3.7 ms on the
 //! KITTI stereo frame (its depths have too many values to memoize): as
 //! much as cpu-full's whole detection.
-use super::division::{ceil_div_in_two_steps, in_two_steps};
+use super::division::{ceil_div_in_two_steps, in_two_steps, integer};
 use super::WindowConsts;
 use crate::cloud::{is_valid_for, Cloud};
 use rayon::prelude::*;
@@ -136,14 +136,6 @@ fn two_steps_narrow(c: &WindowConsts, cap: f32, [x, y, z]: [&[f32]; 3]) -> (u32,
         work += (w * h) & (valid as u32).wrapping_neg();
     }
     (count, work)
-}
-
-/// An integer-valued f32 in [0, 2^23) as an integer: k + 2^23 is exact and
-/// its mantissa is k. A bit operation, where `as` (saturating) would not
-/// vectorize.
-#[inline(always)]
-fn integer(k: f32) -> u32 {
-    (k + 8_388_608.0).to_bits() & 0x7f_ffff
 }
 
 /// [`two_steps`] for sizes where the two steps are not proven: the
