@@ -60,9 +60,7 @@ use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
-use crate::window::{
-    ceil_div, ceil_div_in_two_steps, floor_div, floor_div_in_two_steps, in_two_steps, integer, WindowConsts,
-};
+use crate::window::{ceil_div_in_two_steps, floor_div_in_two_steps, in_two_steps, integer, PivotSizes, WindowConsts};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
@@ -183,21 +181,21 @@ impl TileRow<'_> {
         }
     }
 
-    /// [`TileRow::fill`] for pixel `i` of tile `t`, with the walking division.
+    /// [`TileRow::fill`] for pixel `i` of tile `t`, one pixel at a time,
+    /// with the window's own definition ([`WindowConsts::sizes`]).
     fn pixel(&self, consts: &WindowConsts, k: u32, i: usize, out: &mut RowOut, t: &mut TileInfo) {
         if self.live[i] == 0 {
             (out.y_valid[i], out.o_lo[i], out.o_hi[i], out.a[i]) = (f32::NAN, 1, 0, 0);
             return;
         }
-        let z = self.depth[i];
-        let window = [floor_div(consts.c_lo, z, k), ceil_div(consts.c_hi, z, k), ceil_div(consts.c_a, z, k)];
+        let PivotSizes { o_lo, o_hi, a, .. } = consts.sizes(self.depth[i], k);
         out.y_valid[i] = self.pts[1][i];
-        [out.o_lo[i], out.o_hi[i], out.a[i]] = window;
+        (out.o_lo[i], out.o_hi[i], out.a[i]) = (o_lo, o_hi, a);
         for (axis, v) in self.pts.iter().map(|v| v[i]).enumerate() {
             t.lo[axis] = t.lo[axis].min(v);
             t.hi[axis] = t.hi[axis].max(v);
         }
-        (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(window[0]), t.o_hi.max(window[1]), t.a.max(window[2]));
+        (t.o_lo, t.o_hi, t.a) = (t.o_lo.min(o_lo), t.o_hi.max(o_hi), t.a.max(a));
     }
 
     #[cfg(target_arch = "x86_64")]
