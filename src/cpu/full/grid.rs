@@ -565,22 +565,37 @@ mod tests {
     }
 
     /// A cell's candidates are exactly the filled cells whose boxes may
-    /// match its box: the layers skipped and the narrower reach of near
+    /// match its box (and, where the grid has oblique bounds, whose cells'
+    /// bounds may match): the layers skipped and the narrower reach of near
     /// layers drop none. Dense and sparse clouds, a thin band (kinect) and
-    /// a wide one (stereo), and a sparse cloud whose grid is coarser.
-    /// They come in the documented order (rank: ring, then the layer's
-    /// distance from the band's middle; then y, z, x), recomputed here from
-    /// the cells' coordinates; the first ring alone, then the rest.
+    /// a wide one (stereo), and a sparse cloud whose grid is coarser; with
+    /// oblique bounds, those and a tilted plane, where they rule out cells
+    /// whose boxes match. They come in the documented order (rank: ring,
+    /// then the layer's distance from the band's middle; then y, z, x),
+    /// recomputed here from the cells' coordinates; the first ring alone,
+    /// then the rest. The probe counts the oblique bounds' work.
     #[test]
     fn candidates_are_every_cell_whose_box_may_match() {
         use crate::params::Preset;
-        let (mut total, mut farther) = (0, 0);
+        let (mut total, mut farther, mut ruled_out) = (0, 0, 0);
+        // A plane sloping 0.3 (below tan θ_T), a little noise off it.
+        let tilted = {
+            let mut t = cloud(8_000, 1.5, 24);
+            let mut next = crate::test_rng::uniform(25);
+            for i in 0..t.len() {
+                t.y[i] = 0.3 * t.z[i] + (next() * 0.01) as f32;
+            }
+            t
+        };
+        let clouds = [(cloud(5_000, 1.0, 21), false), (cloud(3_000, 3.0, 22), false), (cloud(400, 40.0, 23), false)];
+        let with_oblique = [(cloud(5_000, 1.0, 21), true), (tilted, true)];
         for preset in [Preset::Kinect, Preset::Stereo] {
             let c = preset.params().derived().predicate;
-            for (n, spread, seed) in [(5_000, 1.0, 21), (3_000, 3.0, 22), (400, 40.0, 23)] {
-                let cl = cloud(n, spread, seed);
+            for (k, (cl, oblique)) in clouds.iter().chain(&with_oblique).enumerate() {
                 let mut g = Grid::default();
-                g.build(&cl, &cl, c.hmax as f64 / 3.0);
+                g.set_slope(oblique.then(|| Reach::new(&c, 0.0).slope()));
+                g.build(cl, cl, c.hmax as f64 / 3.0);
+                assert_eq!(g.has_oblique(), *oblique);
                 let reach = Reach::new(&c, g.cell * crate::cpu::bounds::SLACK);
                 let best_up = (reach.mid_dy() / g.cell).round() as usize;
                 let at = |t: u32| {
@@ -597,19 +612,27 @@ mod tests {
                         (ring * RANKS + up, y, z, x)
                     };
                     let all = 0..g.filled.len() as u32;
-                    let mut want: Vec<u32> =
+                    let boxed: Vec<u32> =
                         all.filter(|&t| reach.boxes_may_match(g.boxes[s], g.boxes[t as usize])).collect();
+                    let oblique_ok = |t: u32| !oblique || g.cell_oblique(s).may_match(g.cell_oblique(t as usize));
+                    let mut want: Vec<u32> = boxed.iter().copied().filter(|&t| oblique_ok(t)).collect();
                     want.sort_by_key(|&t| order(t));
                     g.probe(&reach, s, &mut probe);
                     out.clear();
                     if g.next_ring(&reach, &mut probe, &mut out) {
                         let ring0 = want.iter().take_while(|&&t| order(t).0 < RANKS).count();
-                        assert_eq!(out.len(), ring0, "{preset:?}, seed {seed}, cell {s}: the first ring alone");
+                        assert_eq!(out.len(), ring0, "{preset:?}, cloud {k}, cell {s}: the first ring alone");
                         farther += (g.next_ring(&reach, &mut probe, &mut out) as usize) * (want.len() - ring0);
                     }
                     assert!(!g.next_ring(&reach, &mut probe, &mut out), "cell {s}: every ring made");
+                    let (t, dropped) = (probe.tally, (boxed.len() - want.len()) as u64);
+                    match oblique {
+                        true => assert_eq!((t.matched, t.ruled_out), (boxed.len() as u64, dropped), "cell {s}"),
+                        false => assert_eq!((t.matched, t.ruled_out), (0, 0), "cell {s}"),
+                    }
+                    ruled_out += dropped;
                     let got: Vec<u32> = out.iter().map(|c| c.1).collect();
-                    assert_eq!(got, want, "{preset:?}, seed {seed}, cell {s}");
+                    assert_eq!(got, want, "{preset:?}, cloud {k}, cell {s}");
                     assert!(out.iter().all(|&(rank, t)| rank as usize == order(t).0), "cell {s}: ranks");
                     g.candidates(&reach, s, &mut out, &mut probe);
                     assert_eq!(out.iter().map(|c| c.1).collect::<Vec<_>>(), want, "cell {s}: the whole list");
@@ -618,6 +641,7 @@ mod tests {
             }
         }
         assert!(total > 10_000 && farther > 5_000, "{total}, {farther}: the clouds have cells to find");
+        assert!(ruled_out > 1_000, "{ruled_out}: candidates the oblique bounds ruled out");
     }
 
     /// Every cell's leaves, few points or many (both sorts): one leaf a

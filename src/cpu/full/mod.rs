@@ -56,13 +56,16 @@ struct ObliqueGate {
     off_for: u32,
 }
 
-/// See [`ObliqueGate`]. Ruled out (of the boxes that matched): 0.46–0.81
-/// on the camera frames of pitched cameras (generated rooms 01, 02, 03,
-/// 06, milk_cartoon), 0.28 on tum's, 0.01–0.11 on level cameras' (rooms
-/// 04, 05, 07, 08) and grabber's (pitched past θ_T: its floor is
-/// obstacle), 0.02–0.15 on every level frame. Made on every frame, they
-/// cost room 04 0.13 of its time and saved room 01's camera frame 0.25.
-const MIN_RULED_OUT: f64 = 0.25;
+/// See [`ObliqueGate`]. Ruled out (of the boxes that matched, a cell's
+/// candidates against the cell's bounds included): 0.29–0.61 on the
+/// camera frames of pitched cameras (generated rooms 01, 02, 03, 06,
+/// milk_cartoon), 0.23 on tum's, 0.02–0.14 on level cameras' (rooms 04,
+/// 05, 07, 08) and grabber's (pitched past θ_T: its floor is obstacle),
+/// 0.02–0.12 on every level frame. Made on every frame, they cost room 04
+/// 0.13 of its time and saved room 01's camera frame 0.25; in a stream of
+/// tum's camera frame they save 0.05 of the instructions, in grabber's
+/// they cost 0.015.
+const MIN_RULED_OUT: f64 = 0.2;
 const REPROBE: u32 = 8;
 
 impl ObliqueGate {

@@ -30,9 +30,9 @@ pub struct Search<'a> {
     tally: [AtomicU64; 2],
 }
 
-/// Of a search with oblique bounds: the boxes (a pivots' leaf against a
-/// cell, then against a leaf) that matched, and how many of those the
-/// oblique bounds ruled out.
+/// Of a search with oblique bounds: the boxes (a cell's candidate against
+/// the cell, a pivots' leaf against a cell, then against a leaf) that
+/// matched, and how many of those the oblique bounds ruled out.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Tally {
     pub matched: u64,
@@ -276,8 +276,9 @@ impl<'a> Search<'a> {
             }
         }
         if OB {
-            self.tally[0].fetch_add(tally.matched, Relaxed);
-            self.tally[1].fetch_add(tally.ruled_out, Relaxed);
+            // With the cells' own, where the probe made candidates.
+            self.tally[0].fetch_add(tally.matched + probe.tally.matched, Relaxed);
+            self.tally[1].fetch_add(tally.ruled_out + probe.tally.ruled_out, Relaxed);
         }
     }
 

@@ -5,7 +5,15 @@
 //! cells looked at per filled cell, all its leaves together, of 45 listed),
 //! so a whole list, probed and ranked, was mostly made for nothing (a
 //! quarter of cpu-full's instructions there).
-use super::{Grid, RANKS};
+//!
+//! Where the grid has oblique bounds, a candidate must also pass the
+//! cells' ([`Oblique::may_match`] of the two cells' bounds): a tilted
+//! plane's neighbours match its box but not its bounds, and a candidate
+//! dropped here is one every leaf of the cell would have tested and
+//! dropped (the bounds are monotone: a leaf's lie within its cell's).
+//! Generated room 01's camera frame: half of the candidates its leaves
+//! looked at; milk_cartoon's, 0.87.
+use super::{Grid, Oblique, RANKS};
 use crate::cpu::bounds::Reach;
 
 /// A cell's probe: the layers of cells (along y) that may hold partners,
@@ -22,6 +30,32 @@ pub struct Probe {
     last: usize,
     /// The farther rings' candidates before their ranking.
     probed: Vec<(u32, u32)>,
+    /// The cell's oblique bounds (where the grid has them), and what
+    /// they did.
+    oblique: Option<Oblique>,
+    pub tally: ObliqueTally,
+}
+
+/// Of the candidates whose boxes matched, made so far: how many, and how
+/// many of those the cells' oblique bounds ruled out (the search's tally
+/// adds them).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ObliqueTally {
+    pub matched: u64,
+    pub ruled_out: u64,
+}
+
+impl ObliqueTally {
+    /// Whether cell `t` (its box matched) passes the cells' oblique
+    /// bounds `own` (none: the grid has none), counted.
+    #[inline(always)]
+    fn passes(&mut self, own: &Option<Oblique>, grid: &Grid, t: u32) -> bool {
+        let Some(o) = own else { return true };
+        let pass = o.may_match(grid.cell_oblique(t as usize));
+        self.matched += 1;
+        self.ruled_out += !pass as u64;
+        pass
+    }
 }
 
 /// A layer of cells and the cell ranges its cone reaches.
@@ -86,6 +120,7 @@ impl Grid {
             p.layers.insert(at, Layer { up, cy, xs, zs });
         }
         (p.home, p.lo, p.hi, p.next, p.last) = (home, lo, hi, 0, last);
+        (p.oblique, p.tally) = (self.has_oblique().then(|| *self.cell_oblique(s)), ObliqueTally::default());
     }
 
     /// Appends to `out` the next ring's candidates of `p`'s cell (each:
@@ -112,14 +147,15 @@ impl Grid {
     /// Ring `r` (< [`LAST`]) of `p`'s cell into `out`: no sort, every
     /// cell of it has the ring's part of the rank and the layers come in
     /// rank order.
-    fn ring(&self, reach: &Reach, p: &Probe, r: usize, out: &mut Vec<(u32, u32)>) {
+    fn ring(&self, reach: &Reach, p: &mut Probe, r: usize, out: &mut Vec<(u32, u32)>) {
         let [hx, _, hz] = p.home;
         let cell = (p.lo, p.hi);
+        let (own, tally) = (&p.oblique, &mut p.tally);
         for l in &p.layers {
             let rank = (r * RANKS + l.up) as u32;
             let mut take = |k: usize| {
                 let t = self.slot[k];
-                if reach.boxes_may_match(cell, self.boxes[t as usize]) {
+                if reach.boxes_may_match(cell, self.boxes[t as usize]) && tally.passes(own, self, t) {
                     out.push((rank, t));
                 }
             };
@@ -153,7 +189,7 @@ impl Grid {
     fn rings_from(&self, reach: &Reach, p: &mut Probe, r: usize, out: &mut Vec<(u32, u32)>) {
         let [hx, _, hz] = p.home;
         let cell = (p.lo, p.hi);
-        let probed = &mut p.probed;
+        let (own, tally, probed) = (&p.oblique, &mut p.tally, &mut p.probed);
         probed.clear();
         for l in &p.layers {
             let ((x0, x1), (z0, z1)) = (l.xs, l.zs);
@@ -169,7 +205,7 @@ impl Grid {
                 for (a, b) in parts.into_iter().flatten() {
                     for cx in self.filled_in(row, a, b) {
                         let t = self.slot[row + cx];
-                        if reach.boxes_may_match(cell, self.boxes[t as usize]) {
+                        if reach.boxes_may_match(cell, self.boxes[t as usize]) && tally.passes(own, self, t) {
                             let ring = cx.abs_diff(hx).max(dz).min(LAST);
                             probed.push(((ring * RANKS + l.up) as u32, t));
                         }
