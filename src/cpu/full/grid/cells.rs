@@ -150,21 +150,35 @@ impl<'a> CellTables<'a> {
             return;
         }
         // Counts and cursors per sub-cube, a run of points of one
-        // sub-cube in a register (as the cells' above).
-        let mut start = [0u32; SUBS];
+        // sub-cube in a register (as the cells' above), and a bit per
+        // occupied sub-cube: the prefix sums and the runs walk those bits,
+        // not all 64 sub-cubes (a noisy room's cells hold a few octets).
+        let (mut count, mut occupied) = ([0u32; SUBS], 0u64);
         let (mut sub, mut run) = (0, 0);
         for e in seg.iter() {
             if e.0 != sub {
-                start[sub as usize] += run;
+                count[sub as usize] += run;
+                occupied |= ((run != 0) as u64) << sub;
                 (sub, run) = (e.0, 0);
             }
             run += 1;
         }
-        start[sub as usize] += run;
-        let count = start;
+        count[sub as usize] += run;
+        occupied |= 1 << sub;
+        let subs = || {
+            let mut bits = occupied;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let s = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    s
+                })
+            })
+        };
+        let mut start = [0u32; SUBS];
         let mut sum = 0;
-        for s in start.iter_mut() {
-            (*s, sum) = (sum, sum + *s);
+        for s in subs() {
+            (start[s], sum) = (sum, sum + count[s]);
         }
         let mut next = start;
         let (mut sub, mut at) = (0, next[0]);
@@ -178,8 +192,7 @@ impl<'a> CellTables<'a> {
             (x[k], y[k], z[k], pixel[k]) = (px[i], py[i], pz[i], e.1);
             at += 1;
         }
-        let runs =
-            (0..SUBS).filter(|&s| count[s] != 0).map(|s| (s as u32, start[s] as usize..(start[s] + count[s]) as usize));
+        let runs = subs().map(|s| (s as u32, start[s] as usize..(start[s] + count[s]) as usize));
         cut_leaves(runs, base, [x, y, z], out, w);
     }
 }
