@@ -86,6 +86,11 @@ impl Grid {
     /// in probing order (y, then z, then x ascending). A ring's candidates
     /// need no sort: its layers are visited in rank order, each layer's
     /// cells in probing order.
+    ///
+    /// Inlined, so that the search's AVX2 copy has its own (no libm call
+    /// for the rounding: generated room 04's camera frame, 0.985 of
+    /// cpu-full's instructions with `next_ring` inlined too).
+    #[inline(always)]
     pub fn probe(&self, reach: &Reach, s: usize, p: &mut Probe) {
         let (lo, hi) = self.boxes[s];
         let range = |a: usize, lo: f64, hi: f64| (self.coord(a, lo), self.coord(a, hi));
@@ -126,6 +131,7 @@ impl Grid {
     /// Appends to `out` the next ring's candidates of `p`'s cell (each:
     /// its rank, its slot), in rank order; from ring [`EAGER`] on, every
     /// remaining ring's at once. False when every ring is made.
+    #[inline(always)]
     pub fn next_ring(&self, reach: &Reach, p: &mut Probe, out: &mut Vec<(u32, u32)>) -> bool {
         let r = p.next;
         if r > p.last || p.layers.is_empty() {
