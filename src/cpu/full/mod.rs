@@ -25,7 +25,7 @@ use crate::method::{compatible, Mask};
 use crate::params::PredicateConsts;
 use grid::Grid;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU32};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering::Relaxed};
 
 /// cpu-full's buffers, kept from frame to frame: a stream allocates
 /// nothing but its masks once the first frame of a size is done.
@@ -206,9 +206,19 @@ impl Full {
         }
         let tally = search::Search::run(&self.grid, c, &self.found, partners.then_some(&self.partner[..]));
         self.oblique.update(tally);
-        for (f, &q) in self.found.iter_mut().zip(&self.grid.pixel) {
-            data[q as usize] = *f.get_mut() as u8;
-        }
+        // Each sorted point's mark to its pixel, on every thread.
+        // SAFETY (what it buys: the mask written in parallel; on one
+        // thread it took generated room 04 0.32 ms): `AtomicU8` has the
+        // size and alignment of `u8`, and `data` is borrowed mutably for
+        // this whole call, so nothing else reads or writes it while its
+        // bytes are seen as atomics (relaxed stores: plain byte writes).
+        let out = unsafe { &*(data as *mut [u8] as *const [AtomicU8]) };
+        let (found, pixel) = (&self.found[..], &self.grid.pixel[..]);
+        found.par_chunks(grid::CHUNK).zip(pixel.par_chunks(grid::CHUNK)).for_each(|(found, pixel)| {
+            for (f, &q) in found.iter().zip(pixel) {
+                out[q as usize].store(f.load(Relaxed) as u8, Relaxed);
+            }
+        });
     }
 }
 
