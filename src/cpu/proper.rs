@@ -720,5 +720,5 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lis
     pass(Search::Upward);
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);
-    Mask::new(w as u32, h as u32, marks.iter().map(|m| m.load(Ordering::Relaxed)).collect())
+    Mask::new(w as u32, h as u32, marks.par_iter().map(|m| m.load(Ordering::Relaxed)).collect())
 }
