@@ -165,6 +165,15 @@ impl Grid {
                     out.push((rank, t));
                 }
             };
+            if r == 0 {
+                // The cell's own column: one cell a layer (which the
+                // layer's ranges hold), its bit read directly.
+                let k = (hz * self.dims[1] + l.cy) * self.dims[0] + hx;
+                if self.is_filled(k) {
+                    take(k);
+                }
+                continue;
+            }
             let ((x0, x1), (z0, z1)) = (l.xs, l.zs);
             // The rows of the ring, and in each its cells left to right:
             // the whole row within it where the row is its side, else its
