@@ -856,7 +856,9 @@ mod tests {
             let x0 = (next() * d0 as f64) as usize;
             let x1 = (x0 + (next() * 150.0) as usize).min(d0 - 1);
             let want: Vec<usize> = (x0..=x1).filter(|&x| reused.slot[row + x] != u32::MAX).collect();
-            assert_eq!(reused.filled_in(row, x0, x1).collect::<Vec<_>>(), want, "row {row}, {x0}..={x1}");
+            let mut got = vec![];
+            reused.each_filled_in(row, x0, x1, |x| got.push(x));
+            assert_eq!(got, want, "row {row}, {x0}..={x1}");
         }
         // Counts left set (as by a build that panicked) are found and
         // cleared: the grid is still the fresh one.

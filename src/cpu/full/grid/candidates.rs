@@ -181,9 +181,7 @@ impl Grid {
             for cz in z0.max(hz.saturating_sub(r))..=z1.min(hz + r) {
                 let row = (cz * self.dims[1] + l.cy) * self.dims[0];
                 if cz.abs_diff(hz) == r {
-                    for cx in self.filled_in(row, x0.max(hx.saturating_sub(r)), x1.min(hx + r)) {
-                        take(row + cx);
-                    }
+                    self.each_filled_in(row, x0.max(hx.saturating_sub(r)), x1.min(hx + r), |cx| take(row + cx));
                     continue;
                 }
                 for cx in [hx.wrapping_sub(r), hx + r] {
@@ -218,13 +216,13 @@ impl Grid {
                     false => [(hx >= x0 + r).then(|| (x0, hx - r)), (hx + r <= x1).then(|| (hx + r, x1))],
                 };
                 for (a, b) in parts.into_iter().flatten() {
-                    for cx in self.filled_in(row, a, b) {
+                    self.each_filled_in(row, a, b, |cx| {
                         let t = self.slot[row + cx];
                         if reach.boxes_may_match(cell, self.boxes[t as usize]) && tally.passes(own, self, t) {
                             let ring = cx.abs_diff(hx).max(dz).min(LAST);
                             probed.push(((ring * RANKS + l.up) as u32, t));
                         }
-                    }
+                    });
                 }
             }
         }
@@ -263,25 +261,27 @@ impl Grid {
         while self.next_ring(reach, p, out) {}
     }
 
-    /// The x coordinates in `x0..=x1` (x0 ≤ x1) of the filled cells
-    /// of the row of cells starting at index `row`, ascending: 64 cells a
-    /// word of `occupied`.
-    pub(super) fn filled_in(&self, row: usize, x0: usize, x1: usize) -> impl Iterator<Item = usize> + '_ {
-        (x0..=x1).step_by(64).flat_map(move |from| {
+    /// Calls `f` with the x coordinates in `x0..=x1` (x0 ≤ x1) of the
+    /// filled cells of the row of cells starting at index `row`, ascending:
+    /// 64 cells a word of `occupied`. Plain loops, not an iterator of
+    /// iterators (generated room 04's camera frame: 0.995 of cpu-full's
+    /// instructions).
+    #[inline(always)]
+    pub(super) fn each_filled_in(&self, row: usize, x0: usize, x1: usize, mut f: impl FnMut(usize)) {
+        let mut from = x0;
+        while from <= x1 {
             let (len, k) = ((x1 + 1 - from).min(64), row + from);
             let (w, off) = (k / 64, k % 64);
             // Two words shifted into one (`occupied` has a word past the
             // cells); the bits past the range dropped.
             let two = (self.occupied[w] >> off) | ((self.occupied[w + 1] << 1) << (63 - off));
             let mut bits = two & (u64::MAX >> (64 - len)); // 1 ≤ len ≤ 64
-            std::iter::from_fn(move || {
-                (bits != 0).then(|| {
-                    let b = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    from + b
-                })
-            })
-        })
+            while bits != 0 {
+                f(from + bits.trailing_zeros() as usize);
+                bits &= bits - 1;
+            }
+            from += 64;
+        }
     }
 
     /// Heights bounding every point of the layer of cells `cy`: its fine
