@@ -140,8 +140,16 @@ impl<'a> Search<'a> {
         let mut tally = Tally::default();
         let own_oblique = if OB { grid.leaf_oblique(slot) } else { &[] };
         for (ai, a) in grid.leaves(slot).iter().enumerate() {
+            // The pivots not yet marked, without a branch or a capacity
+            // check each (room 04's camera stream: 0.994 of the instructions).
             left.clear();
-            left.extend((a.start..a.end).filter(|&p| !self.found[p as usize].load(Relaxed)));
+            left.resize((a.end - a.start) as usize, 0);
+            let mut kept = 0;
+            for p in a.start..a.end {
+                left[kept] = p;
+                kept += !self.found[p as usize].load(Relaxed) as usize;
+            }
+            left.truncate(kept);
             // The candidate where this leaf's pivots last found partners
             // goes first for the next leaf (see below).
             let mut last_hit = 0;
