@@ -208,7 +208,7 @@ impl<'a> Search<'a> {
                             if from >= to || !reach.boxes_may_match((a.lo, a.hi), layer) {
                                 continue;
                             }
-                            for (i, b) in leaves.iter().enumerate().take(to).skip(from) {
+                            for (i, b) in leaves[..to].iter().enumerate().skip(from) {
                                 // The hint was looked at already.
                                 todo |= ((i != hint && reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))) as u64) << i;
                             }
@@ -226,8 +226,8 @@ impl<'a> Search<'a> {
                         continue;
                     }
                     if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
-                        for q in (a.start..a.end).chain(b.start..b.end) {
-                            self.found[q as usize].store(true, Relaxed);
+                        for r in [a.start..a.end, b.start..b.end] {
+                            self.found[r.start as usize..r.end as usize].iter().for_each(|f| f.store(true, Relaxed));
                         }
                         if let Some(partner) = self.partner {
                             // Every point of a with every point of b.
