@@ -30,7 +30,7 @@ pub use candidates::Probe;
 use cells::CellTables;
 #[cfg(test)]
 use cells::{FEW, OCTET, SPARSE_LEAF};
-pub use oblique::{Oblique, Widen};
+pub use oblique::{Oblique, Tally, Widen};
 
 /// Rings (horizontal) and heights a candidate's rank tells apart.
 const RANKS: usize = 8;
@@ -144,6 +144,19 @@ pub struct Grid {
     /// The last build at the finest cells found them sparse and doubled
     /// them: the next one starts doubled ([`Grid::build_coarser`]).
     coarse_first: bool,
+}
+
+/// The set bits of `word`, ascending (a cell's occupied sub-cubes, a
+/// row's filled cells).
+#[inline(always)]
+fn set_bits(mut word: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (word != 0).then(|| {
+            let b = word.trailing_zeros() as usize;
+            word &= word - 1;
+            b
+        })
+    })
 }
 
 /// `v` with exactly `n` elements, reusing its memory; new ones are `fill`.

@@ -74,7 +74,7 @@ impl ObliqueGate {
     }
 
     /// After a search: its tally where it had oblique bounds.
-    fn update(&mut self, tally: Option<search::Tally>) {
+    fn update(&mut self, tally: Option<grid::Tally>) {
         self.off_for = match tally {
             Some(t) if (t.ruled_out as f64) <= MIN_RULED_OUT * t.matched as f64 => REPROBE,
             Some(_) => 0,

@@ -4,7 +4,7 @@
 //! whose boxes (and oblique bounds, where the grid has them) may match the
 //! pivots' leaf, and in each such leaf the first
 //! partner of every pivot not yet marked, eight candidates a step.
-use super::grid::{Grid, Leaf, Oblique, Probe};
+use super::grid::{Grid, Leaf, Probe, Tally};
 use crate::cpu::bounds::{Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
@@ -28,27 +28,6 @@ pub struct Search<'a> {
     /// Where the grid has oblique bounds: the boxes that matched and,
     /// of those, the ones whose oblique bounds did not.
     tally: [AtomicU64; 2],
-}
-
-/// Of a search with oblique bounds: the boxes (a cell's candidate against
-/// the cell, a pivots' leaf against a cell, then against a leaf) that
-/// matched, and how many of those the oblique bounds ruled out.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Tally {
-    pub matched: u64,
-    pub ruled_out: u64,
-}
-
-impl Tally {
-    /// Whether `b`'s oblique bounds rule out every pair with `a`'s (boxes
-    /// that matched), counted.
-    #[inline(always)]
-    fn rules_out(&mut self, a: &Oblique, b: &Oblique) -> bool {
-        let out = !a.may_match(b);
-        self.matched += 1;
-        self.ruled_out += out as u64;
-        out
-    }
 }
 
 /// Leaves of a candidate cell whose boxes are tested one by one, before
@@ -285,8 +264,9 @@ impl<'a> Search<'a> {
         }
         if OB {
             // With the cells' own, where the probe made candidates.
-            self.tally[0].fetch_add(tally.matched + probe.tally.matched, Relaxed);
-            self.tally[1].fetch_add(tally.ruled_out + probe.tally.ruled_out, Relaxed);
+            let t = tally.add(probe.tally);
+            self.tally[0].fetch_add(t.matched, Relaxed);
+            self.tally[1].fetch_add(t.ruled_out, Relaxed);
         }
     }
 

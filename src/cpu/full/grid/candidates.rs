@@ -13,7 +13,7 @@
 //! dropped (the bounds are monotone: a leaf's lie within its cell's).
 //! Generated room 01's camera frame: half of the candidates its leaves
 //! looked at; milk_cartoon's, 0.87.
-use super::{Grid, Oblique, RANKS};
+use super::{set_bits, Grid, Oblique, Tally, RANKS};
 use crate::cpu::bounds::Reach;
 
 /// A cell's probe: the layers of cells (along y) that may hold partners,
@@ -31,30 +31,18 @@ pub struct Probe {
     /// The farther rings' candidates before their ranking.
     probed: Vec<(u32, u32)>,
     /// The cell's oblique bounds (where the grid has them), and what
-    /// they did.
+    /// they did to the candidates made so far (the search adds it to its
+    /// own tally).
     oblique: Option<Oblique>,
-    pub tally: ObliqueTally,
+    pub tally: Tally,
 }
 
-/// Of the candidates whose boxes matched, made so far: how many, and how
-/// many of those the cells' oblique bounds ruled out (the search's tally
-/// adds them).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct ObliqueTally {
-    pub matched: u64,
-    pub ruled_out: u64,
-}
-
-impl ObliqueTally {
-    /// Whether cell `t` (its box matched) passes the cells' oblique
-    /// bounds `own` (none: the grid has none), counted.
+impl Grid {
+    /// Whether cell `t` (its box matched) passes the cells' oblique bounds
+    /// `own` (none: the grid has none), counted in `tally`.
     #[inline(always)]
-    fn passes(&mut self, own: &Option<Oblique>, grid: &Grid, t: u32) -> bool {
-        let Some(o) = own else { return true };
-        let pass = o.may_match(grid.cell_oblique(t as usize));
-        self.matched += 1;
-        self.ruled_out += !pass as u64;
-        pass
+    fn oblique_passes(&self, own: &Option<Oblique>, tally: &mut Tally, t: u32) -> bool {
+        own.as_ref().is_none_or(|o| !tally.rules_out(o, self.cell_oblique(t as usize)))
     }
 }
 
@@ -125,7 +113,7 @@ impl Grid {
             p.layers.insert(at, Layer { up, cy, xs, zs });
         }
         (p.home, p.lo, p.hi, p.next, p.last) = (home, lo, hi, 0, last);
-        (p.oblique, p.tally) = (self.has_oblique().then(|| *self.cell_oblique(s)), ObliqueTally::default());
+        (p.oblique, p.tally) = (self.has_oblique().then(|| *self.cell_oblique(s)), Tally::default());
     }
 
     /// Appends to `out` the next ring's candidates of `p`'s cell (each:
@@ -161,7 +149,7 @@ impl Grid {
             let rank = (r * RANKS + l.up) as u32;
             let mut take = |k: usize| {
                 let t = self.slot[k];
-                if reach.boxes_may_match(cell, self.boxes[t as usize]) && tally.passes(own, self, t) {
+                if reach.boxes_may_match(cell, self.boxes[t as usize]) && self.oblique_passes(own, tally, t) {
                     out.push((rank, t));
                 }
             };
@@ -218,7 +206,7 @@ impl Grid {
                 for (a, b) in parts.into_iter().flatten() {
                     self.each_filled_in(row, a, b, |cx| {
                         let t = self.slot[row + cx];
-                        if reach.boxes_may_match(cell, self.boxes[t as usize]) && tally.passes(own, self, t) {
+                        if reach.boxes_may_match(cell, self.boxes[t as usize]) && self.oblique_passes(own, tally, t) {
                             let ring = cx.abs_diff(hx).max(dz).min(LAST);
                             probed.push(((ring * RANKS + l.up) as u32, t));
                         }
@@ -275,11 +263,8 @@ impl Grid {
             // Two words shifted into one (`occupied` has a word past the
             // cells); the bits past the range dropped.
             let two = (self.occupied[w] >> off) | ((self.occupied[w + 1] << 1) << (63 - off));
-            let mut bits = two & (u64::MAX >> (64 - len)); // 1 ≤ len ≤ 64
-            while bits != 0 {
-                f(from + bits.trailing_zeros() as usize);
-                bits &= bits - 1;
-            }
+            let bits = two & (u64::MAX >> (64 - len)); // 1 ≤ len ≤ 64
+            set_bits(bits).for_each(|b| f(from + b));
             from += 64;
         }
     }

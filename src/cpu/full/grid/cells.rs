@@ -2,7 +2,7 @@
 //! sorted by sub-cube (or octet), gathered into the grid's arrays and cut
 //! into leaves with their tight boxes, z layers and oblique bounds; the
 //! cells filled in parallel, halves of about equal points.
-use super::{Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
+use super::{set_bits, Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
 
 /// The per-cell tables of the slots from `first` on: each one cut to
 /// exactly those slots' part, so a part is filled on its own. Split in two
@@ -165,16 +165,7 @@ impl<'a> CellTables<'a> {
         }
         count[sub as usize] += run;
         occupied |= 1 << sub;
-        let subs = || {
-            let mut bits = occupied;
-            std::iter::from_fn(move || {
-                (bits != 0).then(|| {
-                    let s = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    s
-                })
-            })
-        };
+        let subs = || set_bits(occupied);
         let mut start = [0u32; SUBS];
         let mut sum = 0;
         for s in subs() {

@@ -117,6 +117,32 @@ impl Oblique {
     }
 }
 
+/// Of a search with oblique bounds: the boxes (a cell's candidate against
+/// the cell, a pivots' leaf against a cell, then against a leaf) that
+/// matched, and how many of those the oblique bounds ruled out.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub matched: u64,
+    pub ruled_out: u64,
+}
+
+impl Tally {
+    /// Whether `b`'s oblique bounds rule out every pair with `a`'s (boxes
+    /// that matched), counted.
+    #[inline(always)]
+    pub fn rules_out(&mut self, a: &Oblique, b: &Oblique) -> bool {
+        let out = !a.may_match(b);
+        self.matched += 1;
+        self.ruled_out += out as u64;
+        out
+    }
+
+    /// Both tallies together.
+    pub fn add(self, o: Tally) -> Tally {
+        Tally { matched: self.matched + o.matched, ruled_out: self.ruled_out + o.ruled_out }
+    }
+}
+
 /// An f32 at least `v` (> 0, at least f32's smallest normal): rounding
 /// to nearest is at most 2^-24 low, which the factor covers.
 fn up(v: f64) -> f32 {
