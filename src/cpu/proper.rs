@@ -90,6 +90,15 @@ impl TileInfo {
     }
 }
 
+/// A pixel: its index and its column and row, found once (a division by
+/// the width is one of the slowest instructions).
+#[derive(Clone, Copy)]
+struct Px {
+    i: usize,
+    u: usize,
+    v: usize,
+}
+
 /// One row of tiles (TILE image rows): the inputs to its pixels' windows
 /// and its tiles' bounds.
 struct TileRow<'r> {
@@ -330,6 +339,11 @@ impl<'a> Tiled<'a> {
         lanes::portable(self.c, p, x, y, z)
     }
 
+    /// Pixel `i` with its column and row.
+    fn px(&self, i: usize) -> Px {
+        Px { i, u: i % self.w, v: i / self.w }
+    }
+
     fn q(&self, i: usize) -> [f32; 3] {
         [self.pts.x[i], self.y_valid[i], self.pts.z[i]]
     }
@@ -361,8 +375,12 @@ impl<'a> Tiled<'a> {
 
     /// A partner of the valid pivot `x` inside its own window.
     #[inline(always)]
-    fn upward<const AVX2: bool>(&self, x: usize, hint: usize, lists: &mut TileLists) -> Option<usize> {
-        let (u, v) = (x % self.w, x / self.w);
+    fn upward<const AVX2: bool>(
+        &self,
+        Px { i: x, u, v }: Px,
+        hint: Option<Px>,
+        lists: &mut TileLists,
+    ) -> Option<usize> {
         // The window: rows v − o_hi … v − o_lo, columns u ± a.
         let (o_lo, o_hi, a) = (self.o_lo[x] as usize, self.o_hi[x] as usize, self.a[x] as usize);
         let (u0, u1) = (u.saturating_sub(a), (u + a).min(self.w - 1));
@@ -371,11 +389,12 @@ impl<'a> Tiled<'a> {
         let p = self.pts.point(x);
         // First the eight lanes around the last pivot's partner: neighbours
         // share partners, and which pair is found does not change the mask.
-        let (hu, hv) = (hint % self.w, hint / self.w);
-        let left = hu / TILE * TILE;
-        if hint != usize::MAX && (v0..=v1).contains(&hv) && left <= u1 && left + TILE > u0 {
-            if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), hv, left) {
-                return Some(q);
+        if let Some(Px { u: hu, v: hv, .. }) = hint {
+            let left = hu / TILE * TILE;
+            if (v0..=v1).contains(&hv) && left <= u1 && left + TILE > u0 {
+                if let Some(q) = self.up_row::<AVX2>(x, p, (u0, u1), hv, left) {
+                    return Some(q);
+                }
             }
         }
         let pf = p.map(|c| c as f64);
@@ -424,12 +443,11 @@ impl<'a> Tiled<'a> {
     /// A pivot below the valid pixel `x` whose window holds it and that is
     /// compatible with it.
     #[inline(always)]
-    fn downward<const AVX2: bool>(&self, x: usize, hint: usize, lists: &mut TileLists) -> Option<usize> {
-        let (u, v) = (x % self.w, x / self.w);
-        let xp = self.pts.point(x);
+    fn downward<const AVX2: bool>(&self, x: Px, hint: Option<Px>, lists: &mut TileLists) -> Option<usize> {
+        let Px { u, v, .. } = x;
+        let xp = self.pts.point(x.i);
         // First the eight lanes around the last pixel's partner.
-        let (hu, hv) = (hint % self.w, hint / self.w);
-        if hint != usize::MAX && hv >= v {
+        if let Some(Px { u: hu, v: hv, .. }) = hint.filter(|h| h.v >= v) {
             if let Some(y) = self.down_row::<AVX2>(x, xp, hv, hu / TILE * TILE) {
                 return Some(y);
             }
@@ -452,26 +470,48 @@ impl<'a> Tiled<'a> {
     }
 }
 
+/// How many pixels ahead the hint pass asks for its partners' data
+/// ([`Tiled::prefetch_point`]; 16, 32 and 48 all help, 32 a little most).
+const AHEAD: usize = 32;
+
 impl Tiled<'_> {
+    /// Asks the CPU to bring in what the hint pass reads of pixel `q`: its
+    /// window and coordinates. A partner lies rows away from its pixel, so
+    /// those loads missed the cache: on generated room 04's level frame
+    /// they were the pass's hottest instructions, and the pass took 1.03–
+    /// 1.25 ms; with these prefetches and each pixel's row and column
+    /// found once ([`Px`]), 0.94–0.96 (medians of 3–4 runs of 16 frames,
+    /// alternated).
+    #[inline(always)]
+    fn prefetch_point(&self, q: usize) {
+        prefetch(self.o_lo, q);
+        prefetch(self.o_hi, q);
+        prefetch(self.a, q);
+        prefetch(&self.pts.x, q);
+        prefetch(self.y_valid, q);
+        prefetch(&self.pts.z, q);
+    }
+
     /// Whether `q` is in the window of `x` or `x` in the window of `q`
     /// (both live, distinct pixels).
-    fn related(&self, x: usize, q: usize) -> bool {
-        x != q && (self.holds(x, q) || self.holds(q, x))
+    fn related(&self, x: Px, q: Px) -> bool {
+        x.i != q.i && (self.holds(x, q) || self.holds(q, x))
     }
 
     /// Whether the window of `p` holds pixel `y`: rows v_p − o_hi … v_p −
     /// o_lo, columns u_p ± a.
     #[inline(always)]
-    fn holds(&self, p: usize, y: usize) -> bool {
-        let (up, vp, uy, vy) = (p % self.w, p / self.w, y % self.w, y / self.w);
-        vy + self.o_lo[p] as usize <= vp && vy + self.o_hi[p] as usize >= vp && up.abs_diff(uy) <= self.a[p] as usize
+    fn holds(&self, p: Px, y: Px) -> bool {
+        y.v + self.o_lo[p.i] as usize <= p.v
+            && y.v + self.o_hi[p.i] as usize >= p.v
+            && p.u.abs_diff(y.u) <= self.a[p.i] as usize
     }
 
     /// A pivot in row `vy` (≥ x's row) of the tile starting at column
     /// `left` whose window holds the pixel `x` (at `xp`), compatible with it.
     #[inline(always)]
-    fn down_row<const AVX2: bool>(&self, x: usize, xp: [f32; 3], vy: usize, left: usize) -> Option<usize> {
-        let (u, v) = (x % self.w, x / self.w);
+    fn down_row<const AVX2: bool>(&self, x: Px, xp: [f32; 3], vy: usize, left: usize) -> Option<usize> {
+        let Px { i: xi, u, v } = x;
         let (row, dv) = (vy * self.w, (vy - v) as u32);
         if left + LANES <= self.w {
             let start = row + left;
@@ -482,14 +522,17 @@ impl Tiled<'_> {
                 let du = ((left + i) as u32).abs_diff(u as u32);
                 inside |= (((dv >= lo[i]) & (dv <= hi[i]) & (du <= reach[i])) as u32) << i;
             }
-            if (start..start + LANES).contains(&x) {
-                inside &= !(1 << (x - start));
+            if (start..start + LANES).contains(&xi) {
+                inside &= !(1 << (xi - start));
             }
             // Symmetric bit for bit: x against y is y against x.
             let hits = if inside != 0 { self.lanes::<AVX2>(xp, start) & inside } else { 0 };
             return (hits != 0).then(|| start + hits.trailing_zeros() as usize);
         }
-        (row + left..row + self.w).find(|&y| y != x && self.holds(y, x) && compatible(self.c, self.q(y), xp))
+        (left..self.w)
+            .map(|uy| Px { i: row + uy, u: uy, v: vy })
+            .find(|&y| y.i != x.i && self.holds(y, x) && compatible(self.c, self.q(y.i), xp))
+            .map(|y| y.i)
     }
 }
 
@@ -597,7 +640,13 @@ enum Search {
 
 impl Tiled<'_> {
     #[inline(always)]
-    fn search<const AVX2: bool>(&self, x: usize, hint: usize, search: Search, lists: &mut TileLists) -> Option<usize> {
+    fn search<const AVX2: bool>(
+        &self,
+        x: Px,
+        hint: Option<Px>,
+        search: Search,
+        lists: &mut TileLists,
+    ) -> Option<usize> {
         match search {
             Search::Upward => self.upward::<AVX2>(x, hint, lists),
             Search::Downward => self.downward::<AVX2>(x, hint, lists),
@@ -609,13 +658,13 @@ impl Tiled<'_> {
     /// source, and Rust never contracts `*` and `+` into fused multiply-adds.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn search_avx2(&self, x: usize, hint: usize, search: Search, lists: &mut TileLists) -> Option<usize> {
+    fn search_avx2(&self, x: Px, hint: Option<Px>, search: Search, lists: &mut TileLists) -> Option<usize> {
         self.search::<true>(x, hint, search, lists)
     }
 }
 
 /// The searches for this CPU: AVX2 when it has it (checked once per frame).
-fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(usize, usize, Search, &mut TileLists) -> Option<usize> + Sync + 'f {
+fn searcher<'f>(f: &'f Tiled<'f>) -> impl Fn(Px, Option<Px>, Search, &mut TileLists) -> Option<usize> + Sync + 'f {
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
@@ -688,18 +737,19 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lis
     lists.resize_with(rows, TileLists::default);
     let mut pass = |search_kind: Search| {
         lists[..rows].par_iter_mut().enumerate().for_each(|(ty, lists)| {
-            let mut hint = usize::MAX;
+            let mut hint = None;
             for tx in 0..f.across {
                 lists.start(ty * f.across + tx);
                 for v in ty * TILE..(ty * TILE + TILE).min(h) {
-                    for x in v * w + tx * TILE..v * w + (tx * TILE + TILE).min(w) {
+                    for u in tx * TILE..(tx * TILE + TILE).min(w) {
+                        let x = v * w + u;
                         if full.data[x] == 0 || marked(x) {
                             continue;
                         }
-                        if let Some(q) = search(x, hint, search_kind, lists) {
+                        if let Some(q) = search(Px { i: x, u, v }, hint, search_kind, lists) {
                             mark(x);
                             mark(q);
-                            hint = q;
+                            hint = Some(f.px(q));
                         }
                     }
                 }
@@ -709,9 +759,13 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lis
     // First each point's partner in the full mask, where its window or
     // the partner's holds the other (most of them).
     partner.par_chunks(w).enumerate().for_each(|(v, row)| {
-        for (x, q) in (v * w..).zip(row) {
+        for ((u, x), q) in (0..).zip(v * w..).zip(row) {
+            if let Some(ahead) = partner.get(x + AHEAD) {
+                f.prefetch_point(ahead.load(Ordering::Relaxed) as usize);
+            }
             let q = q.load(Ordering::Relaxed) as usize;
-            if full.data[x] != 0 && q < w * h && !marked(x) && f.related(x, q) && compatible(c, f.q(x), f.q(q)) {
+            let live = full.data[x] != 0 && q < w * h && !marked(x);
+            if live && f.related(Px { i: x, u, v }, f.px(q)) && compatible(c, f.q(x), f.q(q)) {
                 mark(x);
                 mark(q);
             }
@@ -721,4 +775,20 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lis
     // Downward only for pixels no pair has marked yet.
     pass(Search::Downward);
     Mask::new(w as u32, h as u32, marks.par_iter().map(|m| m.load(Ordering::Relaxed)).collect())
+}
+
+/// Asks the CPU to bring `v[i]`'s cache line in; nothing when `i` is out
+/// of bounds. What it buys: [`Tiled::prefetch_point`].
+#[inline(always)]
+fn prefetch<T>(v: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(r) = v.get(i) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: `r` is a reference into `v`, so the address is valid; a
+        // prefetch writes nothing, returns nothing and cannot fault, so
+        // no value the program computes depends on it.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((r as *const T).cast()) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (v, i);
 }
