@@ -112,6 +112,14 @@ struct TileRow<'r> {
     w: usize,
 }
 
+/// How far ahead along each image row [`TileRow::fill`] asks for its
+/// inputs: it walks a tile's eight rows before the next tile's, 32 streams
+/// of input at once, more than the hardware's prefetchers follow (its
+/// hottest instructions waited on those loads). Room 04's level frame:
+/// 0.84–0.93 → 0.75–0.82 ms (medians of four runs of 16 frames,
+/// alternated); two tiles ahead 0.85, eight 0.83.
+const FILL_AHEAD: usize = 4 * TILE;
+
 /// What [`TileRow::fill`] writes per pixel: y or NaN, and the window.
 struct RowOut<'o> {
     y_valid: &'o mut [f32],
@@ -155,6 +163,9 @@ impl TileRow<'_> {
                 let f = |v: &[f32]| -> [f32; LANES] { v[at..at + LANES].try_into().expect("eight") };
                 let live: [u8; LANES] = self.live[at..at + LANES].try_into().expect("eight");
                 let (depth, xs, ys, zs) = (f(self.depth), f(self.pts[0]), f(self.pts[1]), f(self.pts[2]));
+                for v in [self.depth, self.pts[0], self.pts[1], self.pts[2]] {
+                    prefetch(v, at + FILL_AHEAD);
+                }
                 let (mut yv, mut lo, mut hi, mut a) = ([0f32; LANES], [0u32; LANES], [0u32; LANES], [0u32; LANES]);
                 for l in 0..LANES {
                     let (z, on) = (depth[l], live[l] != 0);
@@ -778,7 +789,7 @@ fn search(f: &Tiled, full: &Mask, partner: &[AtomicU32], marks: &[AtomicU8], lis
 }
 
 /// Asks the CPU to bring `v[i]`'s cache line in; nothing when `i` is out
-/// of bounds. What it buys: [`Tiled::prefetch_point`].
+/// of bounds. What it buys: [`Tiled::prefetch_point`], [`FILL_AHEAD`].
 #[inline(always)]
 fn prefetch<T>(v: &[T], i: usize) {
     #[cfg(target_arch = "x86_64")]
