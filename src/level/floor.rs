@@ -209,49 +209,38 @@ impl Points {
     }
 
     /// Into `out`, in order, the points within their tolerance of the
-    /// plane; their sums (x, y, z), in order. The test runs vectorized into
-    /// `flags` and the inliers are copied, both in parallel by blocks
-    /// (`ends`: each block's end in `out`); then the copies are added in
-    /// order, so the sums are the inliers' own, in order, as before (one
-    /// loop over every point that added −0.0 for the others, the identity
-    /// of IEEE addition, cost twice as much in instructions).
-    fn near_into(
-        &self,
-        n: &Vector3<f64>,
-        d: f64,
-        flags: &mut Slots<u8>,
-        ends: &mut Vec<u32>,
-        out: &mut Points,
-    ) -> [f64; 3] {
-        const BLOCK: usize = 1 << 13;
+    /// plane, in runs (see [`Inliers`]); their sums (x, y, z), in order.
+    /// One parallel pass by blocks: each block's test runs vectorized into
+    /// flags on the stack, then its inliers are copied to the start of the
+    /// block's own part of `out`. The copies are then added in order, run
+    /// by run, so the sums are the inliers' own, in order (one loop over
+    /// every point that added −0.0 for the others, the identity of IEEE
+    /// addition, cost twice as much in instructions). A pass for the
+    /// flags and another for the copies (the end of each block's inliers
+    /// known before copying, so they lay packed) cost generated room 04's
+    /// refit 1.4× the time: its passes are short (61 k points), so the
+    /// second wake of the threads was most of its cost.
+    fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Inliers) -> [f64; 3] {
         let m = self.len();
-        let flags = flags.reset(m);
-        flags
-            .par_chunks_mut(BLOCK)
-            .enumerate()
-            .map(|(b, f)| self.count_near(n, d, b * BLOCK..b * BLOCK + f.len(), Some(f)) as u32)
-            .collect_into_vec(ends);
-        let mut total = 0;
-        for e in ends.iter_mut() {
-            (total, *e) = (total + *e, total + *e);
-        }
-        out.resize(total as usize);
+        out.points.resize(m);
         let [x, y, z, _] = self.columns();
-        let flags = &*flags;
-        let Points { x: ox, y: oy, z: oz, .. } = out;
-        split_at_ends(ox.as_mut_slice(), ends)
-            .into_par_iter()
-            .zip(split_at_ends(oy.as_mut_slice(), ends))
-            .zip(split_at_ends(oz.as_mut_slice(), ends))
+        let Points { x: ox, y: oy, z: oz, .. } = &mut out.points;
+        ox.as_mut_slice()
+            .par_chunks_mut(Inliers::BLOCK)
+            .zip(oy.as_mut_slice().par_chunks_mut(Inliers::BLOCK))
+            .zip(oz.as_mut_slice().par_chunks_mut(Inliers::BLOCK))
             .enumerate()
-            .for_each(|(b, ((ox, oy), oz))| {
-                let r = b * BLOCK..(b * BLOCK + BLOCK).min(m);
-                let (x, y, z, flags) = (&x[r.clone()], &y[r.clone()], &z[r.clone()], &flags[r]);
+            .map(|(b, ((ox, oy), oz))| {
+                let r = b * Inliers::BLOCK..(b * Inliers::BLOCK + Inliers::BLOCK).min(m);
+                let mut flags = [0u8; Inliers::BLOCK];
+                let flags = &mut flags[..r.len()];
+                let count = self.count_near(n, d, r.clone(), Some(flags));
+                let (x, y, z) = (&x[r.clone()], &y[r.clone()], &z[r]);
                 // Each point goes to the next free place, which only an
                 // inlier takes: no branch per point (most are inliers,
                 // the others scattered among them). Once the block's
                 // inliers are all in place, the points left are outliers.
-                let len = ox.len().min(oy.len()).min(oz.len());
+                let len = count.min(ox.len()).min(oy.len()).min(oz.len());
                 let mut k = 0;
                 for (i, &f) in flags.iter().enumerate() {
                     if k == len {
@@ -260,13 +249,40 @@ impl Points {
                     (ox[k], oy[k], oz[k]) = (x[i], y[i], z[i]);
                     k += f as usize;
                 }
-            });
-        let [x, y, z, _] = out.columns();
+                count as u32
+            })
+            .collect_into_vec(&mut out.counts);
+        let [x, y, z, _] = out.points.columns();
         let mut sum = [0.0f64; 3];
-        for ((x, y), z) in x.iter().zip(y).zip(z) {
-            sum = [sum[0] + x, sum[1] + y, sum[2] + z];
+        for r in out.runs() {
+            for ((x, y), z) in x[r.clone()].iter().zip(&y[r.clone()]).zip(&z[r]) {
+                sum = [sum[0] + x, sum[1] + y, sum[2] + z];
+            }
         }
         sum
+    }
+}
+
+/// A refit's inliers, in order: run `b` (`counts[b]` points) at the start
+/// of block `b` of `points` (the blocks of the sample, [`Inliers::BLOCK`]
+/// points each), the rest of each block unused.
+#[derive(Default)]
+struct Inliers {
+    points: Points,
+    counts: Vec<u32>,
+}
+
+impl Inliers {
+    /// Points of the sample a block of the refit's parallel pass.
+    const BLOCK: usize = 1 << 13;
+
+    fn len(&self) -> usize {
+        self.counts.iter().map(|&c| c as usize).sum()
+    }
+
+    /// The runs, in order: ranges of `points`.
+    fn runs(&self) -> impl Iterator<Item = Range<usize>> + '_ {
+        self.counts.iter().enumerate().map(|(b, &c)| b * Self::BLOCK..b * Self::BLOCK + c as usize)
     }
 }
 
@@ -380,10 +396,7 @@ pub struct Buffers {
     chunks: usize,
     hyp: Points,
     refine: Points,
-    inliers: Points,
-    /// The refinement's inlier flags, and its blocks' ends.
-    flags: Slots<u8>,
-    ends: Vec<u32>,
+    inliers: Inliers,
 }
 
 impl Buffers {
@@ -423,48 +436,8 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     if valid < 3 {
         return Err(format!("no floor plane: {valid} valid points"));
     }
-    // Every `step`-th valid point (by rank) of each subsample, with its
-    // tolerance.
-    // Each list's picks go to their own part of the sample: in parallel.
-    let sample = |step: usize, out: &mut Points| {
-        out.resize(valid.div_ceil(step));
-        let (mut first, mut firsts, mut ends) = (0usize, Vec::with_capacity(chunks), Vec::with_capacity(chunks));
-        for list in lists {
-            firsts.push(first);
-            first += list.len();
-            ends.push(first.div_ceil(step) as u32);
-        }
-        let Points { x, y, z, t } = out;
-        let (x, y, z, t) = (x.as_mut_slice(), y.as_mut_slice(), z.as_mut_slice(), t.as_mut_slice());
-        split_at_ends(x, &ends)
-            .into_par_iter()
-            .zip(split_at_ends(y, &ends))
-            .zip(split_at_ends(z, &ends))
-            .zip(split_at_ends(t, &ends))
-            .zip(lists)
-            .zip(&firsts)
-            .for_each(|(((((x, y), z), t), list), &first)| {
-                let [lx, ly, lz] = list.columns();
-                let from = first.next_multiple_of(step) - first;
-                let picks = x.len().min(y.len()).min(z.len()).min(t.len());
-                // The pieces were cut so that every pick lies in its list
-                // (checked once, for the last). An index loop over the
-                // outputs, where the picks' iterator zipped with four
-                // outputs was: the whole estimate takes 0.85–0.95 of the
-                // time (alternating in one process).
-                let in_list = lx.len().min(ly.len()).min(lz.len());
-                assert!(picks == 0 || from + (picks - 1) * step < in_list, "a list's picks lie in it");
-                for o in 0..picks {
-                    let k = from + o * step;
-                    let p = Vector3::new(lx[k] as f64, ly[k] as f64, lz[k] as f64);
-                    (x[o], y[o], z[o], t[o]) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
-                }
-            });
-    };
     let (hyp_step, refine_step) = (valid.div_ceil(RANSAC_POINTS).max(1), valid.div_ceil(REFINE_POINTS).max(1));
-    let (hyp, refine) = (&mut b.hyp, &mut b.refine);
-    sample(hyp_step, hyp);
-    sample(refine_step, refine);
+    sample_into(scanner, lists, valid, [(hyp_step, &mut b.hyp), (refine_step, &mut b.refine)]);
     let (hyp, refine) = (&b.hyp, &b.refine);
     let min_cos = MAX_TILT_DEG.to_radians().cos();
     let mut rng = SplitMix::new(SEED);
@@ -493,11 +466,12 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     // normal is the covariance's smallest eigenvector.
     for _ in 0..3 {
         let inliers = &mut b.inliers;
-        let sums = refine.near_into(&n, d, &mut b.flags, &mut b.ends, inliers);
-        if inliers.len() < 3 {
+        let sums = refine.near_into(&n, d, inliers);
+        let count = inliers.len();
+        if count < 3 {
             break;
         }
-        let Some((m, e)) = fit_about(inliers, sums) else { break };
+        let Some((m, e)) = fit_about(&inliers.points, inliers.runs(), count, sums) else { break };
         if -m.y < min_cos {
             break;
         }
@@ -514,6 +488,52 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
         ));
     }
     Ok(Plane { inliers, ..plane })
+}
+
+/// Into each `(step, out)`, every `step`-th valid point of `lists` (by
+/// rank, from the first; `valid` in all) with its tolerance. Each list's
+/// picks go to their own part of each sample: the lists in parallel, each
+/// writing both samples' picks (one pass: a pass a sample cost generated
+/// room 04's estimate a second wake of the threads).
+fn sample_into(scanner: bool, lists: &[Valid], valid: usize, samples: [(usize, &mut Points); 2]) {
+    let mut firsts = Vec::with_capacity(lists.len());
+    let mut first = 0;
+    for list in lists {
+        firsts.push(first);
+        first += list.len();
+    }
+    let [(s0, p0), (s1, p1)] = samples.map(|(step, out)| {
+        out.resize(valid.div_ceil(step));
+        let ends: Vec<u32> = firsts.iter().zip(lists).map(|(&f, l)| (f + l.len()).div_ceil(step) as u32).collect();
+        let Points { x, y, z, t } = out;
+        let [x, y, z, t] = [x, y, z, t].map(|c| split_at_ends(c.as_mut_slice(), &ends));
+        let pieces: Vec<[&mut [f64]; 4]> =
+            x.into_iter().zip(y).zip(z).zip(t).map(|(((x, y), z), t)| [x, y, z, t]).collect();
+        (step, pieces)
+    });
+    p0.into_par_iter().zip(p1).zip(lists).zip(&firsts).for_each(|(((a, b), list), &first)| {
+        pick(scanner, list, first, s0, a);
+        pick(scanner, list, first, s1, b);
+    });
+}
+
+/// Into `out` (x, y, z, t), the picks of [`sample_into`] from `list`,
+/// whose first valid point has rank `first`.
+fn pick(scanner: bool, list: &Valid, first: usize, step: usize, [x, y, z, t]: [&mut [f64]; 4]) {
+    let [lx, ly, lz] = list.columns();
+    let from = first.next_multiple_of(step) - first;
+    let picks = x.len().min(y.len()).min(z.len()).min(t.len());
+    // The pieces were cut so that every pick lies in its list (checked
+    // once, for the last). An index loop over the outputs, where the
+    // picks' iterator zipped with four outputs was: the whole estimate
+    // takes 0.85–0.95 of the time (alternating in one process).
+    let in_list = lx.len().min(ly.len()).min(lz.len());
+    assert!(picks == 0 || from + (picks - 1) * step < in_list, "a list's picks lie in it");
+    for o in 0..picks {
+        let k = from + o * step;
+        let p = Vector3::new(lx[k] as f64, ly[k] as f64, lz[k] as f64);
+        (x[o], y[o], z[o], t[o]) = (p.x, p.y, p.z, tolerance_at(scanner, &p));
+    }
 }
 
 /// The unit normal `n` and offset `d` of the plane through `p` with normal
@@ -545,26 +565,34 @@ fn fit(points: &Points) -> Option<(Vector3<f64>, f64)> {
     for i in 0..m {
         (sx, sy, sz) = (sx + x[i], sy + y[i], sz + z[i]);
     }
-    fit_about(points, [sx, sy, sz])
+    fit_about(points, std::iter::once(0..m), m, [sx, sy, sz])
 }
 
-/// [`fit`] given the points' sums (x, y, z) in their order.
-fn fit_about(points: &Points, [sx, sy, sz]: [f64; 3]) -> Option<(Vector3<f64>, f64)> {
-    let m = points.len();
+/// [`fit`] of the `m` points in `runs` (ranges of `points`, in order),
+/// given their sums (x, y, z) in that order.
+fn fit_about(
+    points: &Points,
+    runs: impl Iterator<Item = Range<usize>>,
+    m: usize,
+    [sx, sy, sz]: [f64; 3],
+) -> Option<(Vector3<f64>, f64)> {
     let [x, y, z, _] = points.columns();
-    let (x, y, z) = (&x[..m], &y[..m], &z[..m]);
     let c = Vector3::new(sx, sy, sz) / m as f64;
     let mut s = [0.0f64; 6];
-    for i in 0..m {
-        let q = [x[i] - c.x, y[i] - c.y, z[i] - c.z];
-        s = [
-            s[0] + q[0] * q[0],
-            s[1] + q[0] * q[1],
-            s[2] + q[0] * q[2],
-            s[3] + q[1] * q[1],
-            s[4] + q[1] * q[2],
-            s[5] + q[2] * q[2],
-        ];
+    for r in runs {
+        let (x, y, z) = (&x[r.clone()], &y[r.clone()], &z[r]);
+        let n = x.len().min(y.len()).min(z.len());
+        for i in 0..n {
+            let q = [x[i] - c.x, y[i] - c.y, z[i] - c.z];
+            s = [
+                s[0] + q[0] * q[0],
+                s[1] + q[0] * q[1],
+                s[2] + q[0] * q[2],
+                s[3] + q[1] * q[1],
+                s[4] + q[1] * q[2],
+                s[5] + q[2] * q[2],
+            ];
+        }
     }
     let cov = Matrix3::new(s[0], s[1], s[2], s[1], s[3], s[4], s[2], s[4], s[5]);
     let eig = SymmetricEigen::new(cov);
@@ -708,11 +736,13 @@ mod tests {
             }
         }
         let (n, d) = (Vector3::new(0.0, -1.0, 0.0), 1.0);
-        let mut inliers = Points::default();
-        let sums = pts.near_into(&n, d, &mut Slots::default(), &mut vec![], &mut inliers);
+        let mut inliers = Inliers::default();
+        let sums = pts.near_into(&n, d, &mut inliers);
         assert!(inliers.len() > 100 && inliers.len() < m, "{}", inliers.len());
-        let [x, y, z, _] = inliers.columns();
-        let want = [x, y, z].map(|v| v.iter().fold(0.0, |s, &v| s + v));
+        assert_eq!(inliers.runs().count(), m.div_ceil(Inliers::BLOCK));
+        let [x, y, z, _] = inliers.points.columns();
+        let got: Vec<[f64; 3]> = inliers.runs().flatten().map(|i| [x[i], y[i], z[i]]).collect();
+        let want = [0, 1, 2].map(|a| got.iter().fold(0.0, |s, p| s + p[a]));
         assert_eq!(sums.map(f64::to_bits), want.map(f64::to_bits));
         // The inliers are the points within their tolerance, in order (a
         // length not a multiple of the flags' words of eight included).
@@ -721,8 +751,15 @@ mod tests {
             .filter(|&i| distance(&n, d, [px[i], py[i], pz[i]]) <= pt[i])
             .map(|i| [px[i], py[i], pz[i]].map(f64::to_bits))
             .collect();
-        let got: Vec<[u64; 3]> = (0..inliers.len()).map(|i| [x[i], y[i], z[i]].map(f64::to_bits)).collect();
-        assert_eq!(got, near);
+        let bits: Vec<[u64; 3]> = got.iter().map(|p| p.map(f64::to_bits)).collect();
+        assert_eq!(bits, near);
+        // The fit over the runs is the fit of the inliers packed, in order.
+        let mut packed = Points::default();
+        packed.resize(got.len());
+        for (a, col) in [&mut packed.x, &mut packed.y, &mut packed.z].into_iter().enumerate() {
+            col.as_mut_slice().iter_mut().zip(&got).for_each(|(v, p)| *v = p[a]);
+        }
+        assert_eq!(fit_about(&inliers.points, inliers.runs(), got.len(), sums), fit(&packed));
     }
 
     /// A hypothesis' count is cut only when it is below the most so far:
