@@ -216,10 +216,10 @@ impl Points {
     /// by run, so the sums are the inliers' own, in order (one loop over
     /// every point that added −0.0 for the others, the identity of IEEE
     /// addition, cost twice as much in instructions). A pass for the
-    /// flags and another for the copies (the end of each block's inliers
-    /// known before copying, so they lay packed) cost generated room 04's
-    /// refit 1.4× the time: its passes are short (61 k points), so the
-    /// second wake of the threads was most of its cost.
+    /// flags and another for the copies (so that the inliers lay packed)
+    /// woke the threads twice for a short pass (room 04's sample: 61 k
+    /// points); with the samples' one pass (`sample_into`), the estimate
+    /// takes 0.84–0.92 of that time (medians, binaries alternated).
     fn near_into(&self, n: &Vector3<f64>, d: f64, out: &mut Inliers) -> [f64; 3] {
         let m = self.len();
         out.points.resize(m);
