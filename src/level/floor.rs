@@ -281,7 +281,7 @@ impl Inliers {
     }
 
     /// The runs, in order: ranges of `points`.
-    fn runs(&self) -> impl Iterator<Item = Range<usize>> + '_ {
+    fn runs(&self) -> impl Iterator<Item = Range<usize>> + Clone + '_ {
         self.counts.iter().enumerate().map(|(b, &c)| b * Self::BLOCK..b * Self::BLOCK + c as usize)
     }
 }
@@ -467,11 +467,10 @@ pub fn estimate_with(cloud: &Cloud, b: &mut Buffers) -> Result<Plane, String> {
     for _ in 0..3 {
         let inliers = &mut b.inliers;
         let sums = refine.near_into(&n, d, inliers);
-        let count = inliers.len();
-        if count < 3 {
+        if inliers.len() < 3 {
             break;
         }
-        let Some((m, e)) = fit_about(&inliers.points, inliers.runs(), count, sums) else { break };
+        let Some((m, e)) = fit_about(&inliers.points, inliers.runs(), sums) else { break };
         if -m.y < min_cos {
             break;
         }
@@ -565,17 +564,17 @@ fn fit(points: &Points) -> Option<(Vector3<f64>, f64)> {
     for i in 0..m {
         (sx, sy, sz) = (sx + x[i], sy + y[i], sz + z[i]);
     }
-    fit_about(points, std::iter::once(0..m), m, [sx, sy, sz])
+    fit_about(points, std::iter::once(0..m), [sx, sy, sz])
 }
 
-/// [`fit`] of the `m` points in `runs` (ranges of `points`, in order),
-/// given their sums (x, y, z) in that order.
+/// [`fit`] of the points in `runs` (ranges of `points`, in order), given
+/// their sums (x, y, z) in that order.
 fn fit_about(
     points: &Points,
-    runs: impl Iterator<Item = Range<usize>>,
-    m: usize,
+    runs: impl Iterator<Item = Range<usize>> + Clone,
     [sx, sy, sz]: [f64; 3],
 ) -> Option<(Vector3<f64>, f64)> {
+    let m: usize = runs.clone().map(|r| r.len()).sum();
     let [x, y, z, _] = points.columns();
     let c = Vector3::new(sx, sy, sz) / m as f64;
     let mut s = [0.0f64; 6];
@@ -759,7 +758,7 @@ mod tests {
         for (a, col) in [&mut packed.x, &mut packed.y, &mut packed.z].into_iter().enumerate() {
             col.as_mut_slice().iter_mut().zip(&got).for_each(|(v, p)| *v = p[a]);
         }
-        assert_eq!(fit_about(&inliers.points, inliers.runs(), got.len(), sums), fit(&packed));
+        assert_eq!(fit_about(&inliers.points, inliers.runs(), sums), fit(&packed));
     }
 
     /// A hypothesis' count is cut only when it is below the most so far:
