@@ -53,13 +53,37 @@ const SPARSE: f64 = 100.0;
 pub const CHUNK: usize = 1 << 15;
 
 /// One sub-cube's (or octet's, see `cells::SPARSE_LEAF`) points: `start..end`
-/// in the sorted arrays, and their box.
+/// in the sorted arrays, and their box: the min and max of f32 values, so
+/// exact in f32. Kept in f32, as the cells' and layers' boxes are: half
+/// the bytes of f64 (a leaf 32 bytes, not 56), which the search reads for
+/// every candidate in no order the hardware's prefetchers follow. Room 04
+/// (generated, noisy: 227 k leaves): 0.95–0.96 of cpu-full's time in
+/// either frame (paired medians of 24 alternated runs of 20 frames); the
+/// shared frames and KITTI 0.96–1.04, within this host's noise.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Leaf {
     pub start: u32,
     pub end: u32,
-    pub lo: [f64; 3],
-    pub hi: [f64; 3],
+    pub lo: [f32; 3],
+    pub hi: [f32; 3],
+}
+
+impl Leaf {
+    /// The box in f64, as the pruning tests take it (exact).
+    #[inline(always)]
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        wide(&(self.lo, self.hi))
+    }
+}
+
+/// A box (lo, hi) of points: their min and max, exact in f32, kept in f32
+/// for the bytes (see [`Leaf`]).
+pub type Box32 = ([f32; 3], [f32; 3]);
+
+/// `b` in f64, as the pruning tests take it (exact).
+#[inline(always)]
+pub fn wide(b: &Box32) -> ([f64; 3], [f64; 3]) {
+    (b.0.map(f64::from), b.1.map(f64::from))
 }
 
 /// A cell's leaves by layer of sub-cubes along z (the highest bits of a
@@ -70,12 +94,12 @@ pub struct Leaf {
 #[derive(Clone, Copy, Debug)]
 pub struct ZLayers {
     pub start: [u8; SUB + 1],
-    pub boxes: [([f64; 3], [f64; 3]); SUB],
+    pub boxes: [Box32; SUB],
 }
 
 impl Default for ZLayers {
     fn default() -> Self {
-        ZLayers { start: [0; SUB + 1], boxes: [([f64::MAX; 3], [f64::MIN; 3]); SUB] }
+        ZLayers { start: [0; SUB + 1], boxes: [([f32::MAX; 3], [f32::MIN; 3]); SUB] }
     }
 }
 
@@ -105,7 +129,7 @@ pub struct Grid {
     /// Per slot: the cell's index (x fastest, then y, then z).
     pub filled: Vec<u32>,
     /// Per slot: the tight box (lo, hi) of the cell's points.
-    pub boxes: Vec<([f64; 3], [f64; 3])>,
+    pub boxes: Vec<Box32>,
     /// `points[s]..points[s + 1]`: slot s's range in the sorted arrays.
     pub points: Vec<u32>,
     /// Slot s's leaves: `leaves[leaf_base[s]..][..leaf_count[s]]` (the
@@ -626,7 +650,7 @@ mod tests {
                     };
                     let all = 0..g.filled.len() as u32;
                     let boxed: Vec<u32> =
-                        all.filter(|&t| reach.boxes_may_match(g.boxes[s], g.boxes[t as usize])).collect();
+                        all.filter(|&t| reach.boxes_may_match(wide(&g.boxes[s]), wide(&g.boxes[t as usize]))).collect();
                     let oblique_ok = |t: u32| !oblique || g.cell_oblique(s).may_match(g.cell_oblique(t as usize));
                     let mut want: Vec<u32> = boxed.iter().copied().filter(|&t| oblique_ok(t)).collect();
                     want.sort_by_key(|&t| order(t));
@@ -688,7 +712,7 @@ mod tests {
                 let mut last_sub = None;
                 let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
                 let z_layers = g.z_layers(s);
-                let mut layers = ZLayers::default().boxes;
+                let mut layers = [([f64::MAX; 3], [f64::MIN; 3]); SUB];
                 assert_eq!((z_layers.start[0], z_layers.start[SUB]), (0, g.leaves(s).len() as u8), "cell {s}: layers");
                 for (i, l) in g.leaves(s).iter().enumerate() {
                     assert_eq!(l.start as usize, at, "cell {s}: leaves cover its points in order");
@@ -717,7 +741,7 @@ mod tests {
                     assert!(subs.iter().all(|&u| u == subs[0]), "cell {s}: a leaf of one sub-cube (or octet)");
                     assert!(last_sub < Some(subs[0]), "cell {s}: leaves by ascending sub-cube (or octet)");
                     last_sub = Some(subs[0]);
-                    assert_eq!((l.lo, l.hi), (lo, hi), "cell {s}: a leaf's tight box");
+                    assert_eq!(l.bounds(), (lo, hi), "cell {s}: a leaf's tight box");
                     let layer = (subs[0] >> LAYER_SHIFT) as usize;
                     let run = z_layers.start[layer] as usize..z_layers.start[layer + 1] as usize;
                     assert!(run.contains(&i), "cell {s}: leaf {i} of layer {layer} outside {run:?}");
@@ -729,11 +753,11 @@ mod tests {
                 }
                 for (k, (layer, run)) in layers.iter().zip(z_layers.start.windows(2)).enumerate() {
                     if run[0] < run[1] {
-                        assert_eq!(&z_layers.boxes[k], layer, "cell {s}: layer {k}'s tight box");
+                        assert_eq!(&wide(&z_layers.boxes[k]), layer, "cell {s}: layer {k}'s tight box");
                     }
                 }
                 assert_eq!(at, members.end, "cell {s}: leaves cover its points");
-                assert_eq!(g.boxes[s], (clo, chi), "cell {s}: its box");
+                assert_eq!(wide(&g.boxes[s]), (clo, chi), "cell {s}: its box");
             }
         }
         assert!(few > 100 && many > 100, "cells of few points {few}, of many {many}");

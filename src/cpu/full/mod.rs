@@ -281,11 +281,10 @@ impl Full {
                 t.leaves.len() as u32,
                 leaves.len() as u32,
             ];
-            // Boxes are the min and max of f32 values: exact in f32. The
-            // points go in sorted order, so a leaf's range indexes `points`.
-            t.cells.push((range, lo.map(|v| v as f32), hi.map(|v| v as f32)));
+            // The points go in sorted order, so a leaf's range indexes `points`.
+            t.cells.push((range, lo, hi));
             for l in leaves {
-                t.leaves.push(([l.start, l.end - l.start], l.lo.map(|v| v as f32), l.hi.map(|v| v as f32)));
+                t.leaves.push(([l.start, l.end - l.start], l.lo, l.hi));
             }
             t.candidates.extend(candidates);
             for q in members {

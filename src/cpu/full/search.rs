@@ -4,7 +4,7 @@
 //! whose boxes (and oblique bounds, where the grid has them) may match the
 //! pivots' leaf, and in each such leaf the first
 //! partner of every pivot not yet marked, eight candidates a step.
-use super::grid::{Grid, Leaf, Probe, Tally};
+use super::grid::{wide, Grid, Leaf, Probe, Tally};
 use crate::cpu::bounds::{Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
@@ -119,6 +119,7 @@ impl<'a> Search<'a> {
         let mut tally = Tally::default();
         let own_oblique = if OB { grid.leaf_oblique(slot) } else { &[] };
         for (ai, a) in grid.leaves(slot).iter().enumerate() {
+            let ab = a.bounds();
             // The pivots not yet marked, without a branch or a capacity
             // check each (room 04's camera stream: 0.994 of the instructions).
             left.clear();
@@ -148,7 +149,7 @@ impl<'a> Search<'a> {
                 let j = next;
                 next += 1;
                 let (hint, t) = (candidate.0 as usize, candidate.1 as usize);
-                if !reach.boxes_may_match((a.lo, a.hi), grid.boxes[t])
+                if !reach.boxes_may_match(ab, wide(&grid.boxes[t]))
                     || OB && tally.rules_out(&own_oblique[ai], grid.cell_oblique(t))
                 {
                     continue;
@@ -182,14 +183,14 @@ impl<'a> Search<'a> {
                         // on generated room 01's (binaries alternated, two
                         // runs), where most of these tests failed one by one.
                         let layers = grid.z_layers(t);
-                        for (z, &layer) in layers.boxes.iter().enumerate() {
+                        for (z, layer) in layers.boxes.iter().enumerate() {
                             let (from, to) = ((layers.start[z] as usize).max(first), layers.start[z + 1] as usize);
-                            if from >= to || !reach.boxes_may_match((a.lo, a.hi), layer) {
+                            if from >= to || !reach.boxes_may_match(ab, wide(layer)) {
                                 continue;
                             }
                             for (i, b) in leaves[..to].iter().enumerate().skip(from) {
                                 // The hint was looked at already.
-                                todo |= ((i != hint && reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))) as u64) << i;
+                                todo |= ((i != hint && reach.boxes_may_match(ab, b.bounds())) as u64) << i;
                             }
                         }
                         continue;
@@ -199,12 +200,12 @@ impl<'a> Search<'a> {
                     let one_by_one = i < first || hint_first;
                     hint_first = false;
                     let b = &leaves[i];
-                    if one_by_one && !reach.boxes_may_match((a.lo, a.hi), (b.lo, b.hi))
+                    if one_by_one && !reach.boxes_may_match(ab, b.bounds())
                         || OB && tally.rules_out(&own_oblique[ai], &grid.leaf_oblique(t)[i])
                     {
                         continue;
                     }
-                    if reach.boxes_surely_match((a.lo, a.hi), (b.lo, b.hi)) {
+                    if reach.boxes_surely_match(ab, b.bounds()) {
                         for r in [a.start..a.end, b.start..b.end] {
                             self.found[r.start as usize..r.end as usize].iter().for_each(|f| f.store(true, Relaxed));
                         }
@@ -277,7 +278,9 @@ impl<'a> Search<'a> {
         let pp = [g.x[p], g.y[p], g.z[p]];
         // A short leaf is one step of the predicate, about the cost of this
         // test: only longer ones are worth it.
-        if b.end - b.start > LANES as u32 && !self.reach.may_match(pp.map(f64::from), b.lo, b.hi) {
+        if b.end - b.start > LANES as u32
+            && !self.reach.may_match(pp.map(f64::from), b.lo.map(f64::from), b.hi.map(f64::from))
+        {
             return false;
         }
         self.hit_pair::<AVX2>(p, b)
@@ -300,8 +303,9 @@ impl<'a> Search<'a> {
         let g = self.grid;
         let (x, y, z) = (&g.x[start..end], &g.y[start..end], &g.z[start..end]);
         let out = &mut out[..end - start];
+        let (lo, hi) = b.bounds();
         for (((f, &x), &y), &z) in out.iter_mut().zip(x).zip(y).zip(z) {
-            *f = self.reach.may_match([x as f64, y as f64, z as f64], b.lo, b.hi) as u8;
+            *f = self.reach.may_match([x as f64, y as f64, z as f64], lo, hi) as u8;
         }
         Some((start, out))
     }

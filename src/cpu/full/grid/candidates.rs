@@ -80,7 +80,7 @@ impl Grid {
     /// cpu-full's instructions with `next_ring` inlined too).
     #[inline(always)]
     pub fn probe(&self, reach: &Reach, s: usize, p: &mut Probe) {
-        let (lo, hi) = self.boxes[s];
+        let (lo, hi) = super::wide(&self.boxes[s]);
         let range = |a: usize, lo: f64, hi: f64| (self.coord(a, lo), self.coord(a, hi));
         let best_up = (reach.mid_dy() / self.cell).round() as usize;
         let k = self.filled[s] as usize;
@@ -149,7 +149,9 @@ impl Grid {
             let rank = (r * RANKS + l.up) as u32;
             let mut take = |k: usize| {
                 let t = self.slot[k];
-                if reach.boxes_may_match(cell, self.boxes[t as usize]) && self.oblique_passes(own, tally, t) {
+                if reach.boxes_may_match(cell, super::wide(&self.boxes[t as usize]))
+                    && self.oblique_passes(own, tally, t)
+                {
                     out.push((rank, t));
                 }
             };
@@ -206,7 +208,9 @@ impl Grid {
                 for (a, b) in parts.into_iter().flatten() {
                     self.each_filled_in(row, a, b, |cx| {
                         let t = self.slot[row + cx];
-                        if reach.boxes_may_match(cell, self.boxes[t as usize]) && self.oblique_passes(own, tally, t) {
+                        if reach.boxes_may_match(cell, super::wide(&self.boxes[t as usize]))
+                            && self.oblique_passes(own, tally, t)
+                        {
                             let ring = cx.abs_diff(hx).max(dz).min(LAST);
                             probed.push(((ring * RANKS + l.up) as u32, t));
                         }

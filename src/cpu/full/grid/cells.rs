@@ -2,7 +2,7 @@
 //! sorted by sub-cube (or octet), gathered into the grid's arrays and cut
 //! into leaves with their tight boxes, z layers and oblique bounds; the
 //! cells filled in parallel, halves of about equal points.
-use super::{set_bits, Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
+use super::{set_bits, Box32, Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
 
 /// The per-cell tables of the slots from `first` on: each one cut to
 /// exactly those slots' part, so a part is filled on its own. Split in two
@@ -19,7 +19,7 @@ pub(super) struct CellTables<'a> {
     pub(super) leaves: &'a mut [Leaf],
     pub(super) oblique: &'a mut [Oblique],
     pub(super) leaf_count: &'a mut [u8],
-    pub(super) boxes: &'a mut [([f64; 3], [f64; 3])],
+    pub(super) boxes: &'a mut [Box32],
     pub(super) cell_oblique: &'a mut [Oblique],
     pub(super) z_layers: &'a mut [ZLayers],
 }
@@ -217,7 +217,8 @@ fn cut_leaves(
     w: Option<&Widen>,
 ) {
     let mut cell_ob = Oblique::default();
-    let (mut clo, mut chi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    // Boxes of boxes: min and max again, exact in f32.
+    let (mut clo, mut chi) = ([f32::MAX; 3], [f32::MIN; 3]);
     *layers = ZLayers::default();
     let mut layer = 0;
     let mut k = 0;
@@ -235,8 +236,6 @@ fn cut_leaves(
                 hi[a] = if v > hi[a] { v } else { hi[a] };
             }
         }
-        // The min and max of f32 values: exact in f64.
-        let (lo, hi) = (lo.map(f64::from), hi.map(f64::from));
         let lb = &mut layers.boxes[its];
         for a in 0..3 {
             clo[a] = if lo[a] < clo[a] { lo[a] } else { clo[a] };
@@ -283,7 +282,7 @@ struct Cut<'a> {
     leaves: &'a mut [Leaf],
     oblique: &'a mut [Oblique],
     leaf_count: &'a mut u8,
-    bounds: &'a mut ([f64; 3], [f64; 3]),
+    bounds: &'a mut Box32,
     /// None where this build makes no oblique bounds.
     cell_oblique: Option<&'a mut Oblique>,
     layers: &'a mut ZLayers,

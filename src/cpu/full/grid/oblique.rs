@@ -83,7 +83,7 @@ impl Oblique {
         // The lanes' error (2^-20·M), the margin, and the rounding of the
         // widening itself (under 2^-24 of |v| + e, |v| ≤ M): one f32 for
         // every lane, rounded up.
-        let big = |a: usize| leaf.lo[a].abs().max(leaf.hi[a].abs());
+        let big = |a: usize| leaf.lo[a].abs().max(leaf.hi[a].abs()) as f64;
         let m = big(1) + w.k * (big(0) + big(2));
         let e = up(m * (1.0 / (1u64 << 19) as f64) + w.half_margin * (1.0 + 1e-6));
         for l in 0..8 {
@@ -157,8 +157,8 @@ mod tests {
     use crate::params::{Params, Preset};
 
     fn tight(v: &[[f32; 3]]) -> Leaf {
-        let lo = [0, 1, 2].map(|k| v.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) as f64);
-        let hi = [0, 1, 2].map(|k| v.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) as f64);
+        let lo = [0, 1, 2].map(|k| v.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+        let hi = [0, 1, 2].map(|k| v.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
         Leaf { start: 0, end: v.len() as u32, lo, hi }
     }
 
@@ -238,7 +238,7 @@ mod tests {
             let (a, b) = (patch(0.0), patch(0.2));
             assert!(a.iter().all(|&p| b.iter().all(|&q| !compatible(&c, p, q))), "direction {step}: no pair");
             let (ta, tb) = (tight(&a), tight(&b));
-            assert!(reach.boxes_may_match((ta.lo, ta.hi), (tb.lo, tb.hi)), "direction {step}: the boxes match");
+            assert!(reach.boxes_may_match(ta.bounds(), tb.bounds()), "direction {step}: the boxes match");
             assert!(!bounds(&a, &w).may_match(&bounds(&b, &w)), "direction {step}: ruled out");
             // The union's bounds hold each part's.
             let u = bounds(&a, &w).union(&bounds(&b, &w));
