@@ -57,9 +57,11 @@ pub const CHUNK: usize = 1 << 15;
 /// exact in f32. Kept in f32, as the cells' and layers' boxes are: half
 /// the bytes of f64 (a leaf 32 bytes, not 56), which the search reads for
 /// every candidate in no order the hardware's prefetchers follow. Room 04
-/// (generated, noisy: 227 k leaves): 0.95–0.96 of cpu-full's time in
-/// either frame (paired medians of 24 alternated runs of 20 frames); the
-/// shared frames and KITTI 0.96–1.04, within this host's noise.
+/// (generated, noisy; its stream's grid: 7.8 k cells, 47.5 k leaves, their
+/// boxes and layers 4.6 MB in f64, 2.5 in f32): 0.95–0.96 of cpu-full's
+/// time in either frame (paired medians of 24 alternated runs of 20
+/// frames); the shared frames and KITTI 0.96–1.04, within this host's
+/// noise.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Leaf {
     pub start: u32,
