@@ -6,6 +6,22 @@
 //! f32 predicate.
 use crate::params::PredicateConsts;
 
+/// A box (lo, hi) of f32 points: their min and max, exact in f32, so kept
+/// in f32 (half the bytes) and widened when tested.
+pub type Box32 = ([f32; 3], [f32; 3]);
+
+/// An f32 corner in f64, as the bounds take it (exact).
+#[inline(always)]
+pub fn wide(v: [f32; 3]) -> [f64; 3] {
+    v.map(f64::from)
+}
+
+/// A [`Box32`] in f64 (exact).
+#[inline(always)]
+pub fn wide_box(b: &Box32) -> ([f64; 3], [f64; 3]) {
+    (wide(b.0), wide(b.1))
+}
+
 /// Relative slack on every bound.
 pub const SLACK: f64 = 1e-3;
 

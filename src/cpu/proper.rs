@@ -55,7 +55,7 @@
 //! The predicate is symmetric bit for bit (f32 subtraction is exactly
 //! antisymmetric), and every pair tested is decided by it, with the pivot
 //! first as in cpu-multi.
-use super::bounds::Reach;
+use super::bounds::{wide, Reach};
 use super::lanes;
 use crate::cloud::Cloud;
 use crate::method::{compatible, Mask};
@@ -635,11 +635,6 @@ impl TileLists {
             }
         }
     }
-}
-
-/// A tile's f32 bounds as f64 (exact).
-fn wide(v: [f32; 3]) -> [f64; 3] {
-    v.map(f64::from)
 }
 
 /// Which search a pass runs.

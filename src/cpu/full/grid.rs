@@ -20,7 +20,7 @@
 use super::keys::{self, fine_of, Inputs, KeyRule, Survey, SUB, SUB_BITS};
 use crate::chunks::{self, split_at_ends};
 use crate::cloud::Cloud;
-use crate::cpu::bounds::SLACK;
+use crate::cpu::bounds::{wide, Box32, SLACK};
 use rayon::prelude::*;
 
 mod candidates;
@@ -74,18 +74,8 @@ impl Leaf {
     /// The box in f64, as the pruning tests take it (exact).
     #[inline(always)]
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
-        wide(&(self.lo, self.hi))
+        (wide(self.lo), wide(self.hi))
     }
-}
-
-/// A box (lo, hi) of points: their min and max, exact in f32, kept in f32
-/// for the bytes (see [`Leaf`]).
-pub type Box32 = ([f32; 3], [f32; 3]);
-
-/// `b` in f64, as the pruning tests take it (exact).
-#[inline(always)]
-pub fn wide(b: &Box32) -> ([f64; 3], [f64; 3]) {
-    (b.0.map(f64::from), b.1.map(f64::from))
 }
 
 /// A cell's leaves by layer of sub-cubes along z (the highest bits of a
@@ -589,7 +579,7 @@ impl Grid {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpu::bounds::Reach;
+    use crate::cpu::bounds::{wide_box, Reach};
 
     /// A cloud of `n` random points in a box of side `spread` m, a few
     /// invalid.
@@ -651,8 +641,9 @@ mod tests {
                         (ring * RANKS + up, y, z, x)
                     };
                     let all = 0..g.filled.len() as u32;
-                    let boxed: Vec<u32> =
-                        all.filter(|&t| reach.boxes_may_match(wide(&g.boxes[s]), wide(&g.boxes[t as usize]))).collect();
+                    let boxed: Vec<u32> = all
+                        .filter(|&t| reach.boxes_may_match(wide_box(&g.boxes[s]), wide_box(&g.boxes[t as usize])))
+                        .collect();
                     let oblique_ok = |t: u32| !oblique || g.cell_oblique(s).may_match(g.cell_oblique(t as usize));
                     let mut want: Vec<u32> = boxed.iter().copied().filter(|&t| oblique_ok(t)).collect();
                     want.sort_by_key(|&t| order(t));
@@ -755,11 +746,11 @@ mod tests {
                 }
                 for (k, (layer, run)) in layers.iter().zip(z_layers.start.windows(2)).enumerate() {
                     if run[0] < run[1] {
-                        assert_eq!(&wide(&z_layers.boxes[k]), layer, "cell {s}: layer {k}'s tight box");
+                        assert_eq!(&wide_box(&z_layers.boxes[k]), layer, "cell {s}: layer {k}'s tight box");
                     }
                 }
                 assert_eq!(at, members.end, "cell {s}: leaves cover its points");
-                assert_eq!(wide(&g.boxes[s]), (clo, chi), "cell {s}: its box");
+                assert_eq!(wide_box(&g.boxes[s]), (clo, chi), "cell {s}: its box");
             }
         }
         assert!(few > 100 && many > 100, "cells of few points {few}, of many {many}");

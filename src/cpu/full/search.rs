@@ -4,8 +4,8 @@
 //! whose boxes (and oblique bounds, where the grid has them) may match the
 //! pivots' leaf, and in each such leaf the first
 //! partner of every pivot not yet marked, eight candidates a step.
-use super::grid::{wide, Grid, Leaf, Probe, Tally};
-use crate::cpu::bounds::{Reach, SLACK};
+use super::grid::{Grid, Leaf, Probe, Tally};
+use crate::cpu::bounds::{wide, wide_box, Reach, SLACK};
 use crate::cpu::lanes::{self, Row, LANES};
 use crate::method::compatible;
 use crate::params::PredicateConsts;
@@ -149,7 +149,7 @@ impl<'a> Search<'a> {
                 let j = next;
                 next += 1;
                 let (hint, t) = (candidate.0 as usize, candidate.1 as usize);
-                if !reach.boxes_may_match(ab, wide(&grid.boxes[t]))
+                if !reach.boxes_may_match(ab, wide_box(&grid.boxes[t]))
                     || OB && tally.rules_out(&own_oblique[ai], grid.cell_oblique(t))
                 {
                     continue;
@@ -185,7 +185,7 @@ impl<'a> Search<'a> {
                         let layers = grid.z_layers(t);
                         for (z, layer) in layers.boxes.iter().enumerate() {
                             let (from, to) = ((layers.start[z] as usize).max(first), layers.start[z + 1] as usize);
-                            if from >= to || !reach.boxes_may_match(ab, wide(layer)) {
+                            if from >= to || !reach.boxes_may_match(ab, wide_box(layer)) {
                                 continue;
                             }
                             for (i, b) in leaves[..to].iter().enumerate().skip(from) {
@@ -278,9 +278,7 @@ impl<'a> Search<'a> {
         let pp = [g.x[p], g.y[p], g.z[p]];
         // A short leaf is one step of the predicate, about the cost of this
         // test: only longer ones are worth it.
-        if b.end - b.start > LANES as u32
-            && !self.reach.may_match(pp.map(f64::from), b.lo.map(f64::from), b.hi.map(f64::from))
-        {
+        if b.end - b.start > LANES as u32 && !self.reach.may_match(pp.map(f64::from), wide(b.lo), wide(b.hi)) {
             return false;
         }
         self.hit_pair::<AVX2>(p, b)

@@ -14,7 +14,7 @@
 //! Generated room 01's camera frame: half of the candidates its leaves
 //! looked at; milk_cartoon's, 0.87.
 use super::{set_bits, Grid, Oblique, Tally, RANKS};
-use crate::cpu::bounds::Reach;
+use crate::cpu::bounds::{wide_box, Reach};
 
 /// A cell's probe: the layers of cells (along y) that may hold partners,
 /// in the order their candidates come, and the next ring to make.
@@ -80,7 +80,7 @@ impl Grid {
     /// cpu-full's instructions with `next_ring` inlined too).
     #[inline(always)]
     pub fn probe(&self, reach: &Reach, s: usize, p: &mut Probe) {
-        let (lo, hi) = super::wide(&self.boxes[s]);
+        let (lo, hi) = wide_box(&self.boxes[s]);
         let range = |a: usize, lo: f64, hi: f64| (self.coord(a, lo), self.coord(a, hi));
         let best_up = (reach.mid_dy() / self.cell).round() as usize;
         let k = self.filled[s] as usize;
@@ -149,8 +149,7 @@ impl Grid {
             let rank = (r * RANKS + l.up) as u32;
             let mut take = |k: usize| {
                 let t = self.slot[k];
-                if reach.boxes_may_match(cell, super::wide(&self.boxes[t as usize]))
-                    && self.oblique_passes(own, tally, t)
+                if reach.boxes_may_match(cell, wide_box(&self.boxes[t as usize])) && self.oblique_passes(own, tally, t)
                 {
                     out.push((rank, t));
                 }
@@ -208,7 +207,7 @@ impl Grid {
                 for (a, b) in parts.into_iter().flatten() {
                     self.each_filled_in(row, a, b, |cx| {
                         let t = self.slot[row + cx];
-                        if reach.boxes_may_match(cell, super::wide(&self.boxes[t as usize]))
+                        if reach.boxes_may_match(cell, wide_box(&self.boxes[t as usize]))
                             && self.oblique_passes(own, tally, t)
                         {
                             let ring = cx.abs_diff(hx).max(dz).min(LAST);

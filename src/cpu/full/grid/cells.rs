@@ -2,7 +2,8 @@
 //! sorted by sub-cube (or octet), gathered into the grid's arrays and cut
 //! into leaves with their tight boxes, z layers and oblique bounds; the
 //! cells filled in parallel, halves of about equal points.
-use super::{set_bits, Box32, Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
+use super::{set_bits, Leaf, Oblique, Widen, ZLayers, LAYER_SHIFT, SUB, SUBS};
+use crate::cpu::bounds::Box32;
 
 /// The per-cell tables of the slots from `first` on: each one cut to
 /// exactly those slots' part, so a part is filled on its own. Split in two
